@@ -1,0 +1,143 @@
+//! Compiles every `shaders/*.comp` to SPIR-V with the glslang crate, so `cargo build`
+//! needs no system tool. `#include "file"` is expanded here (each file once) with
+//! `#line` directives, so a shader error fails the build and names file:line.
+
+use std::collections::HashSet;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+fn main() {
+    let shader_dir = Path::new("shaders");
+    println!("cargo:rerun-if-changed=shaders");
+    let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
+    let compiler = glslang::Compiler::acquire().expect("glslang failed to initialise");
+
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(shader_dir)
+        .expect("shaders/ directory is missing")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    for dir in entries.iter().filter(|p| p.is_dir()) {
+        for f in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+            println!("cargo:rerun-if-changed={}", f.path().display());
+        }
+    }
+
+    let mut failed = false;
+    for path in entries.iter().filter(|p| p.extension().is_some_and(|e| e == "comp")) {
+        println!("cargo:rerun-if-changed={}", path.display());
+        match compile(compiler, path) {
+            Ok(words) => {
+                let name = path.file_stem().unwrap().to_string_lossy().to_string();
+                let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                std::fs::write(out_dir.join(format!("{name}.spv")), bytes).expect("write SPIR-V");
+            }
+            Err(message) => {
+                // One line per diagnostic, in the `file:line: message` form editors understand.
+                for line in message.lines().filter(|l| !l.trim().is_empty()) {
+                    println!("cargo:warning={line}");
+                }
+                eprintln!("{message}");
+                failed = true;
+            }
+        }
+    }
+    if failed {
+        panic!("shader compilation failed (see the file:line messages above)");
+    }
+}
+
+fn compile(compiler: &glslang::Compiler, path: &Path) -> Result<Vec<u32>, String> {
+    let source = expand(path)?;
+    let source = glslang::ShaderSource::from(source);
+    let options = glslang::CompilerOptions {
+        source_language: glslang::SourceLanguage::GLSL,
+        target: glslang::Target::Vulkan {
+            version: glslang::VulkanVersion::Vulkan1_2,
+            spirv_version: glslang::SpirvVersion::SPIRV1_5,
+        },
+        version_profile: None,
+        messages: glslang::ShaderMessage::DEFAULT,
+    };
+    let input = glslang::ShaderInput::new(
+        &source,
+        glslang::ShaderStage::Compute,
+        &options,
+        None::<&[(&str, Option<&str>)]>,
+        None,
+    )
+    .map_err(|e| format!("{}: {e}", path.display()))?;
+    let shader = compiler.create_shader(input).map_err(|e| format!("{e}"))?;
+    shader.compile().map_err(|e| format!("{e}"))
+}
+
+/// The shader with its includes expanded in place. The first line must be `#version`;
+/// every file is preceded by `#line 1 "path"` and followed by a `#line` back into its includer.
+fn expand(path: &Path) -> Result<String, String> {
+    let text = read(path)?;
+    let mut lines = text.lines();
+    let version = lines.next().unwrap_or_default();
+    if !version.starts_with("#version") {
+        return Err(format!("{}:1: the first line must be #version", path.display()));
+    }
+    let mut out = String::new();
+    writeln!(out, "{version}").unwrap();
+    writeln!(out, "#extension GL_GOOGLE_cpp_style_line_directive : require").unwrap();
+    let mut seen = HashSet::new();
+    let rest: Vec<&str> = lines.collect();
+    expand_lines(path, &rest, 2, &mut seen, &mut out)?;
+    Ok(out)
+}
+
+fn expand_lines(
+    path: &Path,
+    lines: &[&str],
+    first_line: usize,
+    seen: &mut HashSet<PathBuf>,
+    out: &mut String,
+) -> Result<(), String> {
+    writeln!(out, "#line {first_line} \"{}\"", path.display()).unwrap();
+    for (i, line) in lines.iter().enumerate() {
+        let number = first_line + i;
+        let trimmed = line.trim_start();
+        if let Some(rest) = trimmed.strip_prefix("#include") {
+            let name = rest.trim().trim_matches('"');
+            let included = resolve(path, name)
+                .ok_or_else(|| format!("{}:{number}: cannot find include \"{name}\"", path.display()))?;
+            if seen.insert(included.clone()) {
+                let text = read(&included)?;
+                let inner: Vec<&str> = text.lines().collect();
+                expand_lines(&included, &inner, 1, seen, out)?;
+            }
+            writeln!(out, "#line {} \"{}\"", number + 1, path.display()).unwrap();
+        } else {
+            writeln!(out, "{line}").unwrap();
+        }
+    }
+    Ok(())
+}
+
+/// Includes are relative to the including file, then to shaders/common.
+fn resolve(includer: &Path, name: &str) -> Option<PathBuf> {
+    let local = includer.parent().unwrap_or(Path::new(".")).join(name);
+    let common = Path::new("shaders/common").join(name);
+    [local, common].into_iter().find(|p| p.is_file()).map(normalize)
+}
+
+fn normalize(p: PathBuf) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            std::path::Component::ParentDir => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    out
+}
+
+fn read(path: &Path) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
+}

@@ -1,0 +1,106 @@
+// The shader side of every struct the host uploads: one definition each, mirrored by
+// src/gpu/layout.rs and checked against it by tests/layout.rs (naga reflection).
+// std430: vectors are vec4 so no member depends on vec3 padding rules.
+#ifndef RADIORAY_LAYOUT_GLSL
+#define RADIORAY_LAYOUT_GLSL
+
+// GpuPrimitive.kind
+#define PRIM_TRIANGLE      0u  // p0 = a, p1 = b - a, p2 = c - a
+#define PRIM_PARALLELOGRAM 1u  // p0 = origin, p1 = edge u, p2 = edge v
+#define PRIM_SPHERE        2u  // p0.xyz = centre, p0.w = radius
+#define PRIM_CYLINDER      3u  // p0.xyz = base, p0.w = radius, p1.xyz = top - base (open side)
+#define PRIM_DISC          4u  // p0.xyz = centre, p0.w = radius, p1.xyz = unit normal
+
+#define MAX_SOURCE_VERTICES 8
+
+// Interior (count == 0): first child = this + 1, second child = index.
+// Leaf: primitives index .. index + count.
+struct BvhNode {
+    vec3 min_corner;
+    uint index;
+    vec3 max_corner;
+    uint count;
+};
+
+struct Primitive {
+    vec4 p0;
+    vec4 p1;
+    vec4 p2;
+    uint kind;
+    uint material;
+    uint face;
+    uint object;
+};
+
+struct Material {
+    vec4 diffuse;       // rho (rgb)
+    vec4 emission;      // L_e radiance (rgb), front side only
+    vec4 mirror;        // mirror weight (rgb)
+    vec4 transmission;  // dielectric weight (rgb), w = ior
+};
+
+struct Source {
+    vec4 vertices[MAX_SOURCE_VERTICES];  // ccw seen from the front
+    vec4 normal_area;                    // unit front normal, w = area
+    vec4 radiosity;                      // B the source shoots (rgb)
+    uint vertex_count;
+    uint face;
+    uint object;
+    uint _pad;
+};
+
+struct PointLight {
+    vec4 position;
+    vec4 intensity;  // W/sr (rgb)
+};
+
+struct Frame {
+    vec4 eye;
+    vec4 forward;
+    vec4 right;   // half image width at unit distance
+    vec4 up;      // half image height at unit distance
+    uint width;
+    uint height;
+    uint spp;
+    uint max_depth;
+    uint seed;
+    uint shadow_rays;
+    uint shadow_grid_m;
+    uint shadow_grid_n;
+    uint pixel_grid_m;
+    uint pixel_grid_n;
+    uint source_count;
+    uint point_light_count;
+};
+
+struct Tile {
+    uint x0;
+    uint y0;
+    uint width;
+    uint height;
+};
+
+struct ProbeQuery {
+    vec4 a;
+    vec4 b;
+};
+
+struct ProbeParams {
+    uint mode;
+    uint count;
+    uint source;
+    uint seed;
+};
+
+// Descriptor bindings of set 0, shared by every kernel that traces rays.
+#define BINDING_FRAME       0
+#define BINDING_NODES       1
+#define BINDING_PRIMITIVES  2
+#define BINDING_MATERIALS   3
+#define BINDING_SOURCES     4
+#define BINDING_POINT_LIGHTS 5
+#define BINDING_INDIRECT    6
+#define BINDING_OUTPUT      7
+#define BINDING_PROBE       8
+
+#endif

@@ -1,0 +1,1 @@
+//! The BVH: binned SAH build on the CPU, flattened depth-first for the GPU.

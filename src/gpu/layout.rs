@@ -1,0 +1,157 @@
+//! The host side of every struct the shaders read or write: one `#[repr(C)]` definition
+//! each, mirrored by `shaders/common/layout.glsl`. `tests/layout.rs` reflects the compiled
+//! SPIR-V with naga and checks the size and every member offset against these, so the two
+//! sides cannot drift apart. std430 rules: a vec3 is 16-byte aligned, so vectors are vec4.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Primitive kinds of `GpuPrimitive::kind` (same values in layout.glsl).
+pub mod kind {
+    /// p0 = vertex a, p1 = b − a, p2 = c − a.
+    pub const TRIANGLE: u32 = 0;
+    /// p0 = origin, p1 = edge u, p2 = edge v (a quad or a box face).
+    pub const PARALLELOGRAM: u32 = 1;
+    /// p0.xyz = centre, p0.w = radius.
+    pub const SPHERE: u32 = 2;
+    /// Open cylinder side: p0.xyz = base centre, p0.w = radius, p1.xyz = top − base.
+    pub const CYLINDER: u32 = 3;
+    /// Disc (a cylinder cap): p0.xyz = centre, p0.w = radius, p1.xyz = unit front normal.
+    pub const DISC: u32 = 4;
+}
+
+/// One flattened BVH node, 32 bytes. Interior (`count == 0`): the first child is the next
+/// node in the array, `index` is the second child. Leaf: primitives
+/// `index .. index + count` of the (BVH-ordered) primitive array.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuBvhNode {
+    pub min: [f32; 3],
+    pub index: u32,
+    pub max: [f32; 3],
+    pub count: u32,
+}
+
+/// One intersectable primitive, 64 bytes; see `kind` for the meaning of p0..p2.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPrimitive {
+    pub p0: [f32; 4],
+    pub p1: [f32; 4],
+    pub p2: [f32; 4],
+    pub kind: u32,
+    pub material: u32,
+    /// Index of the face this primitive belongs to (per-face buffers: indirect component).
+    pub face: u32,
+    /// Index of the scene object, for diagnostics.
+    pub object: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuMaterial {
+    /// Diffuse reflectance ρ (rgb).
+    pub diffuse: [f32; 4],
+    /// Emitted radiance L_e (rgb), front side only.
+    pub emission: [f32; 4],
+    /// Mirror weight (rgb).
+    pub mirror: [f32; 4],
+    /// Dielectric weight (rgb); w = index of refraction.
+    pub transmission: [f32; 4],
+}
+
+/// A source surface: a planar convex polygon that lights the scene through a
+/// ray-traced form factor.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuSource {
+    /// Vertices, counter-clockwise seen from the front (w unused).
+    pub vertices: [[f32; 4]; 8],
+    /// Unit front normal; w = area.
+    pub normal_area: [f32; 4],
+    /// Radiosity B the source shoots (rgb): π·L_e for an emitter.
+    pub radiosity: [f32; 4],
+    pub vertex_count: u32,
+    pub face: u32,
+    pub object: u32,
+    pub _pad: u32,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPointLight {
+    /// xyz = position.
+    pub position: [f32; 4],
+    /// Radiant intensity I (rgb, W/sr).
+    pub intensity: [f32; 4],
+}
+
+/// Per-frame constants of pass 2.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuFrame {
+    /// Camera position (w unused).
+    pub eye: [f32; 4],
+    /// Direction through the image centre (unit).
+    pub forward: [f32; 4],
+    /// Half the image width at unit distance along `forward`, as a vector.
+    pub right: [f32; 4],
+    /// Half the image height at unit distance along `forward`, as a vector (up on screen).
+    pub up: [f32; 4],
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    pub max_depth: u32,
+    pub seed: u32,
+    pub shadow_rays: u32,
+    /// Stratification grid of the shadow-ray sample points: m × n = shadow_rays.
+    pub shadow_grid_m: u32,
+    pub shadow_grid_n: u32,
+    /// Stratification grid of the pixel samples: m × n = spp.
+    pub pixel_grid_m: u32,
+    pub pixel_grid_n: u32,
+    pub source_count: u32,
+    pub point_light_count: u32,
+}
+
+/// Push constants of a pass-2 tile dispatch.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTile {
+    pub x0: u32,
+    pub y0: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// One query of the probe kernel (tests and diagnostics call the shaders' own functions
+/// through it): meaning of a and b depends on the probe mode.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuProbeQuery {
+    pub a: [f32; 4],
+    pub b: [f32; 4],
+}
+
+/// Push constants of the probe kernel.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuProbeParams {
+    pub mode: u32,
+    pub count: u32,
+    pub source: u32,
+    pub seed: u32,
+}
+
+/// Probe modes (same values in probe.comp).
+pub mod probe_mode {
+    /// a = (origin, tmax), b = (direction, –) → (t or −1, primitive index as float, face, –).
+    pub const CLOSEST_HIT: u32 = 0;
+    /// a = (origin, –), b = (end point, –) → (1 if blocked, 0 if not, –, –).
+    pub const ANY_HIT: u32 = 1;
+    /// a = (x, –), b = (n_x, –) → (F̂(x → source), visible fraction, –, –), params.source.
+    pub const FORM_FACTOR: u32 = 2;
+    /// a = (x, –), b = (n_x, –) → irradiance from all point lights (rgb), shadows included.
+    pub const POINT_LIGHTS: u32 = 3;
+    /// a = (cos θ_i, η = n_i / n_t, –, –) → (Fresnel reflectance, TIR ? 1 : 0, cos θ_t, –).
+    pub const FRESNEL: u32 = 4;
+}

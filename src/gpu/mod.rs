@@ -1,0 +1,3 @@
+//! Vulkan through ash: context, buffers, pipelines, timestamps, and the host/shader layout.
+
+pub mod layout;
