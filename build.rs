@@ -54,7 +54,9 @@ fn compile(compiler: &glslang::Compiler, path: &Path) -> Result<Vec<u32>, String
         source_language: glslang::SourceLanguage::GLSL,
         target: glslang::Target::Vulkan {
             version: glslang::VulkanVersion::Vulkan1_2,
-            spirv_version: glslang::SpirvVersion::SPIRV1_5,
+            // SPIR-V 1.3: from 1.4 on glslang copies structs out of buffers with OpCopyLogical,
+            // which naga (the layout test's reader) does not parse; nothing here needs 1.4.
+            spirv_version: glslang::SpirvVersion::SPIRV1_3,
         },
         version_profile: None,
         messages: glslang::ShaderMessage::DEFAULT,

@@ -1,5 +1,52 @@
 #version 460
-// Placeholder until the probe kernel lands.
+// The probe kernel: evaluates the shaders' own functions (BVH traversal, form factors,
+// point lights, Fresnel) at points the host chooses, so tests check the code that
+// renders, not a copy of it. One query per invocation; see probe_mode in layout.rs.
 layout(local_size_x = 64) in;
-#include "common/layout.glsl"
-void main() {}
+
+#include "common/features.glsl"
+#include "common/scene_buffers.glsl"
+#include "common/bvh.glsl"
+#include "common/direct_light.glsl"
+#include "common/materials.glsl"
+
+layout(std430, set = 0, binding = BINDING_PROBE) readonly buffer ProbeBuffer { ProbeQuery queries[]; };
+layout(std430, set = 0, binding = BINDING_OUTPUT) buffer ResultBuffer { vec4 results[]; };
+layout(push_constant) uniform ProbeConstants { ProbeParams params; };
+
+#define PROBE_CLOSEST_HIT 0u
+#define PROBE_ANY_HIT 1u
+#define PROBE_FORM_FACTOR 2u
+#define PROBE_POINT_LIGHTS 3u
+#define PROBE_FRESNEL 4u
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= params.count) {
+        return;
+    }
+    ProbeQuery q = queries[i];
+    vec4 result = vec4(0.0);
+    uint rays = 0u;
+    if (params.mode == PROBE_CLOSEST_HIT) {
+        Hit hit;
+        if (trace_closest(q.a.xyz, q.b.xyz, q.a.w, hit)) {
+            // The primitive's object field identifies it (the BVH reorders primitives).
+            result = vec4(hit.t, float(primitives[hit.prim].object), float(primitives[hit.prim].face), 1.0);
+        } else {
+            result = vec4(-1.0, 0.0, 0.0, 0.0);
+        }
+    } else if (params.mode == PROBE_ANY_HIT) {
+        result.x = trace_any(q.a.xyz, q.b.xyz) ? 1.0 : 0.0;
+    } else if (params.mode == PROBE_FORM_FACTOR) {
+        vec2 f = form_factor(q.a.xyz, normalize(q.b.xyz), params.source, hash_combine(params.seed, i), rays);
+        result = vec4(f, float(rays), lambert_form_factor(q.a.xyz, normalize(q.b.xyz), sources[params.source]));
+    } else if (params.mode == PROBE_POINT_LIGHTS) {
+        result = vec4(point_light_irradiance(q.a.xyz, normalize(q.b.xyz), rays), float(rays));
+    } else if (params.mode == PROBE_FRESNEL) {
+        float cos_t;
+        float f = fresnel_dielectric(q.a.x, q.a.y, cos_t);
+        result = vec4(f, f >= 1.0 ? 1.0 : 0.0, cos_t, 0.0);
+    }
+    results[i] = result;
+}

@@ -4,6 +4,8 @@
 pub mod bvh;
 pub mod error;
 pub mod gpu;
+pub mod image_io;
+pub mod render;
 pub mod scene;
 
 pub use error::{Error, Result};

@@ -1,1 +1,165 @@
-fn main() {}
+//! The radioray command line: parse, call the library, print. No rendering logic here.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use radioray::gpu::{self, DeviceRequest};
+use radioray::render::{frame, Renderer};
+use radioray::scene::{self, FormFactorEstimator, Scene};
+use radioray::{image_io, Error, Result};
+
+#[derive(Parser)]
+#[command(name = "radioray", version, about = "Hybrid radiosity + ray tracing renderer (RadioRay) on Vulkan compute")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (the built-in Cornell box when no scene is given).
+    Render(RenderArgs),
+    /// List the Vulkan devices and the limits that matter to radioray.
+    Info,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// Scene file (.toml); without it, the built-in Cornell box.
+    scene: Option<PathBuf>,
+    /// Output image: .png (sRGB, with --exposure) or .exr (linear radiance).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Image width in pixels (default: the scene's camera).
+    #[arg(long)]
+    width: Option<u32>,
+    /// Image height in pixels (default: the scene's camera).
+    #[arg(long)]
+    height: Option<u32>,
+    /// Jittered primary rays per pixel.
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Seed of every random number.
+    #[arg(long)]
+    seed: Option<u32>,
+    /// Depth limit of the Whitted tree (mirror and refraction bounces).
+    #[arg(long)]
+    max_depth: Option<u32>,
+    /// Form-factor estimator for the area lights.
+    #[arg(long, value_enum)]
+    form_factor: Option<FormFactorEstimator>,
+    /// Shadow rays per source per visible diffuse point.
+    #[arg(long)]
+    shadow_rays: Option<u32>,
+    /// PNG exposure in stops (pixel = sRGB(radiance · 2^exposure)).
+    #[arg(long, allow_negative_numbers = true)]
+    exposure: Option<f32>,
+    /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
+    #[arg(long)]
+    device: Option<String>,
+    /// Enable the Vulkan validation layers.
+    #[arg(long)]
+    validation: bool,
+    /// No progress bar.
+    #[arg(short, long)]
+    quiet: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(args),
+        Command::Info => info(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("radioray: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
+
+/// The scene with the command line's overrides applied, validated again as a whole.
+fn scene_for(args: &RenderArgs) -> Result<Scene> {
+    let mut scene = match &args.scene {
+        Some(path) => scene::load_scene(path)?,
+        None => scene::cornell_box(),
+    };
+    let c = &mut scene.camera;
+    c.width = args.width.unwrap_or(c.width);
+    c.height = args.height.unwrap_or(c.height);
+    let s = &mut scene.settings;
+    s.spp = args.spp.unwrap_or(s.spp);
+    s.seed = args.seed.unwrap_or(s.seed);
+    s.max_depth = args.max_depth.unwrap_or(s.max_depth);
+    s.form_factor = args.form_factor.unwrap_or(s.form_factor);
+    s.shadow_rays = args.shadow_rays.unwrap_or(s.shadow_rays);
+    s.exposure = args.exposure.unwrap_or(s.exposure);
+    scene::validate(&scene)?;
+    Ok(scene)
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    image_io::output_format(&args.output)?;
+    let scene = scene_for(&args)?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
+    let out = frame::render(&mut renderer, &scene, !args.quiet)?;
+    image_io::write_image(&args.output, out.width, out.height, &out.pixels, scene.settings.exposure)?;
+    let messages = gpu::validation_message_count();
+    if renderer.ctx.validation && messages > 0 {
+        return Err(Error::Gpu(format!("the Vulkan validation layers reported {messages} messages (above)")));
+    }
+    let s = &out.stats;
+    let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
+    println!(
+        "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sources, {} BVH nodes (build {:.1} ms) | \
+         upload {:.1} ms, pass 2 {} GPU ({:.1} ms wall), pipelines {:.0} ms | {} rays, {:.2} Mrays/s | total {:.0} ms",
+        args.output.display(),
+        out.width,
+        out.height,
+        scene.settings.spp,
+        s.device,
+        s.primitives,
+        s.faces,
+        s.sources,
+        s.bvh_nodes,
+        s.bvh_build_ms,
+        s.upload_ms,
+        ms(s.pass2_gpu_ms),
+        s.pass2_wall_ms,
+        s.pipeline_ms,
+        s.rays,
+        s.mrays_per_second(),
+        s.total_ms
+    );
+    Ok(())
+}
+
+fn info() -> Result<()> {
+    let devices = gpu::enumerate_devices()?;
+    if devices.is_empty() {
+        return Err(Error::NoDevice(
+            "no Vulkan device found: install Mesa's lavapipe (`ci/setup.sh`) or a GPU driver".into(),
+        ));
+    }
+    for d in &devices {
+        println!("device {}: {} ({}, Vulkan {})", d.index, d.name, d.type_name(), d.api_version_string());
+        println!("  driver:                 {} {}", d.driver_name, d.driver_info);
+        println!("  maxStorageBufferRange:  {} bytes ({} MiB)", d.max_storage_buffer_range, d.max_storage_buffer_range >> 20);
+        println!("  workgroup count max:    {:?}", d.max_compute_work_group_count);
+        println!(
+            "  workgroup size max:     {:?}, {} invocations",
+            d.max_compute_work_group_size, d.max_compute_work_group_invocations
+        );
+        println!("  subgroup size:          {}", d.subgroup_size);
+        println!("  push constants:         {} bytes", d.max_push_constants_size);
+        println!("  timestamp period:       {} ns ({} valid bits on the compute queue)", d.timestamp_period, d.timestamp_valid_bits);
+        match d.compute_queue_family {
+            Some(f) => println!("  compute queue family:   {f}"),
+            None => println!("  compute queue family:   none (unusable)"),
+        }
+    }
+    Ok(())
+}

@@ -104,3 +104,73 @@ struct ProbeParams {
 #define BINDING_PROBE       8
 
 #endif
+
+#ifndef RADIORAY_LAYOUT_PASS1_GLSL
+#define RADIORAY_LAYOUT_PASS1_GLSL
+struct SamplePoint {
+    vec4 position;
+    vec4 normal;  // the side that receives light
+    uint face;
+    uint material;
+    uint _pad0;
+    uint _pad1;
+};
+
+struct Face {
+    vec4 rho_area;  // rgb = rho_i, w = A_i
+    vec4 shot;      // radiosity already shot as a source
+    uint first_sample;
+    uint sample_count;
+    uint _pad0;
+    uint _pad1;
+};
+
+struct EnergySums {
+    vec4 rho_area;        // rgb = sum rho_i A_i, w = sum A_i
+    vec4 value_area;      // rgb = sum X_i A_i
+    vec4 rho_value_area;  // rgb = sum rho_i X_i A_i
+};
+
+struct Pass1Params {
+    vec4 scale;
+    uint mode;
+    uint shooter;
+    uint sample_count;
+    uint escape_rays;
+    uint step;
+    uint seed;
+    uint _pad0;
+    uint _pad1;
+};
+
+struct ReduceParams {
+    vec4 ambient;
+    uint mode;
+    uint count;
+    uint field;
+    uint in_offset;
+    uint out_offset;
+    uint _pad0;
+    uint _pad1;
+    uint _pad2;
+};
+
+#define PASS1_SHOOT 0u
+#define PASS1_ACCUMULATE 1u
+#define POINT_LIGHT_BIT 0x80000000u
+
+#define REDUCE_FACES 0u
+#define REDUCE_PARTIALS 1u
+#define REDUCE_INDIRECT 2u
+#define FIELD_UNSHOT 0u
+#define FIELD_STEP 1u
+#define REDUCE_WORKGROUP 256
+
+// Bindings of pass 1 and the reduction (after the scene's 0..8).
+#define BINDING_SAMPLES          9
+#define BINDING_SAMPLE_RADIOSITY 10
+#define BINDING_STEP_IRRADIANCE  11
+#define BINDING_ESCAPE           12
+#define BINDING_FACES            13
+#define BINDING_PARTIALS         14
+#endif

@@ -155,3 +155,103 @@ pub mod probe_mode {
     /// a = (cos θ_i, η = n_i / n_t, –, –) → (Fresnel reflectance, TIR ? 1 : 0, cos θ_t, –).
     pub const FRESNEL: u32 = 4;
 }
+
+/// A sample point of pass 1: a face vertex (moved slightly into its face) or, for a
+/// sphere or cylinder, the surface point standing for a bounding-box corner.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuSamplePoint {
+    /// xyz = position (w unused).
+    pub position: [f32; 4],
+    /// xyz = unit normal of the side that receives light (w unused).
+    pub normal: [f32; 4],
+    pub face: u32,
+    pub material: u32,
+    pub _pad: [u32; 2],
+}
+
+/// A face as the energy reduction sees it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuFace {
+    /// rgb = diffuse reflectance ρ_i, w = area A_i.
+    pub rho_area: [f32; 4],
+    /// Radiosity the face already shot as a source (subtracted from its received radiosity
+    /// to give the unshot U_i); zero for faces that never shot.
+    pub shot: [f32; 4],
+    /// The face's sample points: `first_sample .. first_sample + sample_count`.
+    pub first_sample: u32,
+    pub sample_count: u32,
+    pub _pad: [u32; 2],
+}
+
+/// One partial (or the final) result of the energy reduction, per channel.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuEnergySums {
+    /// rgb = Σ ρ_i A_i, w = Σ A_i.
+    pub rho_area: [f32; 4],
+    /// rgb = Σ X_i A_i (X = unshot radiosity U, or a step's irradiance H).
+    pub value_area: [f32; 4],
+    /// rgb = Σ ρ_i X_i A_i.
+    pub rho_value_area: [f32; 4],
+}
+
+/// Push constants of pass 1 (shaders/pass1_vertex_radiosity.comp).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPass1Params {
+    /// rgb = the scale of the accumulate mode (the step's energy normalisation).
+    pub scale: [f32; 4],
+    pub mode: u32,
+    /// Source surface that shoots, or (point_light | POINT_LIGHT_BIT).
+    pub shooter: u32,
+    pub sample_count: u32,
+    /// Rays from the shooter that measure the fraction of its power landing on a surface.
+    pub escape_rays: u32,
+    pub step: u32,
+    pub seed: u32,
+    pub _pad: [u32; 2],
+}
+
+/// Pass 1 modes (same values in pass1_vertex_radiosity.comp).
+pub mod pass1_mode {
+    /// Irradiance H(p) = B_s F(p → s) at every sample point into the step buffer, and the
+    /// landing rays' results into the escape buffer.
+    pub const SHOOT: u32 = 0;
+    /// sample_radiosity[p] += scale · ρ(p) · H(p).
+    pub const ACCUMULATE: u32 = 1;
+    pub const POINT_LIGHT_BIT: u32 = 0x8000_0000;
+}
+
+/// Push constants of the energy reduction (shaders/reduce_energy.comp).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuReduceParams {
+    /// rgb = R · Σ U_i A_i / Σ A_i, the ambient radiosity (INDIRECT mode).
+    pub ambient: [f32; 4],
+    pub mode: u32,
+    /// Faces (FACES, INDIRECT) or partials (PARTIALS) to reduce.
+    pub count: u32,
+    /// FACES mode: 0 = reduce the unshot radiosity U, 1 = reduce the step irradiance H.
+    pub field: u32,
+    /// Where this level reads its partials in the partials buffer (PARTIALS mode).
+    pub in_offset: u32,
+    /// Where this level writes its partials.
+    pub out_offset: u32,
+    pub _pad: [u32; 3],
+}
+
+/// Energy-reduction modes (same values in reduce_energy.comp).
+pub mod reduce_mode {
+    /// One partial sum per workgroup of faces.
+    pub const FACES: u32 = 0;
+    /// One partial sum per workgroup of partials, until one is left.
+    pub const PARTIALS: u32 = 1;
+    /// indirect_component[i] = ρ_i · ambient.
+    pub const INDIRECT: u32 = 2;
+    pub const FIELD_UNSHOT: u32 = 0;
+    pub const FIELD_STEP: u32 = 1;
+    /// Workgroup size: the fixed shape of the tree.
+    pub const WORKGROUP: u32 = 256;
+}

@@ -1,3 +1,13 @@
 //! Vulkan through ash: context, buffers, pipelines, timestamps, and the host/shader layout.
 
+pub mod buffer;
+pub mod context;
 pub mod layout;
+pub mod pipeline;
+pub mod shaders;
+pub mod timestamps;
+
+pub use buffer::Buffer;
+pub use context::{enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext};
+pub use pipeline::ComputeKernel;
+pub use timestamps::Timestamps;

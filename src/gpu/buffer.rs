@@ -1,0 +1,179 @@
+//! Storage buffers in device memory, filled and read back through staging copies.
+
+use std::sync::Arc;
+
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+use super::context::{GpuContext, Shared};
+use crate::error::{Error, Result, VkContext};
+
+/// A Vulkan buffer and its memory, freed on Drop.
+pub struct Buffer {
+    shared: Arc<Shared>,
+    pub(crate) raw: vk::Buffer,
+    allocation: Option<Allocation>,
+    pub size: u64,
+    pub name: String,
+}
+
+impl Buffer {
+    fn new(ctx: &GpuContext, name: &str, size: u64, usage: vk::BufferUsageFlags, location: MemoryLocation) -> Result<Buffer> {
+        let device = ctx.device();
+        let info = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
+        let raw = unsafe { device.create_buffer(&info, None) }.vk(&format!("creating buffer '{name}'"))?;
+        let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
+        let allocated = ctx.shared.allocator.lock().map_err(|_| Error::Gpu("allocator lock poisoned".into()))?.allocate(
+            &AllocationCreateDesc {
+                name,
+                requirements,
+                location,
+                linear: true,
+                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+            },
+        );
+        let allocation = match allocated {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { device.destroy_buffer(raw, None) };
+                return Err(Error::Gpu(format!(
+                    "allocating {size} bytes for buffer '{name}' failed: {e}; the scene may be too large for this device"
+                )));
+            }
+        };
+        if let Err(e) = unsafe { device.bind_buffer_memory(raw, allocation.memory(), allocation.offset()) } {
+            // Hand the memory back before reporting.
+            if let Ok(mut a) = ctx.shared.allocator.lock() {
+                let _ = a.free(allocation);
+            }
+            unsafe { device.destroy_buffer(raw, None) };
+            return Err(Error::Gpu(format!("binding memory of buffer '{name}' failed: {e}")));
+        }
+        ctx.shared.name(raw, name);
+        Ok(Buffer { shared: ctx.shared.clone(), raw, allocation: Some(allocation), size, name: name.to_string() })
+    }
+
+    /// Checks a storage buffer's size against the device limit before creating it, so an
+    /// oversized scene is an input error that names the buffer, not a driver failure.
+    pub fn check_storage_size(ctx: &GpuContext, name: &str, size: u64) -> Result<()> {
+        let limit = ctx.info.max_storage_buffer_range as u64;
+        if size > limit {
+            return Err(Error::Input(format!(
+                "the scene is too large for this device: buffer '{name}' needs {size} bytes, above \
+                 maxStorageBufferRange = {limit} bytes of {}; use a smaller scene (fewer primitives or a \
+                 smaller image) or a device with a larger limit",
+                ctx.info.name
+            )));
+        }
+        Ok(())
+    }
+
+    /// A zero-filled storage buffer of `size` bytes (at least 16: Vulkan has no empty buffers).
+    pub fn storage(ctx: &GpuContext, name: &str, size: u64) -> Result<Buffer> {
+        let size = size.max(16);
+        Self::check_storage_size(ctx, name, size)?;
+        let buffer = Self::new(
+            ctx,
+            name,
+            size,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        let raw = buffer.raw;
+        ctx.submit(&format!("clear {name}"), |device, cmd| unsafe {
+            device.cmd_fill_buffer(cmd, raw, 0, vk::WHOLE_SIZE, 0);
+        })?;
+        Ok(buffer)
+    }
+
+    /// A storage buffer holding `data` (a slice of layout structs).
+    pub fn storage_with<T: bytemuck::Pod>(ctx: &GpuContext, name: &str, data: &[T]) -> Result<Buffer> {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        let size = (bytes.len() as u64).max(16);
+        Self::check_storage_size(ctx, name, size)?;
+        let buffer = Self::new(
+            ctx,
+            name,
+            size,
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::GpuOnly,
+        )?;
+        buffer.upload(ctx, bytes)?;
+        Ok(buffer)
+    }
+
+    /// Overwrites the start of the buffer with `bytes`.
+    pub fn upload(&self, ctx: &GpuContext, bytes: &[u8]) -> Result<()> {
+        self.upload_at(ctx, 0, bytes)
+    }
+
+    /// Overwrites `bytes.len()` bytes from byte `offset` on.
+    pub fn upload_at(&self, ctx: &GpuContext, offset: u64, bytes: &[u8]) -> Result<()> {
+        if offset + bytes.len() as u64 > self.size {
+            return Err(Error::Gpu(format!("upload past the end of buffer '{}'", self.name)));
+        }
+        if bytes.is_empty() {
+            return Ok(());
+        }
+        let mut staging = Self::new(
+            ctx,
+            &format!("{} staging", self.name),
+            bytes.len() as u64,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+            MemoryLocation::CpuToGpu,
+        )?;
+        staging.mapped_mut()?[..bytes.len()].copy_from_slice(bytes);
+        let (src, dst, size) = (staging.raw, self.raw, bytes.len() as u64);
+        ctx.submit(&format!("upload {}", self.name), |device, cmd| unsafe {
+            device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: 0, dst_offset: offset, size }]);
+        })
+    }
+
+    /// Copies the whole buffer back to the host.
+    pub fn read_back(&self, ctx: &GpuContext) -> Result<Vec<u8>> {
+        let staging = Self::new(
+            ctx,
+            &format!("{} readback", self.name),
+            self.size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        let (src, dst, size) = (self.raw, staging.raw, self.size);
+        ctx.submit(&format!("read back {}", self.name), |device, cmd| unsafe {
+            device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: 0, dst_offset: 0, size }]);
+        })?;
+        let slice = staging
+            .allocation
+            .as_ref()
+            .and_then(|a| a.mapped_slice())
+            .ok_or_else(|| Error::Gpu(format!("readback buffer of '{}' is not host-visible", self.name)))?;
+        Ok(slice[..size as usize].to_vec())
+    }
+
+    /// Reads the buffer back as a vector of layout structs.
+    pub fn read_as<T: bytemuck::Pod>(&self, ctx: &GpuContext) -> Result<Vec<T>> {
+        let bytes = self.read_back(ctx)?;
+        let n = bytes.len() / std::mem::size_of::<T>();
+        Ok(bytemuck::pod_collect_to_vec(&bytes[..n * std::mem::size_of::<T>()]))
+    }
+
+    fn mapped_mut(&mut self) -> Result<&mut [u8]> {
+        let name = self.name.clone();
+        self.allocation
+            .as_mut()
+            .and_then(|a| a.mapped_slice_mut())
+            .ok_or_else(|| Error::Gpu(format!("staging buffer '{name}' is not host-visible")))
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        unsafe { self.shared.device.destroy_buffer(self.raw, None) };
+        if let Some(allocation) = self.allocation.take() {
+            if let Ok(mut a) = self.shared.allocator.lock() {
+                let _ = a.free(allocation);
+            }
+        }
+    }
+}

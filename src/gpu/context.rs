@@ -1,0 +1,436 @@
+//! The Vulkan instance, the chosen device, its compute queue and the memory allocator.
+//! The loader is loaded at run time, so a machine without Vulkan gets a clear message
+//! (exit code 2) instead of a link error.
+
+use std::ffi::{c_void, CStr};
+use std::mem::ManuallyDrop;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use ash::{ext::debug_utils, vk};
+use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
+
+use crate::error::{Error, Result, VkContext};
+
+const INSTALL_HINT: &str = "install a Vulkan driver: Mesa's lavapipe (`ci/setup.sh`, Debian \
+packages libvulkan1 mesa-vulkan-drivers) or your GPU vendor's driver";
+/// One submission never legitimately runs this long; past it the device is hung or lost.
+const FENCE_TIMEOUT_NS: u64 = 600_000_000_000;
+const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// Validation messages (warnings and errors) seen by any context in this process.
+static VALIDATION_MESSAGES: AtomicUsize = AtomicUsize::new(0);
+
+/// How many validation warnings and errors the debug messenger has reported so far.
+/// Tests assert that this stays zero.
+pub fn validation_message_count() -> usize {
+    VALIDATION_MESSAGES.load(Ordering::SeqCst)
+}
+
+/// What the user asked for when choosing a device.
+#[derive(Clone, Debug, Default)]
+pub struct DeviceRequest {
+    /// `INDEX` or a case-insensitive substring of the device name; falls back to
+    /// `RADIORAY_DEVICE`, then to the best device (discrete GPU first).
+    pub device: Option<String>,
+    /// Enable VK_LAYER_KHRONOS_validation (also on when `RADIORAY_VALIDATION=1`).
+    pub validation: bool,
+}
+
+/// The properties of a physical device that matter to radioray.
+#[derive(Clone, Debug)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub device_type: vk::PhysicalDeviceType,
+    pub api_version: u32,
+    pub driver_name: String,
+    pub driver_info: String,
+    pub max_storage_buffer_range: u32,
+    pub max_compute_work_group_count: [u32; 3],
+    pub max_compute_work_group_size: [u32; 3],
+    pub max_compute_work_group_invocations: u32,
+    pub subgroup_size: u32,
+    pub max_push_constants_size: u32,
+    /// Nanoseconds per timestamp tick.
+    pub timestamp_period: f32,
+    /// Compute queue family, if the device has one.
+    pub compute_queue_family: Option<u32>,
+    /// Valid bits of the compute queue's timestamps (0: no timestamps).
+    pub timestamp_valid_bits: u32,
+}
+
+impl DeviceInfo {
+    pub fn type_name(&self) -> &'static str {
+        match self.device_type {
+            vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
+            vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated GPU",
+            vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual GPU",
+            vk::PhysicalDeviceType::CPU => "CPU",
+            _ => "other",
+        }
+    }
+
+    fn preference(&self) -> u32 {
+        match self.device_type {
+            vk::PhysicalDeviceType::DISCRETE_GPU => 0,
+            vk::PhysicalDeviceType::INTEGRATED_GPU => 1,
+            vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+            vk::PhysicalDeviceType::CPU => 3,
+            _ => 4,
+        }
+    }
+
+    pub fn api_version_string(&self) -> String {
+        let v = self.api_version;
+        format!("{}.{}.{}", vk::api_version_major(v), vk::api_version_minor(v), vk::api_version_patch(v))
+    }
+}
+
+/// Objects shared by every GPU resource; destroyed when the last owner goes.
+pub(crate) struct Shared {
+    _entry: ash::Entry,
+    pub instance: ash::Instance,
+    debug: Option<(debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    pub debug_device: Option<debug_utils::Device>,
+    pub device: ash::Device,
+    pub allocator: ManuallyDrop<Mutex<Allocator>>,
+    pub queue: vk::Queue,
+    pub command_pool: vk::CommandPool,
+    pub pipeline_cache: vk::PipelineCache,
+    pub pipeline_cache_path: Option<std::path::PathBuf>,
+}
+
+impl Shared {
+    /// Gives a Vulkan object a debug-utils name (shown by validation layers and tools).
+    pub fn name<H: vk::Handle>(&self, handle: H, name: &str) {
+        if let Some(debug) = &self.debug_device {
+            let Ok(name) = std::ffi::CString::new(name) else { return };
+            let info = vk::DebugUtilsObjectNameInfoEXT::default().object_handle(handle).object_name(&name);
+            // Naming is a debugging aid: a failure here must not stop a render.
+            unsafe {
+                let _ = debug.set_debug_utils_object_name(&info);
+            }
+        }
+    }
+}
+
+impl Drop for Shared {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.device.device_wait_idle();
+            super::pipeline::save_pipeline_cache(self);
+            self.device.destroy_pipeline_cache(self.pipeline_cache, None);
+            self.device.destroy_command_pool(self.command_pool, None);
+            ManuallyDrop::drop(&mut self.allocator);
+            self.device.destroy_device(None);
+            if let Some((loader, messenger)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+            self.instance.destroy_instance(None);
+        }
+    }
+}
+
+/// The device radioray renders on. Cheap to share by reference; every GPU object keeps
+/// the underlying device alive until it is dropped.
+pub struct GpuContext {
+    pub(crate) shared: Arc<Shared>,
+    pub info: DeviceInfo,
+    pub validation: bool,
+}
+
+fn load_entry() -> Result<ash::Entry> {
+    unsafe { ash::Entry::load() }
+        .map_err(|e| Error::NoDevice(format!("no Vulkan loader found ({e}): {INSTALL_HINT}")))
+}
+
+fn validation_wanted(request: &DeviceRequest) -> bool {
+    request.validation || std::env::var("RADIORAY_VALIDATION").is_ok_and(|v| v == "1")
+}
+
+fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance> {
+    let version = unsafe { entry.try_enumerate_instance_version() }.vk("vkEnumerateInstanceVersion")?;
+    let version = version.unwrap_or(vk::API_VERSION_1_0);
+    if version < vk::API_VERSION_1_2 {
+        return Err(Error::NoDevice(format!(
+            "the Vulkan loader supports only {}.{}; radioray needs Vulkan 1.2: {INSTALL_HINT}",
+            vk::api_version_major(version),
+            vk::api_version_minor(version)
+        )));
+    }
+    let app = vk::ApplicationInfo::default()
+        .application_name(c"radioray")
+        .engine_name(c"radioray")
+        .api_version(vk::API_VERSION_1_2);
+    let mut layers = Vec::new();
+    if validation {
+        let available = unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
+        let found = available.iter().any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == VALIDATION_LAYER));
+        if !found {
+            return Err(Error::NoDevice(
+                "validation requested but VK_LAYER_KHRONOS_validation is not installed: run `ci/setup.sh` \
+                 (Debian package vulkan-validationlayers)"
+                    .into(),
+            ));
+        }
+        layers.push(VALIDATION_LAYER.as_ptr());
+    }
+    let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }.vk("vkEnumerateInstanceExtensionProperties")?;
+    let has_debug_utils = extensions.iter().any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == debug_utils::NAME));
+    let mut names = Vec::new();
+    if has_debug_utils {
+        names.push(debug_utils::NAME.as_ptr());
+    }
+    let info = vk::InstanceCreateInfo::default()
+        .application_info(&app)
+        .enabled_layer_names(&layers)
+        .enabled_extension_names(&names);
+    unsafe { entry.create_instance(&info, None) }
+        .map_err(|e| Error::NoDevice(format!("vkCreateInstance failed ({e}): {INSTALL_HINT}")))
+}
+
+fn has_debug_utils(entry: &ash::Entry) -> bool {
+    unsafe { entry.enumerate_instance_extension_properties(None) }
+        .map(|exts| exts.iter().any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == debug_utils::NAME)))
+        .unwrap_or(false)
+}
+
+unsafe extern "system" fn debug_callback(
+    severity: vk::DebugUtilsMessageSeverityFlagsEXT,
+    _types: vk::DebugUtilsMessageTypeFlagsEXT,
+    data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
+    _user: *mut c_void,
+) -> vk::Bool32 {
+    let message = if data.is_null() {
+        "(no message)".to_string()
+    } else {
+        unsafe { (*data).message_as_c_str() }.map(|m| m.to_string_lossy().into_owned()).unwrap_or_default()
+    };
+    VALIDATION_MESSAGES.fetch_add(1, Ordering::SeqCst);
+    eprintln!("vulkan validation [{severity:?}]: {message}");
+    vk::FALSE
+}
+
+fn query_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, DeviceInfo)>> {
+    let physical = unsafe { instance.enumerate_physical_devices() }.vk("vkEnumeratePhysicalDevices")?;
+    let mut out = Vec::new();
+    for (index, &pd) in physical.iter().enumerate() {
+        let mut driver = vk::PhysicalDeviceDriverProperties::default();
+        let mut subgroup = vk::PhysicalDeviceSubgroupProperties::default();
+        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut driver).push_next(&mut subgroup);
+        unsafe { instance.get_physical_device_properties2(pd, &mut props2) };
+        let props = props2.properties;
+        let limits = props.limits;
+        let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+        // Prefer a compute-only queue family (async compute on desktop GPUs), else any with compute.
+        let compute = families
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
+            .min_by_key(|(_, f)| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
+            .map(|(i, f)| (i as u32, f.timestamp_valid_bits));
+        let text = |s: std::result::Result<&CStr, ()>| s.map(|c| c.to_string_lossy().into_owned()).unwrap_or_default();
+        out.push((
+            pd,
+            DeviceInfo {
+                index,
+                name: text(props.device_name_as_c_str().map_err(|_| ())),
+                device_type: props.device_type,
+                api_version: props.api_version,
+                driver_name: text(driver.driver_name_as_c_str().map_err(|_| ())),
+                driver_info: text(driver.driver_info_as_c_str().map_err(|_| ())),
+                max_storage_buffer_range: limits.max_storage_buffer_range,
+                max_compute_work_group_count: limits.max_compute_work_group_count,
+                max_compute_work_group_size: limits.max_compute_work_group_size,
+                max_compute_work_group_invocations: limits.max_compute_work_group_invocations,
+                subgroup_size: subgroup.subgroup_size,
+                max_push_constants_size: limits.max_push_constants_size,
+                timestamp_period: limits.timestamp_period,
+                compute_queue_family: compute.map(|c| c.0),
+                timestamp_valid_bits: compute.map(|c| c.1).unwrap_or(0),
+            },
+        ));
+    }
+    Ok(out)
+}
+
+/// Every Vulkan device the loader reports, for `radioray info`.
+pub fn enumerate_devices() -> Result<Vec<DeviceInfo>> {
+    let entry = load_entry()?;
+    let instance = create_instance(&entry, false)?;
+    let devices = query_devices(&instance);
+    unsafe { instance.destroy_instance(None) };
+    Ok(devices?.into_iter().map(|(_, info)| info).collect())
+}
+
+/// Picks the device: an explicit index or name substring, else the most capable type.
+fn choose_device(
+    devices: &[(vk::PhysicalDevice, DeviceInfo)],
+    request: Option<&str>,
+) -> Result<(vk::PhysicalDevice, DeviceInfo)> {
+    let usable = |d: &DeviceInfo| d.compute_queue_family.is_some() && d.api_version >= vk::API_VERSION_1_2;
+    let listing = || {
+        devices
+            .iter()
+            .map(|(_, d)| format!("{}: {} ({})", d.index, d.name, d.type_name()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let chosen = match request {
+        Some(req) => {
+            let found = match req.trim().parse::<usize>() {
+                Ok(index) => devices.iter().find(|(_, d)| d.index == index),
+                Err(_) => {
+                    let needle = req.to_lowercase();
+                    devices.iter().find(|(_, d)| d.name.to_lowercase().contains(&needle))
+                }
+            };
+            let found = found.ok_or_else(|| {
+                Error::Input(format!("no Vulkan device matches '{req}'; the devices are: {}", listing()))
+            })?;
+            if !usable(&found.1) {
+                return Err(Error::NoDevice(format!(
+                    "device '{}' has no compute queue or no Vulkan 1.2; the devices are: {}",
+                    found.1.name,
+                    listing()
+                )));
+            }
+            found
+        }
+        None => devices
+            .iter()
+            .filter(|(_, d)| usable(d))
+            .min_by_key(|(_, d)| (d.preference(), d.index))
+            .ok_or_else(|| {
+                Error::NoDevice(if devices.is_empty() {
+                    format!("no Vulkan device found: {INSTALL_HINT}")
+                } else {
+                    format!("no Vulkan 1.2 device with a compute queue (found: {}): {INSTALL_HINT}", listing())
+                })
+            })?,
+    };
+    Ok(chosen.clone())
+}
+
+impl GpuContext {
+    pub fn new(request: &DeviceRequest) -> Result<GpuContext> {
+        let validation = validation_wanted(request);
+        let entry = load_entry()?;
+        let instance = create_instance(&entry, validation)?;
+        // From here on, errors must destroy the instance: build the rest in a closure.
+        match Self::with_instance(entry, instance.clone(), request, validation) {
+            Ok(ctx) => Ok(ctx),
+            Err(e) => {
+                unsafe { instance.destroy_instance(None) };
+                Err(e)
+            }
+        }
+    }
+
+    fn with_instance(
+        entry: ash::Entry,
+        instance: ash::Instance,
+        request: &DeviceRequest,
+        validation: bool,
+    ) -> Result<GpuContext> {
+        let env_device = std::env::var("RADIORAY_DEVICE").ok().filter(|s| !s.is_empty());
+        let wanted = request.device.clone().or(env_device);
+        let devices = query_devices(&instance)?;
+        let (physical, info) = choose_device(&devices, wanted.as_deref())?;
+        let family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
+
+        let debug_utils_available = has_debug_utils(&entry);
+        let debug = if debug_utils_available && validation {
+            let loader = debug_utils::Instance::new(&entry, &instance);
+            let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
+                .message_severity(
+                    vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
+                )
+                .message_type(
+                    vk::DebugUtilsMessageTypeFlagsEXT::GENERAL
+                        | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
+                        | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
+                )
+                .pfn_user_callback(Some(debug_callback));
+            let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }.vk("vkCreateDebugUtilsMessengerEXT")?;
+            Some((loader, messenger))
+        } else {
+            None
+        };
+
+        let priorities = [1.0f32];
+        let queue_info = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
+        let device = unsafe { instance.create_device(physical, &device_info, None) }.vk("vkCreateDevice")?;
+        let queue = unsafe { device.get_device_queue(family, 0) };
+        let allocator = Allocator::new(&AllocatorCreateDesc {
+            instance: instance.clone(),
+            device: device.clone(),
+            physical_device: physical,
+            debug_settings: Default::default(),
+            buffer_device_address: false,
+            allocation_sizes: Default::default(),
+        })
+        .map_err(|e| Error::Gpu(format!("creating the memory allocator failed: {e}")))?;
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        let (pipeline_cache, pipeline_cache_path) = super::pipeline::load_pipeline_cache(&device, &info);
+        let debug_device = debug_utils_available.then(|| debug_utils::Device::new(&instance, &device));
+
+        let shared = Arc::new(Shared {
+            _entry: entry,
+            instance,
+            debug,
+            debug_device,
+            device,
+            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            queue,
+            command_pool,
+            pipeline_cache,
+            pipeline_cache_path,
+        });
+        shared.name(shared.queue, "radioray compute queue");
+        shared.name(shared.command_pool, "radioray command pool");
+        shared.name(shared.pipeline_cache, "radioray pipeline cache");
+        Ok(GpuContext { shared, info, validation })
+    }
+
+    pub(crate) fn device(&self) -> &ash::Device {
+        &self.shared.device
+    }
+
+    /// Records commands into a one-time command buffer, submits it and waits for it.
+    /// Every submission is short (a tile, an upload), so a desktop watchdog never fires.
+    pub fn submit<F>(&self, name: &str, record: F) -> Result<()>
+    where
+        F: FnOnce(&ash::Device, vk::CommandBuffer),
+    {
+        let device = self.device();
+        let alloc = vk::CommandBufferAllocateInfo::default()
+            .command_pool(self.shared.command_pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        let cmd = unsafe { device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
+        self.shared.name(cmd, name);
+        let result = (|| {
+            let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            unsafe { device.begin_command_buffer(cmd, &begin) }.vk("vkBeginCommandBuffer")?;
+            record(device, cmd);
+            unsafe { device.end_command_buffer(cmd) }.vk("vkEndCommandBuffer")?;
+            let fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
+            self.shared.name(fence, name);
+            let cmds = [cmd];
+            let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+            let waited = unsafe { device.queue_submit(self.shared.queue, &submit, fence) }
+                .vk("vkQueueSubmit")
+                .and_then(|_| unsafe { device.wait_for_fences(&[fence], true, FENCE_TIMEOUT_NS) }.vk("waiting for the GPU (a hung or lost device?)"));
+            unsafe { device.destroy_fence(fence, None) };
+            waited
+        })();
+        unsafe { device.free_command_buffers(self.shared.command_pool, &[cmd]) };
+        result
+    }
+}

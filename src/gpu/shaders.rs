@@ -1,0 +1,20 @@
+//! The SPIR-V modules build.rs compiled from shaders/*.comp.
+
+macro_rules! spirv {
+    ($name:literal) => {
+        include_bytes!(concat!(env!("OUT_DIR"), "/", $name, ".spv"))
+    };
+}
+
+pub const PASS2_WHITTED: &[u8] = spirv!("pass2_whitted");
+pub const PROBE: &[u8] = spirv!("probe");
+pub const PASS1_VERTEX_RADIOSITY: &[u8] = spirv!("pass1_vertex_radiosity");
+pub const REDUCE_ENERGY: &[u8] = spirv!("reduce_energy");
+
+/// Every module, by name, for the layout test.
+pub const ALL: &[(&str, &[u8])] = &[
+    ("pass1_vertex_radiosity", PASS1_VERTEX_RADIOSITY),
+    ("reduce_energy", REDUCE_ENERGY),
+    ("pass2_whitted", PASS2_WHITTED),
+    ("probe", PROBE),
+];

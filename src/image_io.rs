@@ -1,0 +1,72 @@
+//! Writing renders: linear float radiance to OpenEXR (no tone mapping), or sRGB-encoded
+//! 8-bit PNG after an exposure of 2^stops. Codecs are the `image` crate's.
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputFormat {
+    Png,
+    Exr,
+}
+
+/// The format chosen by the extension; checks up front (before a long render) that the
+/// path can be written: a known extension, an existing parent folder, not a folder itself.
+pub fn output_format(path: &Path) -> Result<OutputFormat> {
+    let shown = path.display();
+    let format = match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()) {
+        Some(e) if e == "png" => OutputFormat::Png,
+        Some(e) if e == "exr" => OutputFormat::Exr,
+        Some(e) => return Err(Error::Input(format!("{shown}: unknown output extension '.{e}'; use .png or .exr"))),
+        None => return Err(Error::Input(format!("{shown}: the output file needs an extension, .png or .exr"))),
+    };
+    if path.is_dir() {
+        return Err(Error::Input(format!("{shown}: is a directory; give a file name ending in .png or .exr")));
+    }
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        return Err(Error::Input(format!("{shown}: cannot write here: the folder {} does not exist", parent.display())));
+    }
+    Ok(format)
+}
+
+/// sRGB transfer function of a linear value, clamped to [0, 1], as an 8-bit code.
+pub fn srgb_encode(linear: f32) -> u8 {
+    let c = if linear.is_finite() { linear.clamp(0.0, 1.0) } else { 0.0 };
+    let encoded = if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 };
+    (encoded * 255.0 + 0.5) as u8
+}
+
+/// The PNG pixels of a linear image: sRGB of radiance · 2^exposure.
+pub fn to_srgb8(pixels: &[[f32; 3]], exposure: f32) -> Vec<u8> {
+    let scale = exposure.exp2();
+    pixels.iter().flat_map(|p| p.map(|c| srgb_encode(c * scale))).collect()
+}
+
+pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]], exposure: f32) -> Result<()> {
+    let format = output_format(path)?;
+    let fail = |e: image::ImageError| Error::Input(format!("{}: cannot write the image: {e}", path.display()));
+    match format {
+        OutputFormat::Png => {
+            let img = image::RgbImage::from_raw(width, height, to_srgb8(pixels, exposure))
+                .ok_or_else(|| Error::Gpu("image size does not match the pixel count".into()))?;
+            img.save_with_format(path, image::ImageFormat::Png).map_err(fail)
+        }
+        OutputFormat::Exr => {
+            let data: Vec<f32> = pixels.iter().flatten().copied().collect();
+            let img = image::Rgb32FImage::from_raw(width, height, data)
+                .ok_or_else(|| Error::Gpu("image size does not match the pixel count".into()))?;
+            img.save_with_format(path, image::ImageFormat::OpenExr).map_err(fail)
+        }
+    }
+}
+
+/// Reads a PNG or EXR back as linear-agnostic f32 RGB (PNG values are the 8-bit codes / 255).
+pub fn read_rgb(path: &Path) -> Result<(u32, u32, Vec<[f32; 3]>)> {
+    let img = image::open(path).map_err(|e| Error::Input(format!("{}: cannot read the image: {e}", path.display())))?;
+    let rgb = img.to_rgb32f();
+    let (w, h) = rgb.dimensions();
+    let pixels = rgb.pixels().map(|p| p.0).collect();
+    Ok((w, h, pixels))
+}

@@ -1,0 +1,130 @@
+//! The energy-reduction kernel (shaders/reduce_energy.comp): Σ ρ_i A_i, Σ A_i and
+//! Σ X_i A_i over every face as a fixed-shape tree, and the indirect component
+//! I_i = ρ_i · R · Σ U_i A_i / Σ A_i. Plus the CPU f64 reference of the same sums.
+
+use glam::DVec3;
+
+use crate::error::Result;
+use crate::gpu::layout::{reduce_mode, GpuEnergySums, GpuFace, GpuReduceParams};
+use crate::gpu::pipeline::record_compute_barrier;
+use crate::gpu::{shaders, Buffer, ComputeKernel, GpuContext};
+use crate::render::upload::binding;
+use crate::render::KernelCache;
+
+/// The reduction's bindings: the indirect component it writes, the per-sample inputs,
+/// the faces and the partial sums.
+pub const BINDINGS: [u32; 5] =
+    [binding::INDIRECT, binding::SAMPLE_RADIOSITY, binding::STEP_IRRADIANCE, binding::FACES, binding::PARTIALS];
+
+/// One level of the tree: reduce `count` inputs from `in_offset` into partials at `out_offset`.
+#[derive(Clone, Copy, Debug)]
+struct Level {
+    count: u32,
+    in_offset: u32,
+    out_offset: u32,
+}
+
+/// The fixed shape of the reduction of `faces` faces: it depends on the count alone, so
+/// the order of every addition, and the bits of the sum, are the same on every run.
+pub struct ReductionPlan {
+    levels: Vec<Level>,
+    /// Index of the final sum in the partials buffer.
+    pub result_index: u32,
+    pub partial_count: u32,
+    pub faces: u32,
+}
+
+impl ReductionPlan {
+    pub fn new(faces: u32) -> ReductionPlan {
+        let w = reduce_mode::WORKGROUP;
+        let mut levels = Vec::new();
+        let mut count = faces.max(1);
+        let mut in_offset = 0;
+        let mut out_offset = 0;
+        loop {
+            let groups = count.div_ceil(w);
+            levels.push(Level { count, in_offset, out_offset });
+            in_offset = out_offset;
+            out_offset += groups;
+            count = groups;
+            if groups == 1 {
+                break;
+            }
+        }
+        ReductionPlan { result_index: in_offset, partial_count: out_offset, levels, faces }
+    }
+
+    /// Records every level with barriers between them; the result lands at `result_index`.
+    pub fn record(&self, kernel: &ComputeKernel, device: &ash::Device, cmd: ash::vk::CommandBuffer, field: u32) {
+        for (i, level) in self.levels.iter().enumerate() {
+            let params = GpuReduceParams {
+                mode: if i == 0 { reduce_mode::FACES } else { reduce_mode::PARTIALS },
+                count: if i == 0 { self.faces } else { level.count },
+                field,
+                in_offset: level.in_offset,
+                out_offset: level.out_offset,
+                ..Default::default()
+            };
+            let groups = level.count.div_ceil(reduce_mode::WORKGROUP);
+            kernel.record_dispatch(device, cmd, [groups, 1, 1], bytemuck::bytes_of(&params));
+            record_compute_barrier(device, cmd);
+        }
+    }
+
+    /// Records the indirect-component write for every face.
+    pub fn record_indirect(&self, kernel: &ComputeKernel, device: &ash::Device, cmd: ash::vk::CommandBuffer, ambient: [f32; 3]) {
+        let params = GpuReduceParams {
+            ambient: [ambient[0], ambient[1], ambient[2], 0.0],
+            mode: reduce_mode::INDIRECT,
+            count: self.faces,
+            ..Default::default()
+        };
+        kernel.record_dispatch(device, cmd, [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1], bytemuck::bytes_of(&params));
+        record_compute_barrier(device, cmd);
+    }
+}
+
+/// The reduction kernel (created once per renderer).
+pub fn kernel<'a>(kernels: &'a mut KernelCache, ctx: &GpuContext) -> Result<&'a ComputeKernel> {
+    let push = std::mem::size_of::<GpuReduceParams>() as u32;
+    kernels.get(ctx, "reduce_energy", shaders::REDUCE_ENERGY, &BINDINGS, push, &[])
+}
+
+/// Reads the final sums of a reduction.
+pub fn read_result(ctx: &GpuContext, partials: &Buffer, plan: &ReductionPlan) -> Result<GpuEnergySums> {
+    let all: Vec<GpuEnergySums> = partials.read_as(ctx)?;
+    Ok(all.get(plan.result_index as usize).copied().unwrap_or_default())
+}
+
+/// The same three sums in f64 on the CPU, the reference of the tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EnergySumsF64 {
+    pub rho_area: DVec3,
+    pub area: f64,
+    pub value_area: DVec3,
+    pub rho_value_area: DVec3,
+}
+
+pub fn reduce_cpu(faces: &[GpuFace], values: &[[f32; 4]], subtract_shot: bool) -> EnergySumsF64 {
+    let mut s = EnergySumsF64::default();
+    for f in faces {
+        let rho = DVec3::new(f.rho_area[0] as f64, f.rho_area[1] as f64, f.rho_area[2] as f64);
+        let area = f.rho_area[3] as f64;
+        let mut x = DVec3::ZERO;
+        for k in f.first_sample..f.first_sample + f.sample_count {
+            let v = values[k as usize];
+            x += DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+        }
+        if f.sample_count > 0 {
+            x /= f.sample_count as f64;
+        }
+        if subtract_shot {
+            x -= DVec3::new(f.shot[0] as f64, f.shot[1] as f64, f.shot[2] as f64);
+        }
+        s.rho_area += rho * area;
+        s.area += area;
+        s.value_area += x * area;
+        s.rho_value_area += rho * x * area;
+    }
+    s
+}

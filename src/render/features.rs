@@ -1,0 +1,30 @@
+//! Which shader features a scene uses: the specialization constants of features.glsl.
+
+use crate::scene::FormFactorEstimator;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Features {
+    pub area_lights: bool,
+    pub point_lights: bool,
+    pub refraction: bool,
+    pub mirrors: bool,
+    pub form_factor: FormFactorEstimator,
+}
+
+impl Features {
+    /// Every feature on: for kernels (the probe) that must exercise all the code.
+    pub fn all(form_factor: FormFactorEstimator) -> Features {
+        Features { area_lights: true, point_lights: true, refraction: true, mirrors: true, form_factor }
+    }
+
+    /// (constant_id, value) pairs, ids as in features.glsl.
+    pub fn specialization(&self) -> Vec<(u32, u32)> {
+        vec![
+            (0, self.area_lights as u32),
+            (1, self.point_lights as u32),
+            (2, self.refraction as u32),
+            (3, self.mirrors as u32),
+            (4, self.form_factor.shader_id()),
+        ]
+    }
+}

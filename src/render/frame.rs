@@ -1,0 +1,185 @@
+//! One frame: the passes of the method in the order of DESIGN.md §2.
+
+use glam::Vec3;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use super::features::Features;
+use super::scene_arrays::{scene_arrays, SceneArrays};
+use super::upload::SceneBuffers;
+use super::{pass2_whitted, Renderer};
+use crate::bvh;
+use crate::error::Result;
+use crate::gpu::layout::{GpuBvhNode, GpuFrame, GpuPrimitive, GpuSource};
+use crate::gpu::Buffer;
+use crate::scene::{Camera, RenderSettings, Scene};
+
+/// Per-pass timing and counts of a frame, for the summary line and the benchmarks.
+#[derive(Clone, Debug, Default)]
+pub struct RenderStats {
+    pub device: String,
+    pub primitives: usize,
+    pub faces: usize,
+    pub sources: usize,
+    pub bvh_nodes: usize,
+    pub bvh_build_ms: f64,
+    /// Wall time of the one upload of the scene and BVH.
+    pub upload_ms: f64,
+    /// GPU time of pass 2 (sum of its tiles), None without timestamps.
+    pub pass2_gpu_ms: Option<f64>,
+    pub pass2_wall_ms: f64,
+    pub pipeline_ms: f64,
+    pub total_ms: f64,
+    pub rays: u64,
+}
+
+impl RenderStats {
+    pub fn mrays_per_second(&self) -> f64 {
+        let ms = self.pass2_gpu_ms.unwrap_or(self.pass2_wall_ms);
+        if ms > 0.0 {
+            self.rays as f64 / (ms * 1e3)
+        } else {
+            0.0
+        }
+    }
+}
+
+pub struct RenderOutput {
+    pub width: u32,
+    pub height: u32,
+    /// Linear radiance, row-major from the top-left pixel.
+    pub pixels: Vec<[f32; 3]>,
+    pub stats: RenderStats,
+}
+
+/// The largest m ≤ √n dividing n: an m × (n / m) stratification grid for n samples.
+pub fn stratification_grid(n: u32) -> (u32, u32) {
+    let mut m = (n as f64).sqrt() as u32;
+    while m > 1 && n % m != 0 {
+        m -= 1;
+    }
+    let m = m.max(1);
+    (m, n / m)
+}
+
+/// The frame constants: camera basis and the sample counts.
+pub fn frame_constants(camera: &Camera, settings: &RenderSettings, sources: usize, point_lights: usize) -> GpuFrame {
+    let forward = (camera.target - camera.eye).normalize();
+    let right = forward.cross(camera.up).normalize();
+    let up = right.cross(forward);
+    let tan_half = (camera.fov_y_deg.to_radians() * 0.5).tan();
+    let aspect = camera.width as f32 / camera.height as f32;
+    let v4 = |v: Vec3| [v.x, v.y, v.z, 0.0];
+    let (shadow_m, shadow_n) = stratification_grid(settings.shadow_rays);
+    let (pixel_m, pixel_n) = stratification_grid(settings.spp);
+    GpuFrame {
+        eye: v4(camera.eye),
+        forward: v4(forward),
+        right: v4(right * tan_half * aspect),
+        up: v4(up * tan_half),
+        width: camera.width,
+        height: camera.height,
+        spp: settings.spp,
+        max_depth: settings.max_depth,
+        seed: settings.seed,
+        shadow_rays: settings.shadow_rays,
+        shadow_grid_m: shadow_m,
+        shadow_grid_n: shadow_n,
+        pixel_grid_m: pixel_m,
+        pixel_grid_n: pixel_n,
+        source_count: sources as u32,
+        point_light_count: point_lights as u32,
+    }
+}
+
+fn progress_bar(show: bool) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template("{prefix} [{bar:40}] {percent:>3}% {elapsed} (eta {eta})") {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix("pass 2");
+    bar
+}
+
+/// Fails before the (possibly long) BVH build if a buffer would exceed the device's
+/// maxStorageBufferRange; the error names the buffer and the limit.
+fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camera: &Camera) -> Result<()> {
+    use std::mem::size_of;
+    let n = arrays.primitives.len() as u64;
+    let sizes = [
+        ("primitives", n * size_of::<GpuPrimitive>() as u64),
+        // A binary tree over n leaves has at most 2n − 1 nodes.
+        ("bvh nodes", 2 * n.max(1) * size_of::<GpuBvhNode>() as u64),
+        ("source surfaces", (arrays.sources.len() * size_of::<GpuSource>()) as u64),
+        ("indirect component", arrays.faces.len() as u64 * 16),
+        ("pass2 radiance", camera.width as u64 * camera.height as u64 * 16),
+    ];
+    for (name, size) in sizes {
+        Buffer::check_storage_size(ctx, name, size)?;
+    }
+    Ok(())
+}
+
+/// Renders a validated scene: BVH build and upload, pass 1 and the energy reduction
+/// (issue #3; the indirect component stays zero until then), pass 2, read back.
+pub fn render(renderer: &mut Renderer, scene: &Scene, show_progress: bool) -> Result<RenderOutput> {
+    let started = std::time::Instant::now();
+    let mut stats = RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
+
+    // BVH build on the CPU over the flattened primitives.
+    let arrays = scene_arrays(scene);
+    check_buffer_limits(&renderer.ctx, &arrays, &scene.camera)?;
+    let bvh = bvh::build(arrays.primitives.clone());
+    stats.primitives = arrays.primitives.len();
+    stats.faces = arrays.faces.len();
+    stats.sources = arrays.sources.len();
+    stats.bvh_nodes = bvh.nodes.len();
+    stats.bvh_build_ms = bvh.stats.build_seconds * 1e3;
+
+    // The one upload.
+    let upload_started = std::time::Instant::now();
+    let frame = frame_constants(&scene.camera, &scene.settings, arrays.sources.len(), arrays.point_lights.len());
+    let ctx = &renderer.ctx;
+    let buffers = SceneBuffers::upload(
+        ctx,
+        &bvh,
+        arrays.faces.len(),
+        &arrays.materials,
+        &arrays.sources,
+        &arrays.point_lights,
+        &frame,
+    )?;
+    let pixel_count = frame.width as u64 * frame.height as u64;
+    let output = Buffer::storage(ctx, "pass2 radiance", pixel_count * 16)?;
+    stats.upload_ms = upload_started.elapsed().as_secs_f64() * 1e3;
+
+    // Pass 2: Whitted tracing with ray-traced form factors.
+    let features = Features {
+        area_lights: !arrays.sources.is_empty(),
+        point_lights: !arrays.point_lights.is_empty(),
+        refraction: arrays.has_refraction(),
+        mirrors: arrays.has_mirrors(),
+        form_factor: scene.settings.form_factor,
+    };
+    let progress = progress_bar(show_progress);
+    let timing = pass2_whitted::run(renderer, &buffers, &output, &frame, &features.specialization(), &progress)?;
+    progress.finish_and_clear();
+    stats.pass2_gpu_ms = timing.gpu_ms;
+    stats.pass2_wall_ms = timing.wall_ms;
+    stats.pipeline_ms = renderer.kernels.take_pipeline_seconds() * 1e3;
+
+    let raw: Vec<[f32; 4]> = output.read_as(&renderer.ctx)?;
+    stats.rays = raw.iter().map(|p| p[3].to_bits() as u64).sum();
+    let pixels: Vec<[f32; 3]> = raw.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    let bad = pixels.iter().filter(|p| p.iter().any(|c| !c.is_finite())).count();
+    if bad > 0 {
+        // Never write NaN or infinite pixels: this is a bug in radioray, not in the scene.
+        return Err(crate::Error::Gpu(format!(
+            "{bad} pixels came out NaN or infinite; this is a radioray bug, please report it with the scene"
+        )));
+    }
+    stats.total_ms = started.elapsed().as_secs_f64() * 1e3;
+    Ok(RenderOutput { width: frame.width, height: frame.height, pixels, stats })
+}

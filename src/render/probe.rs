@@ -1,0 +1,74 @@
+//! Runs the probe kernel (shaders/probe.comp): the shaders' own traversal, form-factor,
+//! point-light and Fresnel functions evaluated at host-chosen queries, for tests.
+
+use super::features::Features;
+use super::frame::frame_constants;
+use super::scene_arrays::SceneArrays;
+use super::upload::{binding, SceneBuffers};
+use super::Renderer;
+use crate::bvh;
+use crate::error::Result;
+use crate::gpu::layout::{GpuProbeParams, GpuProbeQuery};
+use crate::gpu::{shaders, Buffer};
+use crate::scene::{Camera, FormFactorEstimator, RenderSettings};
+
+pub struct ProbeRequest<'a> {
+    pub mode: u32,
+    /// Source index for the form-factor mode.
+    pub source: u32,
+    pub seed: u32,
+    pub shadow_rays: u32,
+    pub form_factor: FormFactorEstimator,
+    pub queries: &'a [GpuProbeQuery],
+}
+
+/// Uploads `arrays` (BVH built here) and evaluates every query; one vec4 per query.
+pub fn run_probe(renderer: &mut Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
+    let bvh = bvh::build(arrays.primitives.clone());
+    let camera = Camera {
+        eye: glam::Vec3::ZERO,
+        target: glam::Vec3::Z,
+        up: glam::Vec3::Y,
+        fov_y_deg: 60.0,
+        width: 1,
+        height: 1,
+    };
+    let settings = RenderSettings { shadow_rays: request.shadow_rays, form_factor: request.form_factor, ..Default::default() };
+    let frame = frame_constants(&camera, &settings, arrays.sources.len(), arrays.point_lights.len());
+    let ctx = &renderer.ctx;
+    let buffers = SceneBuffers::upload(
+        ctx,
+        &bvh,
+        arrays.faces.len().max(1),
+        &arrays.materials,
+        &arrays.sources,
+        &arrays.point_lights,
+        &frame,
+    )?;
+    let queries = Buffer::storage_with(ctx, "probe queries", request.queries)?;
+    let results = Buffer::storage(ctx, "probe results", request.queries.len() as u64 * 16)?;
+
+    let mut bindings: Vec<u32> = binding::SCENE.to_vec();
+    bindings.extend([binding::OUTPUT, binding::PROBE]);
+    let spec = Features::all(request.form_factor).specialization();
+    let push_size = std::mem::size_of::<GpuProbeParams>() as u32;
+    let kernel = renderer.kernels.get(ctx, "probe", shaders::PROBE, &bindings, push_size, &spec)?;
+    let mut set = buffers.bindings();
+    set.extend([(binding::OUTPUT, &results), (binding::PROBE, &queries)]);
+    kernel.bind(ctx, &set)?;
+    let params = GpuProbeParams {
+        mode: request.mode,
+        count: request.queries.len() as u32,
+        source: request.source,
+        seed: request.seed,
+    };
+    // Chunks keep each submission short even for 10^5 queries with many shadow rays.
+    let groups = params.count.div_ceil(64).max(1);
+    ctx.submit("probe", |device, cmd| {
+        kernel.record_dispatch(device, cmd, [groups, 1, 1], bytemuck::bytes_of(&params));
+        crate::gpu::pipeline::record_compute_barrier(device, cmd);
+    })?;
+    let mut out: Vec<[f32; 4]> = results.read_as(ctx)?;
+    out.truncate(request.queries.len());
+    Ok(out)
+}

@@ -1,0 +1,283 @@
+//! The validated scene flattened into the arrays the shaders read: primitives (analytic
+//! shapes stay analytic), faces (the unit the indirect component is constant over),
+//! source surfaces, materials and point lights.
+
+use glam::{Mat3, Vec3};
+
+use crate::gpu::layout::{kind, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource};
+use crate::scene::{Scene, Shape};
+
+/// A face: a quad, a polygon, a mesh triangle, a box side, a sphere, a cylinder side or
+/// cap. The indirect component is constant over a face; pass 1 samples it at its points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Face {
+    pub area: f32,
+    pub material: u32,
+    pub object: u32,
+    /// The polygon (ccw from the front) of a planar face; empty for curved faces.
+    pub polygon: Vec<Vec3>,
+    /// The face's pass-1 sample points: `first_sample .. first_sample + sample_count`.
+    pub first_sample: u32,
+    pub sample_count: u32,
+}
+
+/// How far a polygon's sample point moves from its vertex towards the centroid, as a
+/// fraction of the distance: off shared edges and out of the corner where a neighbour
+/// (a box standing on a floor) may touch, so no sample point lies in another object.
+pub const SAMPLE_INSET: f32 = 1e-3;
+
+#[derive(Clone, Debug, Default)]
+pub struct SceneArrays {
+    /// In object order; the BVH build reorders a copy.
+    pub primitives: Vec<GpuPrimitive>,
+    pub faces: Vec<Face>,
+    /// The user's source surfaces (emitters unless `source = false`, and `source = true`
+    /// objects), in declaration order, with B = π·L_e (zero for non-emitters until pass 1).
+    pub sources: Vec<GpuSource>,
+    /// Pass-1 sample points, grouped by face.
+    pub samples: Vec<GpuSamplePoint>,
+    pub materials: Vec<GpuMaterial>,
+    pub point_lights: Vec<GpuPointLight>,
+}
+
+impl SceneArrays {
+    pub fn has_refraction(&self) -> bool {
+        self.materials.iter().any(|m| m.transmission[..3].iter().any(|&t| t > 0.0))
+    }
+
+    pub fn has_mirrors(&self) -> bool {
+        self.materials.iter().any(|m| m.mirror[..3].iter().any(|&t| t > 0.0))
+    }
+}
+
+fn v4(v: Vec3, w: f32) -> [f32; 4] {
+    [v.x, v.y, v.z, w]
+}
+
+struct Builder<'a> {
+    scene: &'a Scene,
+    out: SceneArrays,
+}
+
+impl Builder<'_> {
+    /// Adds a face with its sample points (position, receiving normal).
+    fn face(&mut self, area: f32, material: usize, object: usize, polygon: Vec<Vec3>, samples: &[(Vec3, Vec3)]) -> u32 {
+        let face = self.out.faces.len() as u32;
+        let first_sample = self.out.samples.len() as u32;
+        for (p, n) in samples {
+            self.out.samples.push(GpuSamplePoint {
+                position: v4(*p, 1.0),
+                normal: v4(*n, 0.0),
+                face,
+                material: material as u32,
+                _pad: [0; 2],
+            });
+        }
+        self.out.faces.push(Face {
+            area,
+            material: material as u32,
+            object: object as u32,
+            polygon,
+            first_sample,
+            sample_count: samples.len() as u32,
+        });
+        face
+    }
+
+    /// A planar face: its vertices moved SAMPLE_INSET towards the centroid are its samples.
+    fn planar_face(&mut self, polygon: &[Vec3], material: usize, object: usize) -> u32 {
+        let centroid = polygon.iter().copied().sum::<Vec3>() / polygon.len() as f32;
+        let mut normal = Vec3::ZERO;
+        for i in 1..polygon.len() - 1 {
+            normal += (polygon[i] - polygon[0]).cross(polygon[i + 1] - polygon[0]);
+        }
+        let area = 0.5 * normal.length();
+        let n = normal.normalize_or_zero();
+        let samples: Vec<(Vec3, Vec3)> = polygon.iter().map(|&v| (v + SAMPLE_INSET * (centroid - v), n)).collect();
+        self.face(area, material, object, polygon.to_vec(), &samples)
+    }
+
+    fn primitive(&mut self, kind: u32, p: [[f32; 4]; 3], face: u32, material: usize, object: usize) {
+        self.out.primitives.push(GpuPrimitive {
+            p0: p[0],
+            p1: p[1],
+            p2: p[2],
+            kind,
+            material: material as u32,
+            face,
+            object: object as u32,
+        });
+    }
+
+    /// Registers the face as a source surface if its object is one: emitters are sources
+    /// unless `source = false`; `source = true` makes any planar object one.
+    fn source(&mut self, face: u32, object: usize) {
+        let obj = &self.scene.objects[object];
+        let material = &self.scene.materials[obj.material];
+        let is_source = obj.source.unwrap_or(material.is_emissive());
+        if is_source {
+            if let Some(record) = source_record(&self.out.faces[face as usize], face, material.emission) {
+                self.out.sources.push(record);
+            }
+        }
+    }
+
+    fn parallelogram(&mut self, origin: Vec3, u: Vec3, v: Vec3, material: usize, object: usize) {
+        let face = self.planar_face(&[origin, origin + u, origin + u + v, origin + v], material, object);
+        self.primitive(kind::PARALLELOGRAM, [v4(origin, 0.0), v4(u, 0.0), v4(v, 0.0)], face, material, object);
+        self.source(face, object);
+    }
+
+    fn object(&mut self, object: usize) {
+        let obj = &self.scene.objects[object];
+        let m = obj.material;
+        match &obj.shape {
+            Shape::Quad { origin, edge_u, edge_v } => self.parallelogram(*origin, *edge_u, *edge_v, m, object),
+            Shape::Polygon { vertices } => {
+                let v0 = vertices[0];
+                let face = self.planar_face(vertices, m, object);
+                for i in 1..vertices.len() - 1 {
+                    let (b, c) = (vertices[i], vertices[i + 1]);
+                    self.primitive(kind::TRIANGLE, [v4(v0, 0.0), v4(b - v0, 0.0), v4(c - v0, 0.0)], face, m, object);
+                }
+                self.source(face, object);
+            }
+            Shape::Mesh { vertices, triangles } => {
+                for t in triangles {
+                    let [a, b, c] = t.map(|i| vertices[i as usize]);
+                    let face = self.planar_face(&[a, b, c], m, object);
+                    self.primitive(kind::TRIANGLE, [v4(a, 0.0), v4(b - a, 0.0), v4(c - a, 0.0)], face, m, object);
+                    self.source(face, object);
+                }
+            }
+            Shape::Sphere { center, radius } => {
+                // The surface points standing for the 8 corners of the bounding box.
+                let samples: Vec<(Vec3, Vec3)> = box_corner_directions()
+                    .map(|d| (*center + *radius * d, d))
+                    .collect();
+                let face = self.face(4.0 * std::f32::consts::PI * radius * radius, m, object, vec![], &samples);
+                self.primitive(kind::SPHERE, [v4(*center, *radius), [0.0; 4], [0.0; 4]], face, m, object);
+            }
+            Shape::Cylinder { base, top, radius, caps } => {
+                let axis = *top - *base;
+                let r = *radius;
+                let samples = cylinder_side_samples(*base, axis, r);
+                let face = self.face(2.0 * std::f32::consts::PI * r * axis.length(), m, object, vec![], &samples);
+                self.primitive(kind::CYLINDER, [v4(*base, r), v4(axis, 0.0), [0.0; 4]], face, m, object);
+                if *caps {
+                    let n = axis.normalize();
+                    for (center, normal) in [(*base, -n), (*top, n)] {
+                        let samples = disc_samples(center, normal, r);
+                        let face = self.face(std::f32::consts::PI * r * r, m, object, vec![], &samples);
+                        self.primitive(kind::DISC, [v4(center, r), v4(normal, 0.0), [0.0; 4]], face, m, object);
+                    }
+                }
+            }
+            Shape::Box { min, max, rotate_y_deg } => {
+                let center = (*min + *max) * 0.5;
+                let h = (*max - *min) * 0.5;
+                let r = Mat3::from_rotation_y(rotate_y_deg.to_radians());
+                let (x, y, z) = (Vec3::X * 2.0 * h.x, Vec3::Y * 2.0 * h.y, Vec3::Z * 2.0 * h.z);
+                // Each side as (corner, edge u, edge v) with u × v pointing outwards.
+                let sides = [
+                    (Vec3::new(h.x, -h.y, -h.z), y, z),
+                    (Vec3::new(-h.x, -h.y, -h.z), z, y),
+                    (Vec3::new(-h.x, h.y, -h.z), z, x),
+                    (Vec3::new(-h.x, -h.y, -h.z), x, z),
+                    (Vec3::new(-h.x, -h.y, h.z), x, y),
+                    (Vec3::new(-h.x, -h.y, -h.z), y, x),
+                ];
+                for (corner, u, v) in sides {
+                    self.parallelogram(center + r * corner, r * u, r * v, m, object);
+                }
+            }
+        }
+    }
+}
+
+/// The GPU record of a planar face as a source surface shooting B = π·L_e, or None for a
+/// curved face or a polygon with more vertices than a source record holds.
+pub fn source_record(face: &Face, index: u32, emission: Vec3) -> Option<GpuSource> {
+    let vertices = &face.polygon;
+    if vertices.len() < 3 || vertices.len() > crate::scene::limits::MAX_SOURCE_VERTICES {
+        return None;
+    }
+    let mut normal = Vec3::ZERO;
+    for i in 1..vertices.len() - 1 {
+        normal += (vertices[i] - vertices[0]).cross(vertices[i + 1] - vertices[0]);
+    }
+    let mut record = GpuSource {
+        normal_area: v4(normal.normalize_or_zero(), 0.5 * normal.length()),
+        radiosity: v4(emission * std::f32::consts::PI, 0.0),
+        vertex_count: vertices.len() as u32,
+        face: index,
+        object: face.object,
+        ..Default::default()
+    };
+    for (slot, v) in record.vertices.iter_mut().zip(vertices) {
+        *slot = v4(*v, 1.0);
+    }
+    Some(record)
+}
+
+/// The unit directions from a box's centre to its 8 corners, for a cube.
+fn box_corner_directions() -> impl Iterator<Item = Vec3> {
+    (0..8).map(|i| {
+        let s = |bit: i32| if i & bit != 0 { 1.0 } else { -1.0 };
+        Vec3::new(s(1), s(2), s(4)).normalize()
+    })
+}
+
+/// The points of a cylinder's side nearest the 8 corners of its bounding box, kept a
+/// little inside the ends (SAMPLE_INSET) so none sits on a cap's edge.
+fn cylinder_side_samples(base: Vec3, axis: Vec3, r: f32) -> Vec<(Vec3, Vec3)> {
+    let a = axis.normalize();
+    let extent = Vec3::new(1.0 - a.x * a.x, 1.0 - a.y * a.y, 1.0 - a.z * a.z).max(Vec3::ZERO).powf(0.5) * r;
+    let (lo, hi) = (base.min(base + axis) - extent, base.max(base + axis) + extent);
+    (0..8)
+        .map(|i| {
+            let corner = Vec3::new(
+                if i & 1 != 0 { hi.x } else { lo.x },
+                if i & 2 != 0 { hi.y } else { lo.y },
+                if i & 4 != 0 { hi.z } else { lo.z },
+            );
+            let t = ((corner - base).dot(axis) / axis.length_squared()).clamp(SAMPLE_INSET, 1.0 - SAMPLE_INSET);
+            let on_axis = base + t * axis;
+            let radial = corner - on_axis;
+            let radial = (radial - radial.dot(a) * a).normalize_or_zero();
+            (on_axis + r * radial, radial)
+        })
+        .collect()
+}
+
+/// Four points on a disc's rim, just inside it.
+fn disc_samples(center: Vec3, normal: Vec3, r: f32) -> Vec<(Vec3, Vec3)> {
+    let t = normal.any_orthonormal_vector();
+    let b = normal.cross(t);
+    [t, b, -t, -b].iter().map(|d| (center + (1.0 - SAMPLE_INSET) * r * *d, normal)).collect()
+}
+
+/// Flattens a validated scene. Validation guarantees the invariants relied on here
+/// (polygons with ≥ 3 vertices, indices in range, materials that exist).
+pub fn scene_arrays(scene: &Scene) -> SceneArrays {
+    let mut b = Builder { scene, out: SceneArrays::default() };
+    for object in 0..scene.objects.len() {
+        b.object(object);
+    }
+    b.out.materials = scene
+        .materials
+        .iter()
+        .map(|m| GpuMaterial {
+            diffuse: v4(m.diffuse, 0.0),
+            emission: v4(m.emission, 0.0),
+            mirror: v4(m.mirror, 0.0),
+            transmission: v4(m.transmission, m.ior),
+        })
+        .collect();
+    b.out.point_lights = scene
+        .point_lights
+        .iter()
+        .map(|l| GpuPointLight { position: v4(l.position, 1.0), intensity: v4(l.intensity, 0.0) })
+        .collect();
+    b.out
+}

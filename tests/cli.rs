@@ -1,0 +1,117 @@
+//! Bad input at the command line and at the device's limits: a clear one-line error and
+//! exit code 1, never a panic.
+
+mod common;
+
+use std::process::{Command, Output};
+
+use radioray::render::frame::render;
+use radioray::scene;
+
+fn radioray(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray")
+}
+
+fn assert_input_error(args: &[&str], expected: &[&str]) {
+    let out = radioray(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?}: want exit code 1, got {:?}; stderr: {stderr}", out.status.code());
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    for e in expected {
+        assert!(stderr.contains(e), "{args:?}: stderr should mention {e:?}: {stderr}");
+    }
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("radioray-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+#[test]
+fn unknown_output_extension() {
+    assert_input_error(&["render", "-o", "picture.bmp"], &["picture.bmp", "unknown output extension", ".png or .exr"]);
+}
+
+#[test]
+fn output_in_a_missing_folder() {
+    assert_input_error(&["render", "-o", "/nonexistent-folder/x.png"], &["/nonexistent-folder/x.png", "does not exist"]);
+}
+
+#[test]
+fn output_path_is_a_directory() {
+    let dir = temp("a-folder.png");
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    assert_input_error(&["render", "-o", dir.to_str().unwrap()], &["is a directory"]);
+}
+
+#[test]
+fn zero_samples_per_pixel() {
+    let out = temp("spp0.png");
+    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--spp", "0"], &["spp"]);
+}
+
+#[test]
+fn zero_width() {
+    let out = temp("w0.png");
+    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--width", "0"], &["width"]);
+}
+
+#[test]
+fn missing_scene_file() {
+    let out = temp("missing.png");
+    assert_input_error(&["render", "no-such-scene.toml", "-o", out.to_str().unwrap()], &["no-such-scene.toml"]);
+}
+
+#[test]
+fn unknown_device() {
+    let out = temp("dev.png");
+    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--device", "no-such-gpu-xyz"], &["no-such-gpu-xyz", "devices are"]);
+}
+
+#[test]
+fn image_larger_than_the_storage_buffer_limit() {
+    let Some(mut renderer) = common::renderer() else { return };
+    let limit = renderer.ctx.info.max_storage_buffer_range as u64;
+    let mut s = scene::cornell_box();
+    // 16 bytes a pixel: the smallest image past the limit that validation still accepts.
+    let width = 16384u64;
+    let height = limit / 16 / width + 1;
+    if height > 16384 {
+        eprintln!("this device's maxStorageBufferRange ({limit}) holds any accepted image size; nothing to test");
+        return;
+    }
+    s.camera.width = width as u32;
+    s.camera.height = height as u32;
+    scene::validate(&s).expect("size is valid");
+    let err = match render(&mut renderer, &s, false) {
+        Ok(_) => panic!("a {width}x{height} image must exceed maxStorageBufferRange {limit}"),
+        Err(e) => e.to_string(),
+    };
+    assert!(err.contains("pass2 radiance") && err.contains("maxStorageBufferRange") && err.contains(&limit.to_string()), "{err}");
+    common::assert_no_validation_messages();
+}
+
+#[test]
+fn info_lists_a_device() {
+    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+        return;
+    }
+    let out = radioray(&["info"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "radioray info failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("maxStorageBufferRange") && stdout.contains("subgroup size"), "{stdout}");
+}
+
+#[test]
+fn no_vulkan_driver_exits_2_with_a_hint() {
+    let out = Command::new(env!("CARGO_BIN_EXE_radioray"))
+        .arg("info")
+        .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .output()
+        .expect("run radioray");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
+    assert!(stderr.contains("ci/setup.sh") && !stderr.contains("panicked"), "{stderr}");
+}

@@ -1,0 +1,159 @@
+//! The host's #[repr(C)] structs against the shaders' structs, read from the compiled
+//! SPIR-V with naga: same size and the same offset for every member, in every module
+//! that declares the struct. Also checks that every module parses and validates.
+
+use std::collections::HashMap;
+use std::mem::{offset_of, size_of};
+
+use radioray::gpu::layout::*;
+use radioray::gpu::shaders;
+
+/// (GLSL struct name, host size, [(member name, host offset)]).
+type HostStruct = (&'static str, usize, Vec<(&'static str, usize)>);
+
+fn host_structs() -> Vec<HostStruct> {
+    vec![
+        (
+            "BvhNode",
+            size_of::<GpuBvhNode>(),
+            vec![
+                ("min_corner", offset_of!(GpuBvhNode, min)),
+                ("index", offset_of!(GpuBvhNode, index)),
+                ("max_corner", offset_of!(GpuBvhNode, max)),
+                ("count", offset_of!(GpuBvhNode, count)),
+            ],
+        ),
+        (
+            "Primitive",
+            size_of::<GpuPrimitive>(),
+            vec![
+                ("p0", offset_of!(GpuPrimitive, p0)),
+                ("p1", offset_of!(GpuPrimitive, p1)),
+                ("p2", offset_of!(GpuPrimitive, p2)),
+                ("kind", offset_of!(GpuPrimitive, kind)),
+                ("material", offset_of!(GpuPrimitive, material)),
+                ("face", offset_of!(GpuPrimitive, face)),
+                ("object", offset_of!(GpuPrimitive, object)),
+            ],
+        ),
+        (
+            "Material",
+            size_of::<GpuMaterial>(),
+            vec![
+                ("diffuse", offset_of!(GpuMaterial, diffuse)),
+                ("emission", offset_of!(GpuMaterial, emission)),
+                ("mirror", offset_of!(GpuMaterial, mirror)),
+                ("transmission", offset_of!(GpuMaterial, transmission)),
+            ],
+        ),
+        (
+            "Source",
+            size_of::<GpuSource>(),
+            vec![
+                ("vertices", offset_of!(GpuSource, vertices)),
+                ("normal_area", offset_of!(GpuSource, normal_area)),
+                ("radiosity", offset_of!(GpuSource, radiosity)),
+                ("vertex_count", offset_of!(GpuSource, vertex_count)),
+                ("face", offset_of!(GpuSource, face)),
+                ("object", offset_of!(GpuSource, object)),
+                ("_pad", offset_of!(GpuSource, _pad)),
+            ],
+        ),
+        (
+            "PointLight",
+            size_of::<GpuPointLight>(),
+            vec![("position", offset_of!(GpuPointLight, position)), ("intensity", offset_of!(GpuPointLight, intensity))],
+        ),
+        (
+            "Frame",
+            size_of::<GpuFrame>(),
+            vec![
+                ("eye", offset_of!(GpuFrame, eye)),
+                ("forward", offset_of!(GpuFrame, forward)),
+                ("right", offset_of!(GpuFrame, right)),
+                ("up", offset_of!(GpuFrame, up)),
+                ("width", offset_of!(GpuFrame, width)),
+                ("height", offset_of!(GpuFrame, height)),
+                ("spp", offset_of!(GpuFrame, spp)),
+                ("max_depth", offset_of!(GpuFrame, max_depth)),
+                ("seed", offset_of!(GpuFrame, seed)),
+                ("shadow_rays", offset_of!(GpuFrame, shadow_rays)),
+                ("shadow_grid_m", offset_of!(GpuFrame, shadow_grid_m)),
+                ("shadow_grid_n", offset_of!(GpuFrame, shadow_grid_n)),
+                ("pixel_grid_m", offset_of!(GpuFrame, pixel_grid_m)),
+                ("pixel_grid_n", offset_of!(GpuFrame, pixel_grid_n)),
+                ("source_count", offset_of!(GpuFrame, source_count)),
+                ("point_light_count", offset_of!(GpuFrame, point_light_count)),
+            ],
+        ),
+        (
+            "Tile",
+            size_of::<GpuTile>(),
+            vec![
+                ("x0", offset_of!(GpuTile, x0)),
+                ("y0", offset_of!(GpuTile, y0)),
+                ("width", offset_of!(GpuTile, width)),
+                ("height", offset_of!(GpuTile, height)),
+            ],
+        ),
+        ("ProbeQuery", size_of::<GpuProbeQuery>(), vec![("a", offset_of!(GpuProbeQuery, a)), ("b", offset_of!(GpuProbeQuery, b))]),
+        (
+            "ProbeParams",
+            size_of::<GpuProbeParams>(),
+            vec![
+                ("mode", offset_of!(GpuProbeParams, mode)),
+                ("count", offset_of!(GpuProbeParams, count)),
+                ("source", offset_of!(GpuProbeParams, source)),
+                ("seed", offset_of!(GpuProbeParams, seed)),
+            ],
+        ),
+    ]
+}
+
+/// Struct name → (size, [(member, offset)]) of every named struct in a module.
+fn reflect(module: &naga::Module) -> HashMap<String, (u32, Vec<(String, u32)>)> {
+    let mut out = HashMap::new();
+    for (_, ty) in module.types.iter() {
+        if let (Some(name), naga::TypeInner::Struct { members, span }) = (&ty.name, &ty.inner) {
+            let members = members.iter().map(|m| (m.name.clone().unwrap_or_default(), m.offset)).collect();
+            out.insert(name.clone(), (*span, members));
+        }
+    }
+    out
+}
+
+fn parse(name: &str, spirv: &[u8]) -> naga::Module {
+    naga::front::spv::parse_u8_slice(spirv, &naga::front::spv::Options::default())
+        .unwrap_or_else(|e| panic!("naga cannot parse {name}.spv: {e:?}"))
+}
+
+#[test]
+fn every_module_parses_and_validates() {
+    for (name, spirv) in shaders::ALL {
+        let module = parse(name, spirv);
+        naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{name}.spv does not validate: {e:?}"));
+    }
+}
+
+#[test]
+fn host_and_shader_structs_agree() {
+    let host = host_structs();
+    let mut checked = HashMap::<&str, usize>::new();
+    for (module_name, spirv) in shaders::ALL {
+        let reflected = reflect(&parse(module_name, spirv));
+        for (name, size, members) in &host {
+            let Some((shader_size, shader_members)) = reflected.get(*name) else { continue };
+            *checked.entry(name).or_default() += 1;
+            // A struct in an unsized array has its stride as its size; members must match one to one.
+            assert_eq!(*shader_size as usize, *size, "{module_name}: struct {name}: shader size {shader_size}, host size {size}");
+            let shader: Vec<(&str, usize)> = shader_members.iter().map(|(n, o)| (n.as_str(), *o as usize)).collect();
+            assert_eq!(&shader, members, "{module_name}: struct {name}: members (name, offset) differ between shader and host");
+        }
+    }
+    // Every host struct must be seen in at least one module, or the test checks nothing for it.
+    for (name, _, _) in &host {
+        assert!(checked.get(name).copied().unwrap_or(0) > 0, "struct {name} is declared by no shader module");
+    }
+}
