@@ -1,0 +1,331 @@
+//! The native scene format (TOML; `docs/scene_format.md` is its reference).
+//!
+//! Three steps, each with the error messages it is best placed to give:
+//! 1. parse the text as a TOML table: syntax errors, with line and column;
+//! 2. `keys::check` every section: unknown or missing keys, naming the object and
+//!    suggesting the key that was probably meant;
+//! 3. deserialize into the raw structs below (serde): wrong types, with line and column;
+//!    then convert to `model::Scene` (material names become indices) and `validate`.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use glam::Vec3;
+use serde::Deserialize;
+use toml::{Table, Value};
+
+use super::keys;
+use super::model::{
+    Camera, FormFactorEstimator, Material, Object, PointLight, RenderSettings, Scene, Shape,
+};
+use super::validate::validate;
+use crate::error::{Error, Result};
+
+/// Reads and parses a scene file; the path (as given) names the file in messages.
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::file(&origin, format!("cannot read the scene file: {e}")))?;
+    parse_scene(&text, &origin)
+}
+
+/// Parses and validates a scene given as TOML text; `origin` names it in messages.
+pub fn parse_scene(text: &str, origin: &str) -> Result<Scene> {
+    // toml's error Display starts with "TOML parse error at line L, column C".
+    let table: Table = text.parse().map_err(|e| Error::file(origin, e))?;
+    check_keys(&table, origin)?;
+    // Parsing again (instead of converting `table`) keeps the spans, so type errors
+    // also get a line and column. Scene files are small.
+    let raw: RawScene = toml::from_str(text).map_err(|e| Error::file(origin, e))?;
+    let scene = convert(raw, origin)?;
+    validate(&scene)?;
+    Ok(scene)
+}
+
+/// `[x, y, z]`; serde's float visitors accept TOML integers too, so `[278, 273, -800]` works.
+type V3 = [f32; 3];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawScene {
+    camera: RawCamera,
+    #[serde(default)]
+    render: RawRender,
+    #[serde(default)]
+    materials: BTreeMap<String, RawMaterial>,
+    #[serde(default)]
+    objects: Vec<RawObject>,
+    #[serde(default)]
+    point_lights: Vec<RawPointLight>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCamera {
+    eye: V3,
+    target: V3,
+    up: V3,
+    fov_y_deg: f32,
+    width: u32,
+    height: u32,
+}
+
+/// Every setting is optional; a missing one takes `RenderSettings::default()`'s value.
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RawRender {
+    spp: Option<u32>,
+    max_depth: Option<u32>,
+    seed: Option<u32>,
+    form_factor: Option<FormFactorEstimator>,
+    shadow_rays: Option<u32>,
+    exposure: Option<f32>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMaterial {
+    #[serde(default)]
+    diffuse: V3,
+    #[serde(default)]
+    emission: V3,
+    #[serde(default)]
+    mirror: V3,
+    #[serde(default)]
+    transmission: V3,
+    #[serde(default = "default_ior")]
+    ior: f32,
+}
+
+fn default_ior() -> f32 {
+    1.5
+}
+
+/// No `deny_unknown_fields` here: serde does not support it together with `flatten`.
+/// Every key that is not one of these goes to `shape`, whose variants do deny unknown
+/// keys, so nothing slips through (a unit test below checks this).
+#[derive(Deserialize)]
+struct RawObject {
+    name: Option<String>,
+    material: String,
+    source: Option<bool>,
+    #[serde(flatten)]
+    shape: RawShape,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
+enum RawShape {
+    Quad { origin: V3, edge_u: V3, edge_v: V3 },
+    Polygon { vertices: Vec<V3> },
+    Mesh { vertices: Vec<V3>, triangles: Vec<[u32; 3]> },
+    Sphere { center: V3, radius: f32 },
+    Cylinder { base: V3, top: V3, radius: f32, #[serde(default = "default_caps")] caps: bool },
+    Box { min: V3, max: V3, #[serde(default)] rotate_y_deg: f32 },
+}
+
+fn default_caps() -> bool {
+    true
+}
+
+impl RawShape {
+    fn type_name(&self) -> &'static str {
+        match self {
+            RawShape::Quad { .. } => "quad",
+            RawShape::Polygon { .. } => "polygon",
+            RawShape::Mesh { .. } => "mesh",
+            RawShape::Sphere { .. } => "sphere",
+            RawShape::Cylinder { .. } => "cylinder",
+            RawShape::Box { .. } => "box",
+        }
+    }
+
+    fn into_shape(self) -> Shape {
+        let v = Vec3::from;
+        let vs = |list: Vec<V3>| list.into_iter().map(Vec3::from).collect();
+        match self {
+            RawShape::Quad { origin, edge_u, edge_v } => {
+                Shape::Quad { origin: v(origin), edge_u: v(edge_u), edge_v: v(edge_v) }
+            }
+            RawShape::Polygon { vertices } => Shape::Polygon { vertices: vs(vertices) },
+            RawShape::Mesh { vertices, triangles } => Shape::Mesh { vertices: vs(vertices), triangles },
+            RawShape::Sphere { center, radius } => Shape::Sphere { center: v(center), radius },
+            RawShape::Cylinder { base, top, radius, caps } => {
+                Shape::Cylinder { base: v(base), top: v(top), radius, caps }
+            }
+            RawShape::Box { min, max, rotate_y_deg } => {
+                Shape::Box { min: v(min), max: v(max), rotate_y_deg }
+            }
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPointLight {
+    name: Option<String>,
+    position: V3,
+    intensity: V3,
+}
+
+/// The name of an unnamed entry: "sphere #3" is the third `[[objects]]` entry
+/// (counting from 1, as a reader of the file counts).
+fn default_name(kind: &str, index: usize) -> String {
+    format!("{kind} #{}", index + 1)
+}
+
+/// Step 2: key names, section by section. Sections of the wrong TOML type are left
+/// to serde, which reports them with a line and column.
+fn check_keys(table: &Table, file: &str) -> Result<()> {
+    keys::check(table, &keys::TOP, &|m| Error::file(file, m))?;
+    if let Some(Value::Table(t)) = table.get("camera") {
+        keys::check(t, &keys::CAMERA, &|m| Error::file(file, format!("camera: {m}")))?;
+    }
+    if let Some(Value::Table(t)) = table.get("render") {
+        keys::check(t, &keys::RENDER, &|m| Error::file(file, format!("render settings: {m}")))?;
+    }
+    if let Some(Value::Table(materials)) = table.get("materials") {
+        for (name, value) in materials {
+            if let Value::Table(t) = value {
+                let fail = |m| Error::file(file, format!("material '{name}': {m}"));
+                keys::check(t, &keys::MATERIAL, &fail)?;
+            }
+        }
+    }
+    for (i, t) in tables(table.get("objects")) {
+        let kind = t.get("type").and_then(Value::as_str).unwrap_or("object");
+        let name = entry_name(t, kind, i);
+        let fail = |m| Error::object(file, &name, m);
+        let shape_keys = keys::object_type(t.get("type")).map_err(fail)?;
+        keys::check_with(
+            t,
+            shape_keys,
+            keys::OBJECT_COMMON_REQUIRED,
+            keys::OBJECT_COMMON_OPTIONAL,
+            &fail,
+        )?;
+    }
+    for (i, t) in tables(table.get("point_lights")) {
+        let name = entry_name(t, "point light", i);
+        keys::check(t, &keys::POINT_LIGHT, &|m| {
+            Error::file(file, format!("point light '{name}': {m}"))
+        })?;
+    }
+    Ok(())
+}
+
+/// The tables of an array of tables, with their indices (nothing if it is not one).
+fn tables(value: Option<&Value>) -> impl Iterator<Item = (usize, &Table)> {
+    let items = value.and_then(Value::as_array).map(Vec::as_slice).unwrap_or_default();
+    items.iter().enumerate().filter_map(|(i, v)| v.as_table().map(|t| (i, t)))
+}
+
+fn entry_name(t: &Table, kind: &str, index: usize) -> String {
+    match t.get("name").and_then(Value::as_str) {
+        Some(name) => name.to_string(),
+        None => default_name(kind, index),
+    }
+}
+
+/// Step 3, after serde: raw structs to the model. Material names become indices.
+fn convert(raw: RawScene, file: &str) -> Result<Scene> {
+    let materials: Vec<Material> = raw
+        .materials
+        .into_iter()
+        .map(|(name, m)| Material {
+            name,
+            diffuse: m.diffuse.into(),
+            emission: m.emission.into(),
+            mirror: m.mirror.into(),
+            transmission: m.transmission.into(),
+            ior: m.ior,
+        })
+        .collect();
+
+    let mut objects = Vec::with_capacity(raw.objects.len());
+    for (i, o) in raw.objects.into_iter().enumerate() {
+        let name = o.name.unwrap_or_else(|| default_name(o.shape.type_name(), i));
+        let material = materials
+            .iter()
+            .position(|m| m.name == o.material)
+            .ok_or_else(|| Error::object(file, &name, unknown_material(&o.material, &materials)))?;
+        objects.push(Object { name, material, shape: o.shape.into_shape(), source: o.source });
+    }
+
+    let point_lights = raw
+        .point_lights
+        .into_iter()
+        .enumerate()
+        .map(|(i, l)| PointLight {
+            name: l.name.unwrap_or_else(|| default_name("point light", i)),
+            position: l.position.into(),
+            intensity: l.intensity.into(),
+        })
+        .collect();
+
+    let c = raw.camera;
+    let camera = Camera {
+        eye: c.eye.into(),
+        target: c.target.into(),
+        up: c.up.into(),
+        fov_y_deg: c.fov_y_deg,
+        width: c.width,
+        height: c.height,
+    };
+
+    let d = RenderSettings::default();
+    let r = raw.render;
+    let settings = RenderSettings {
+        spp: r.spp.unwrap_or(d.spp),
+        max_depth: r.max_depth.unwrap_or(d.max_depth),
+        seed: r.seed.unwrap_or(d.seed),
+        form_factor: r.form_factor.unwrap_or(d.form_factor),
+        shadow_rays: r.shadow_rays.unwrap_or(d.shadow_rays),
+        exposure: r.exposure.unwrap_or(d.exposure),
+    };
+
+    Ok(Scene { origin: file.to_string(), camera, materials, objects, point_lights, settings })
+}
+
+fn unknown_material(name: &str, materials: &[Material]) -> String {
+    if materials.is_empty() {
+        return format!("unknown material '{name}': the file defines no materials (add a [materials.{name}] table)");
+    }
+    let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+    format!(
+        "unknown material '{name}'{}; known materials: {}",
+        keys::did_you_mean(name, &known),
+        known.join(", ")
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The serde backstop on its own (without `check_keys`): an unknown key inside an
+    /// object must still be rejected despite `flatten` + internally tagged enum.
+    #[test]
+    fn serde_rejects_unknown_object_keys() {
+        let ok = "material = 'm'\ntype = 'sphere'\ncenter = [0, 0, 0]\nradius = 1\n";
+        let obj: RawObject = toml::from_str(ok).expect("integers parse as floats");
+        assert_eq!(obj.shape.type_name(), "sphere");
+
+        let bad = format!("{ok}radus = 2\n");
+        let err = toml::from_str::<RawObject>(&bad).err().expect("unknown key accepted");
+        assert!(err.to_string().contains("radus"), "{err}");
+
+        let bad_common = format!("{ok}sorce = true\n");
+        assert!(toml::from_str::<RawObject>(&bad_common).is_err());
+    }
+
+    #[test]
+    fn defaults() {
+        let m: RawMaterial = toml::from_str("").expect("all material keys are optional");
+        assert_eq!(m.ior, 1.5);
+        assert_eq!(m.diffuse, [0.0; 3]);
+        let c: RawShape = toml::from_str("type = 'cylinder'\nbase = [0,0,0]\ntop = [0,1,0]\nradius = 1")
+            .expect("caps is optional");
+        assert!(matches!(c, RawShape::Cylinder { caps: true, .. }));
+    }
+}
