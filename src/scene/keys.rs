@@ -23,12 +23,12 @@ pub const TOP: Keys = Keys {
     optional: &["render", "materials", "objects", "point_lights"],
 };
 pub const CAMERA: Keys = Keys {
-    what: "the camera",
+    what: "[camera]",
     required: &["eye", "target", "up", "fov_y_deg", "width", "height"],
     optional: &[],
 };
 pub const RENDER: Keys = Keys {
-    what: "the render settings",
+    what: "[render]",
     required: &[],
     optional: &["spp", "max_depth", "seed", "form_factor", "shadow_rays", "exposure"],
 };
@@ -37,11 +37,8 @@ pub const MATERIAL: Keys = Keys {
     required: &[],
     optional: &["diffuse", "emission", "mirror", "transmission", "ior"],
 };
-pub const POINT_LIGHT: Keys = Keys {
-    what: "a point light",
-    required: &["position", "intensity"],
-    optional: &["name"],
-};
+pub const POINT_LIGHT: Keys =
+    Keys { what: "a point light", required: &["position", "intensity"], optional: &["name"] };
 
 /// Keys every object takes, whatever its type.
 pub const OBJECT_COMMON_REQUIRED: &[&str] = &["type", "material"];
@@ -76,12 +73,15 @@ pub fn check_with(
     fail: &dyn Fn(String) -> Error,
 ) -> Result<()> {
     let required: Vec<&str> = more_required.iter().chain(keys.required).copied().collect();
-    let known: Vec<&str> =
-        required.iter().copied().chain(more_optional.iter().chain(keys.optional).copied()).collect();
+    let known: Vec<&str> = required
+        .iter()
+        .copied()
+        .chain(more_optional.iter().chain(keys.optional).copied())
+        .collect();
     for key in table.keys() {
         if !known.contains(&key.as_str()) {
             return Err(fail(format!(
-                "unknown key '{key}'{}; {} takes: {}",
+                "unknown key '{key}'{}; the keys of {} are {}",
                 did_you_mean(key, &known),
                 keys.what,
                 known.join(", ")
@@ -90,7 +90,7 @@ pub fn check_with(
     }
     if let Some(missing) = required.iter().find(|k| !table.contains_key(**k)) {
         return Err(fail(format!(
-            "missing key '{missing}'; {} needs: {}",
+            "missing key '{missing}'; {} needs {}",
             keys.what,
             required.join(", ")
         )));
@@ -164,6 +164,55 @@ mod tests {
         assert_eq!(edit_distance("raduis", "radius"), 1);
         assert_eq!(edit_distance("", "abc"), 3);
         assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
+
+    /// The docs example uses every key; these lists must be exactly the keys it uses
+    /// (the integration test checks serde accepts them all).
+    #[test]
+    fn lists_match_the_docs_example() {
+        let doc = include_str!("../../docs/scene_format.md");
+        let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
+        let end = start + doc[start..].find("```").expect("the block ends");
+        let top: Table = doc[start..end].parse().expect("the example is TOML");
+        let sorted = |keys: Vec<&str>| {
+            let mut k: Vec<String> = keys.into_iter().map(String::from).collect();
+            k.sort();
+            k
+        };
+        let used = |t: &Table| sorted(t.keys().map(String::as_str).collect());
+        let all = |k: &Keys| sorted(k.required.iter().chain(k.optional).copied().collect());
+        let section = |name: &str| top[name].as_table().expect("a table").clone();
+        assert_eq!(used(&top), all(&TOP));
+        assert_eq!(used(&section("camera")), all(&CAMERA));
+        assert_eq!(used(&section("render")), all(&RENDER));
+        let mut material_keys: Vec<&str> = Vec::new();
+        let materials = section("materials");
+        for m in materials.values() {
+            material_keys.extend(m.as_table().expect("a table").keys().map(String::as_str));
+        }
+        material_keys.sort();
+        material_keys.dedup();
+        assert_eq!(sorted(material_keys), all(&MATERIAL));
+        for (kind, keys) in OBJECT_TYPES {
+            let mut expected = all(keys);
+            expected.extend(OBJECT_COMMON_REQUIRED.iter().map(|k| k.to_string()));
+            let objects = top["objects"].as_array().expect("objects");
+            let mut of_kind = objects
+                .iter()
+                .filter_map(Value::as_table)
+                .filter(|t| t["type"].as_str() == Some(kind));
+            let object = of_kind.next().unwrap_or_else(|| panic!("the docs example has no {kind}"));
+            let mut got = used(object);
+            got.retain(|k| !OBJECT_COMMON_OPTIONAL.contains(&k.as_str()));
+            expected.sort();
+            assert_eq!(got, expected, "{kind}");
+        }
+        for key in OBJECT_COMMON_OPTIONAL {
+            let objects = top["objects"].as_array().expect("objects");
+            assert!(objects.iter().any(|o| o.get(key).is_some()), "no object uses '{key}'");
+        }
+        let light = top["point_lights"][0].as_table().expect("a point light");
+        assert_eq!(used(light), all(&POINT_LIGHT));
     }
 
     #[test]

@@ -101,62 +101,99 @@ fn default_ior() -> f32 {
     1.5
 }
 
-/// No `deny_unknown_fields` here: serde does not support it together with `flatten`.
-/// Every key that is not one of these goes to `shape`, whose variants do deny unknown
-/// keys, so nothing slips through (a unit test below checks this).
+/// One `[[objects]]` entry, flat: every shape key is optional here, and which keys a
+/// type takes and needs is `keys::OBJECT_TYPES`, checked before serde runs.
+///
+/// Not an internally tagged enum (`#[serde(tag = "type")]`) with the common keys
+/// `flatten`ed in: that combination does reject unknown keys, but serde buffers the
+/// table to find the tag, and a type error (`radius = "big"`) then points at the
+/// `[[objects]]` line instead of the value. A flat struct keeps the exact line and column.
 #[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RawObject {
-    name: Option<String>,
+    #[serde(rename = "type")]
+    kind: Kind,
     material: String,
+    name: Option<String>,
     source: Option<bool>,
-    #[serde(flatten)]
-    shape: RawShape,
+    origin: Option<V3>,
+    edge_u: Option<V3>,
+    edge_v: Option<V3>,
+    vertices: Option<Vec<V3>>,
+    triangles: Option<Vec<[u32; 3]>>,
+    center: Option<V3>,
+    radius: Option<f32>,
+    base: Option<V3>,
+    top: Option<V3>,
+    caps: Option<bool>,
+    min: Option<V3>,
+    max: Option<V3>,
+    rotate_y_deg: Option<f32>,
 }
 
-#[derive(Deserialize)]
-#[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
-enum RawShape {
-    Quad { origin: V3, edge_u: V3, edge_v: V3 },
-    Polygon { vertices: Vec<V3> },
-    Mesh { vertices: Vec<V3>, triangles: Vec<[u32; 3]> },
-    Sphere { center: V3, radius: f32 },
-    Cylinder { base: V3, top: V3, radius: f32, #[serde(default = "default_caps")] caps: bool },
-    Box { min: V3, max: V3, #[serde(default)] rotate_y_deg: f32 },
+#[derive(Deserialize, Clone, Copy)]
+#[serde(rename_all = "lowercase")]
+enum Kind {
+    Quad,
+    Polygon,
+    Mesh,
+    Sphere,
+    Cylinder,
+    Box,
 }
 
-fn default_caps() -> bool {
-    true
-}
-
-impl RawShape {
-    fn type_name(&self) -> &'static str {
+impl Kind {
+    fn name(self) -> &'static str {
         match self {
-            RawShape::Quad { .. } => "quad",
-            RawShape::Polygon { .. } => "polygon",
-            RawShape::Mesh { .. } => "mesh",
-            RawShape::Sphere { .. } => "sphere",
-            RawShape::Cylinder { .. } => "cylinder",
-            RawShape::Box { .. } => "box",
+            Kind::Quad => "quad",
+            Kind::Polygon => "polygon",
+            Kind::Mesh => "mesh",
+            Kind::Sphere => "sphere",
+            Kind::Cylinder => "cylinder",
+            Kind::Box => "box",
         }
     }
+}
 
-    fn into_shape(self) -> Shape {
-        let v = Vec3::from;
-        let vs = |list: Vec<V3>| list.into_iter().map(Vec3::from).collect();
-        match self {
-            RawShape::Quad { origin, edge_u, edge_v } => {
-                Shape::Quad { origin: v(origin), edge_u: v(edge_u), edge_v: v(edge_v) }
-            }
-            RawShape::Polygon { vertices } => Shape::Polygon { vertices: vs(vertices) },
-            RawShape::Mesh { vertices, triangles } => Shape::Mesh { vertices: vs(vertices), triangles },
-            RawShape::Sphere { center, radius } => Shape::Sphere { center: v(center), radius },
-            RawShape::Cylinder { base, top, radius, caps } => {
-                Shape::Cylinder { base: v(base), top: v(top), radius, caps }
-            }
-            RawShape::Box { min, max, rotate_y_deg } => {
-                Shape::Box { min: v(min), max: v(max), rotate_y_deg }
-            }
-        }
+/// A key the object's type needs. `check_keys` has already made sure it is there, so
+/// this fails only if `keys::OBJECT_TYPES` and `RawObject::shape` disagree.
+fn need<T>(value: Option<T>, key: &str) -> std::result::Result<T, String> {
+    value.ok_or_else(|| format!("missing key '{key}'"))
+}
+
+impl RawObject {
+    fn shape(self) -> std::result::Result<Shape, String> {
+        let v3 = |v: Option<V3>, key| need(v, key).map(Vec3::from);
+        let list = |v: Option<Vec<V3>>| {
+            need(v, "vertices").map(|l| l.into_iter().map(Vec3::from).collect())
+        };
+        Ok(match self.kind {
+            Kind::Quad => Shape::Quad {
+                origin: v3(self.origin, "origin")?,
+                edge_u: v3(self.edge_u, "edge_u")?,
+                edge_v: v3(self.edge_v, "edge_v")?,
+            },
+            Kind::Polygon => Shape::Polygon { vertices: list(self.vertices)? },
+            Kind::Mesh => Shape::Mesh {
+                vertices: list(self.vertices)?,
+                triangles: need(self.triangles, "triangles")?,
+            },
+            Kind::Sphere => Shape::Sphere {
+                center: v3(self.center, "center")?,
+                radius: need(self.radius, "radius")?,
+            },
+            Kind::Cylinder => Shape::Cylinder {
+                base: v3(self.base, "base")?,
+                top: v3(self.top, "top")?,
+                radius: need(self.radius, "radius")?,
+                caps: self.caps.unwrap_or(true),
+            },
+            Kind::Box => Shape::Box {
+                min: v3(self.min, "min")?,
+                max: v3(self.max, "max")?,
+                rotate_y_deg: self.rotate_y_deg.unwrap_or(0.0),
+            },
+        })
     }
 }
 
@@ -244,12 +281,14 @@ fn convert(raw: RawScene, file: &str) -> Result<Scene> {
 
     let mut objects = Vec::with_capacity(raw.objects.len());
     for (i, o) in raw.objects.into_iter().enumerate() {
-        let name = o.name.unwrap_or_else(|| default_name(o.shape.type_name(), i));
+        let name = o.name.clone().unwrap_or_else(|| default_name(o.kind.name(), i));
         let material = materials
             .iter()
             .position(|m| m.name == o.material)
             .ok_or_else(|| Error::object(file, &name, unknown_material(&o.material, &materials)))?;
-        objects.push(Object { name, material, shape: o.shape.into_shape(), source: o.source });
+        let source = o.source;
+        let shape = o.shape().map_err(|m| Error::object(file, &name, m))?;
+        objects.push(Object { name, material, shape, source });
     }
 
     let point_lights = raw
@@ -303,20 +342,23 @@ fn unknown_material(name: &str, materials: &[Material]) -> String {
 mod tests {
     use super::*;
 
-    /// The serde backstop on its own (without `check_keys`): an unknown key inside an
-    /// object must still be rejected despite `flatten` + internally tagged enum.
+    /// The serde backstop on its own (without `check_keys`): unknown keys are rejected,
+    /// integers read as floats, and a type error points at the value's line.
     #[test]
-    fn serde_rejects_unknown_object_keys() {
+    fn serde_backstop() {
         let ok = "material = 'm'\ntype = 'sphere'\ncenter = [0, 0, 0]\nradius = 1\n";
         let obj: RawObject = toml::from_str(ok).expect("integers parse as floats");
-        assert_eq!(obj.shape.type_name(), "sphere");
+        assert!(matches!(obj.shape(), Ok(Shape::Sphere { radius: 1.0, .. })));
 
-        let bad = format!("{ok}radus = 2\n");
-        let err = toml::from_str::<RawObject>(&bad).err().expect("unknown key accepted");
+        let err = toml::from_str::<RawObject>(&format!("{ok}radus = 2\n"))
+            .err()
+            .expect("unknown key accepted");
         assert!(err.to_string().contains("radus"), "{err}");
 
-        let bad_common = format!("{ok}sorce = true\n");
-        assert!(toml::from_str::<RawObject>(&bad_common).is_err());
+        let err = toml::from_str::<RawObject>(&ok.replace("radius = 1", "radius = 'big'"))
+            .err()
+            .expect("a string radius accepted");
+        assert!(err.to_string().contains("line 4"), "{err}");
     }
 
     #[test]
@@ -324,8 +366,10 @@ mod tests {
         let m: RawMaterial = toml::from_str("").expect("all material keys are optional");
         assert_eq!(m.ior, 1.5);
         assert_eq!(m.diffuse, [0.0; 3]);
-        let c: RawShape = toml::from_str("type = 'cylinder'\nbase = [0,0,0]\ntop = [0,1,0]\nradius = 1")
-            .expect("caps is optional");
-        assert!(matches!(c, RawShape::Cylinder { caps: true, .. }));
+        let c: RawObject = toml::from_str(
+            "type = 'cylinder'\nmaterial = 'm'\nbase = [0,0,0]\ntop = [0,1,0]\nradius = 1",
+        )
+        .expect("caps is optional");
+        assert!(matches!(c.shape(), Ok(Shape::Cylinder { caps: true, .. })));
     }
 }

@@ -29,7 +29,10 @@ pub fn validate(scene: &Scene) -> Result<()> {
         material(m).map_err(|msg| Error::file(file, format!("material '{}': {msg}", m.name)))?;
     }
     if scene.objects.is_empty() {
-        return Err(Error::file(file, "the scene has no objects; add at least one [[objects]] entry"));
+        return Err(Error::file(
+            file,
+            "the scene has no objects; add at least one [[objects]] entry",
+        ));
     }
     for o in &scene.objects {
         object(o, &scene.materials).map_err(|m| Error::object(file, &o.name, m))?;
@@ -47,7 +50,11 @@ fn num(x: f64) -> String {
     }
     let s = format!("{x:.4}");
     let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.') } else { &s };
-    if s == "-0" { "0".to_string() } else { s.to_string() }
+    if s == "-0" {
+        "0".to_string()
+    } else {
+        s.to_string()
+    }
 }
 
 fn vec(v: Vec3) -> String {
@@ -116,7 +123,9 @@ fn camera(c: &Camera) -> Check {
     }
     for (key, v) in [("width", c.width), ("height", c.height)] {
         if v == 0 || v > MAX_IMAGE_SIZE {
-            return Err(format!("{key} = {v} is out of range: must be 1 to {MAX_IMAGE_SIZE} pixels"));
+            return Err(format!(
+                "{key} = {v} is out of range: must be 1 to {MAX_IMAGE_SIZE} pixels"
+            ));
         }
     }
     Ok(())
@@ -243,7 +252,10 @@ fn shape(s: &Shape) -> Check {
             positive("radius", *radius)?;
             let scale = base.abs().max(top.abs()).max_element() as f64;
             if (top.as_dvec3() - base.as_dvec3()).length() <= 1e-6 * scale {
-                return Err(format!("base and top are the same point {}: the cylinder has no axis", vec(*base)));
+                return Err(format!(
+                    "base and top are the same point {}: the cylinder has no axis",
+                    vec(*base)
+                ));
             }
             Ok(())
         }
@@ -311,7 +323,9 @@ fn polygon(vertices: &[Vec3]) -> Check {
         return Err(format!("a polygon needs at least 3 vertices, this one has {n}"));
     }
     if n > MAX_POLYGON_VERTICES {
-        return Err(format!("a polygon may have at most {MAX_POLYGON_VERTICES} vertices, this one has {n}"));
+        return Err(format!(
+            "a polygon may have at most {MAX_POLYGON_VERTICES} vertices, this one has {n}"
+        ));
     }
     for (i, v) in vertices.iter().enumerate() {
         finite3(&format!("vertex {i}"), *v)?;
