@@ -1,1 +1,62 @@
 //! The BVH: binned SAH build on the CPU, flattened depth-first for the GPU.
+//!
+//! - [`build`](build::build) splits the primitives with a binned SAH into a tree,
+//! - [`flatten`] lays that tree out as [`GpuBvhNode`]s (first child right after its parent),
+//!
+//! Conventions the shader relies on:
+//! - every leaf is at depth ≤ [`MAX_DEPTH`] (root = depth 0), so the traversal stack of
+//!   [`TRAVERSAL_STACK_SIZE`] entries never overflows (one entry is pushed per level at most);
+//! - a leaf holds at most [`MAX_LEAF_SIZE`] primitives;
+//! - the empty scene is a single node with `count == 0` and `index == 0` (an interior node
+//!   never has `index == 0`: its second child comes after it) and a box at +∞ that the slab
+//!   test never hits; traversal stops at the root.
+
+mod aabb;
+pub mod build;
+pub mod flatten;
+
+pub use aabb::Aabb;
+pub use build::{build, primitive_bounds};
+
+use crate::gpu::layout::{GpuBvhNode, GpuPrimitive};
+
+/// Entries of the shader's traversal stack (`BVH_STACK_SIZE` in bvh.glsl).
+pub const TRAVERSAL_STACK_SIZE: usize = 32;
+/// Deepest leaf the build makes (root = 0). Traversal pushes at most one entry per level
+/// above the current node, so this many entries suffice; one more is spare.
+pub const MAX_DEPTH: usize = TRAVERSAL_STACK_SIZE - 1;
+/// A node of at most this many primitives is always a leaf.
+pub const MIN_LEAF_SIZE: usize = 4;
+/// No leaf holds more primitives than this, whatever the SAH or the depth bound says.
+pub const MAX_LEAF_SIZE: usize = 16;
+
+/// Figures of one build, for logs and tests.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BvhStats {
+    pub nodes: usize,
+    pub leaves: usize,
+    /// Edges from the root to the deepest leaf (a lone root leaf: 0).
+    pub max_depth: usize,
+    pub max_leaf_size: usize,
+    /// SAH cost with traversal and intersection costs 1, areas relative to the root's.
+    pub sah_cost: f32,
+    pub build_seconds: f64,
+}
+
+/// A built BVH, ready to upload: `nodes` index into `primitives`, which are in leaf order.
+#[derive(Clone, Debug, Default)]
+pub struct Bvh {
+    pub nodes: Vec<GpuBvhNode>,
+    pub primitives: Vec<GpuPrimitive>,
+    pub stats: BvhStats,
+}
+
+impl Bvh {
+    /// Whether this is the empty scene's single node (see the module docs).
+    pub fn is_empty(&self) -> bool {
+        match self.nodes.first() {
+            None => true,
+            Some(root) => root.count == 0 && root.index == 0,
+        }
+    }
+}
