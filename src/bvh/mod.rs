@@ -2,6 +2,8 @@
 //!
 //! - [`build`](build::build) splits the primitives with a binned SAH into a tree,
 //! - [`flatten`] lays that tree out as [`GpuBvhNode`]s (first child right after its parent),
+//! - [`reference`] is the CPU twin of `shaders/common/bvh.glsl`: the same intersection math and
+//!   the same traversal, used by the tests as ground truth for the shader.
 //!
 //! Conventions the shader relies on:
 //! - every leaf is at depth ≤ [`MAX_DEPTH`] (root = depth 0), so the traversal stack of
@@ -14,6 +16,7 @@
 mod aabb;
 pub mod build;
 pub mod flatten;
+pub mod reference;
 
 pub use aabb::Aabb;
 pub use build::{build, primitive_bounds};

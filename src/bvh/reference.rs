@@ -1,0 +1,337 @@
+//! CPU twin of `shaders/common/bvh.glsl` and `ray.glsl`: the same f32 math, operation for
+//! operation where it matters, and the same traversal. The tests take it as ground truth for
+//! the BVH (against brute force) and for the shader (the GPU probe compares against it).
+//!
+//! Semantics shared with the shader:
+//! - a hit is a t strictly inside (tmin, tmax); closest-hit queries use tmin = 0 (the caller
+//!   offsets the origin with [`offset_ray_origin`]);
+//! - triangles, parallelograms and discs are two-sided; spheres and cylinder sides give the
+//!   nearest root in range, so a ray from inside hits the far side;
+//! - a shadow segment origin → end is blocked by a hit with segment parameter in
+//!   (ε, 1 − ε), ε = [`SHADOW_EPSILON`]; d = end − origin is not normalised.
+//!
+//! Comparisons are written so that NaN (degenerate primitives, zero directions) rejects,
+//! hence the `!(x >= 0.0)` forms.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+use glam::{Vec3, Vec4, Vec4Swizzles};
+
+use super::{Bvh, TRAVERSAL_STACK_SIZE};
+use crate::gpu::layout::{kind, GpuBvhNode, GpuPrimitive};
+
+/// Segment parameter margin of shadow rays at both ends (`BVH_SHADOW_EPSILON` in bvh.glsl),
+/// as pbrt's ShadowEpsilon: the end point usually lies on the light's surface, and 1 − ε
+/// keeps that surface from blocking its own sample; the origin end is already offset.
+pub const SHADOW_EPSILON: f32 = 1e-4;
+
+/// Nearest t in (tmin, tmax) where the ray o + t·d meets `p`, if any.
+pub fn intersect(p: &GpuPrimitive, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
+    let p0 = Vec4::from_array(p.p0);
+    let p1 = Vec4::from_array(p.p1).xyz();
+    let p2 = Vec4::from_array(p.p2).xyz();
+    let t = match p.kind {
+        kind::TRIANGLE => intersect_planar(p0.xyz(), p1, p2, false, origin, dir)?,
+        kind::PARALLELOGRAM => intersect_planar(p0.xyz(), p1, p2, true, origin, dir)?,
+        kind::SPHERE => return intersect_sphere(p0.xyz(), p0.w, origin, dir, tmin, tmax),
+        kind::CYLINDER => return intersect_cylinder(p0.xyz(), p0.w, p1, origin, dir, tmin, tmax),
+        kind::DISC => intersect_disc(p0.xyz(), p0.w, p1, origin, dir)?,
+        _ => return None,
+    };
+    (t > tmin && t < tmax).then_some(t)
+}
+
+/// Möller–Trumbore for a triangle (a, a + e1, a + e2), or the parallelogram spanned by e1 and
+/// e2 from a (barycentrics each in [0, 1] instead of u + v ≤ 1). Two-sided: the sign of the
+/// determinant is not tested. Returns the plane's t (unchecked against the range).
+fn intersect_planar(a: Vec3, e1: Vec3, e2: Vec3, parallelogram: bool, o: Vec3, d: Vec3) -> Option<f32> {
+    let pvec = d.cross(e2);
+    let det = e1.dot(pvec);
+    if det == 0.0 {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let s = o - a;
+    let u = s.dot(pvec) * inv_det;
+    let q = s.cross(e1);
+    let v = d.dot(q) * inv_det;
+    let t = e2.dot(q) * inv_det;
+    let inside = u >= 0.0 && v >= 0.0 && if parallelogram { u <= 1.0 && v <= 1.0 } else { u + v <= 1.0 };
+    inside.then_some(t)
+}
+
+/// Roots of a·t² − 2b·t + c = 0, ordered, from `disc` = (b² − a·c)/a computed by the caller
+/// as r² − |l|² (l the closest approach), which avoids the cancellation of b² − a·c far from
+/// the surface (Ray Tracing Gems ch. 7); the second root comes from the product c/a.
+fn quadratic_roots(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
+    if !(disc >= 0.0) {
+        return None;
+    }
+    let q = b + if b >= 0.0 { 1.0 } else { -1.0 } * (a * disc).sqrt();
+    let (t0, t1) = (c / q, q / a);
+    // Compare-and-swap rather than min/max, which the GPU leaves undefined for NaN.
+    Some(if t0 > t1 { (t1, t0) } else { (t0, t1) })
+}
+
+fn intersect_sphere(centre: Vec3, radius: f32, o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
+    let f = o - centre;
+    let a = d.dot(d);
+    let b = -f.dot(d);
+    let l = f + (b / a) * d;
+    let r2 = radius * radius;
+    let (t0, t1) = quadratic_roots(a, b, f.dot(f) - r2, r2 - l.dot(l))?;
+    if t0 > tmin && t0 < tmax {
+        Some(t0)
+    } else if t1 > tmin && t1 < tmax {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+/// Open cylinder side from `base` to `base + axis`: the sphere's quadratic in the plane
+/// perpendicular to the axis, then each root in order is kept if its height along the axis
+/// is within [0, 1]. A ray parallel to the axis never meets the side.
+fn intersect_cylinder(base: Vec3, radius: f32, axis: Vec3, o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
+    let hh = axis.dot(axis);
+    if !(hh > 0.0) {
+        return None;
+    }
+    let f = o - base;
+    let dp = d - axis * (d.dot(axis) / hh);
+    let fp = f - axis * (f.dot(axis) / hh);
+    let a = dp.dot(dp);
+    if !(a > 0.0) {
+        return None;
+    }
+    let b = -fp.dot(dp);
+    let l = fp + (b / a) * dp;
+    let r2 = radius * radius;
+    let (t0, t1) = quadratic_roots(a, b, fp.dot(fp) - r2, r2 - l.dot(l))?;
+    for t in [t0, t1] {
+        if t > tmin && t < tmax {
+            let h = (f + t * d).dot(axis) / hh;
+            if (0.0..=1.0).contains(&h) {
+                return Some(t);
+            }
+        }
+    }
+    None
+}
+
+/// Disc of `radius` around `centre` in the plane of `normal`, two-sided; the plane's t.
+fn intersect_disc(centre: Vec3, radius: f32, normal: Vec3, o: Vec3, d: Vec3) -> Option<f32> {
+    let denom = normal.dot(d);
+    if denom == 0.0 {
+        return None;
+    }
+    let oc = centre - o;
+    let t = normal.dot(oc) / denom;
+    let x = t * d - oc;
+    (x.dot(x) <= radius * radius).then_some(t)
+}
+
+/// Unit geometric front normal of `p` at a point on it: triangle and parallelogram
+/// e1 × e2, sphere and cylinder outward, disc its normal.
+pub fn primitive_normal(p: &GpuPrimitive, hit_point: Vec3) -> Vec3 {
+    let p0 = Vec4::from_array(p.p0).xyz();
+    let p1 = Vec4::from_array(p.p1).xyz();
+    let p2 = Vec4::from_array(p.p2).xyz();
+    match p.kind {
+        kind::TRIANGLE | kind::PARALLELOGRAM => p1.cross(p2).normalize(),
+        kind::SPHERE => (hit_point - p0).normalize(),
+        kind::CYLINDER => {
+            let v = hit_point - p0;
+            (v - p1 * (v.dot(p1) / p1.dot(p1))).normalize()
+        }
+        kind::DISC => p1.normalize(),
+        _ => Vec3::Z,
+    }
+}
+
+/// Wächter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection" (Ray Tracing
+/// Gems ch. 6): moves `p` off its surface along `n` (the geometric normal, flipped by the
+/// caller to the side the new ray leaves on) by a fixed number of ulps, so the offset scales
+/// with the magnitude of p's coordinates; near the origin, where ulps get tiny, by a fixed
+/// distance instead.
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let offset = |p: f32, n: f32| {
+        if p.abs() < ORIGIN {
+            p + FLOAT_SCALE * n
+        } else {
+            // `as i32` truncates toward zero like GLSL's int().
+            let of = (INT_SCALE * n) as i32;
+            f32::from_bits((p.to_bits() as i32).wrapping_add(if p < 0.0 { -of } else { of }) as u32)
+        }
+    };
+    Vec3::new(offset(p.x, n.x), offset(p.y, n.y), offset(p.z, n.z))
+}
+
+/// Closest hit over all of `prims` in order: (t, index) with t in (0, tmax).
+pub fn closest_hit_brute_force(prims: &[GpuPrimitive], origin: Vec3, dir: Vec3, tmax: f32) -> Option<(f32, usize)> {
+    let mut best = tmax.min(f32::MAX);
+    let mut hit = None;
+    for (i, p) in prims.iter().enumerate() {
+        if let Some(t) = intersect(p, origin, dir, 0.0, best) {
+            best = t;
+            hit = Some(i);
+        }
+    }
+    hit.map(|i| (best, i))
+}
+
+/// Whether anything blocks the segment origin → end (parameter in (ε, 1 − ε)).
+pub fn any_hit_brute_force(prims: &[GpuPrimitive], origin: Vec3, end: Vec3) -> bool {
+    let d = end - origin;
+    prims.iter().any(|p| intersect(p, origin, d, SHADOW_EPSILON, 1.0 - SHADOW_EPSILON).is_some())
+}
+
+/// What a traversal did, for tests and diagnostics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraversalStats {
+    pub nodes_visited: usize,
+    pub primitive_tests: usize,
+    /// Deepest the stack got (never above the tree's max_depth).
+    pub max_stack: usize,
+    /// Pushes dropped because the stack was full: always 0 for trees from `build`.
+    pub overflows: usize,
+}
+
+/// Closest hit through the BVH, as `trace_closest` in bvh.glsl: (t, index into
+/// `bvh.primitives`) with t in (0, tmax).
+pub fn closest_hit_bvh(bvh: &Bvh, origin: Vec3, dir: Vec3, tmax: f32) -> Option<(f32, usize)> {
+    closest_hit_bvh_with_stats(bvh, origin, dir, tmax, &mut TraversalStats::default())
+}
+
+/// Whether anything blocks the segment origin → end, through the BVH, as `trace_any`.
+pub fn any_hit_bvh(bvh: &Bvh, origin: Vec3, end: Vec3) -> bool {
+    any_hit_bvh_with_stats(bvh, origin, end, &mut TraversalStats::default())
+}
+
+/// Entry t of the ray into the node's box clipped to [tmin, tmax], or +∞ if it misses.
+/// 1/d is ±∞ for a zero component; the only NaN left, 0·∞ (origin on a slab plane of a ray
+/// parallel to it), either rejects (`<=` is false) or is ignored by min/max (the GPU may
+/// do either): both are right, since boxes are padded strictly around their primitives.
+fn slab_entry(node: &GpuBvhNode, o: Vec3, inv_d: Vec3, tmin: f32, tmax: f32) -> f32 {
+    let t0 = (Vec3::from_array(node.min) - o) * inv_d;
+    let t1 = (Vec3::from_array(node.max) - o) * inv_d;
+    let near = t0.min(t1);
+    let far = t0.max(t1);
+    let t_near = near.x.max(near.y).max(near.z.max(tmin));
+    let t_far = far.x.min(far.y).min(far.z.min(tmax));
+    if t_near <= t_far {
+        t_near
+    } else {
+        f32::INFINITY
+    }
+}
+
+/// Closest hit with the traversal's figures added to `stats`. Same loop as the shader:
+/// both children's boxes are tested, the nearer is visited and the farther pushed with its
+/// entry t, and popped entries beyond the best hit so far are skipped.
+pub fn closest_hit_bvh_with_stats(
+    bvh: &Bvh,
+    origin: Vec3,
+    dir: Vec3,
+    tmax: f32,
+    stats: &mut TraversalStats,
+) -> Option<(f32, usize)> {
+    let mut best = tmax.min(f32::MAX);
+    let mut hit = None;
+    traverse(bvh, origin, dir, 0.0, best, stats, |i, p| {
+        if let Some(t) = intersect(p, origin, dir, 0.0, best) {
+            best = t;
+            hit = Some(i);
+        }
+        (false, best)
+    });
+    hit.map(|i| (best, i))
+}
+
+/// Any hit with the traversal's figures added to `stats`; stops at the first blocker.
+pub fn any_hit_bvh_with_stats(bvh: &Bvh, origin: Vec3, end: Vec3, stats: &mut TraversalStats) -> bool {
+    let d = end - origin;
+    let (tmin, tmax) = (SHADOW_EPSILON, 1.0 - SHADOW_EPSILON);
+    let mut blocked = false;
+    traverse(bvh, origin, d, tmin, tmax, stats, |_, p| {
+        blocked = intersect(p, origin, d, tmin, tmax).is_some();
+        (blocked, tmax)
+    });
+    blocked
+}
+
+/// The shader's traversal loop. `visit(index, primitive)` tests one primitive and returns
+/// (stop now, the current tmax); the ray's box tests use that tmax.
+fn traverse(
+    bvh: &Bvh,
+    o: Vec3,
+    d: Vec3,
+    tmin: f32,
+    mut tmax: f32,
+    stats: &mut TraversalStats,
+    mut visit: impl FnMut(usize, &GpuPrimitive) -> (bool, f32),
+) {
+    let (nodes, prims) = (&bvh.nodes, &bvh.primitives);
+    let Some(root) = nodes.first() else { return };
+    if bvh.is_empty() {
+        return;
+    }
+    let inv_d = d.recip();
+    if slab_entry(root, o, inv_d, tmin, tmax) == f32::INFINITY {
+        return;
+    }
+    let mut stack = [(0usize, 0.0f32); TRAVERSAL_STACK_SIZE];
+    let mut sp = 0;
+    let mut current = 0usize;
+    loop {
+        stats.nodes_visited += 1;
+        // A malformed tree (not from `build`) ends the traversal instead of panicking.
+        let Some(node) = nodes.get(current) else { return };
+        if node.count > 0 {
+            for i in node.index as usize..node.index as usize + node.count as usize {
+                let Some(p) = prims.get(i) else { return };
+                stats.primitive_tests += 1;
+                let (stop, t) = visit(i, p);
+                if stop {
+                    return;
+                }
+                tmax = t;
+            }
+        } else {
+            let (mut near, mut far) = (current + 1, node.index as usize);
+            let entry = |i: usize| nodes.get(i).map_or(f32::INFINITY, |n| slab_entry(n, o, inv_d, tmin, tmax));
+            let (mut t_near, mut t_far) = (entry(near), entry(far));
+            if t_near > t_far {
+                (near, far) = (far, near);
+                (t_near, t_far) = (t_far, t_near);
+            }
+            if t_near < f32::INFINITY {
+                if t_far < f32::INFINITY {
+                    if sp < TRAVERSAL_STACK_SIZE {
+                        stack[sp] = (far, t_far);
+                        sp += 1;
+                        stats.max_stack = stats.max_stack.max(sp);
+                    } else {
+                        stats.overflows += 1;
+                    }
+                }
+                current = near;
+                continue;
+            }
+        }
+        // Pop the nearest pending node still in front of tmax.
+        loop {
+            if sp == 0 {
+                return;
+            }
+            sp -= 1;
+            let (node, t_entry) = stack[sp];
+            if t_entry < tmax {
+                current = node;
+                break;
+            }
+        }
+    }
+}
