@@ -29,11 +29,10 @@ vec3 point_light_irradiance_at(PointLight light, vec3 x, vec3 n) {
     return light.intensity.rgb * cos_x / r2;
 }
 
-vec3 sample_irradiance(uint i) {
+// Irradiance on one side (normal n) of sample point i.
+vec3 side_irradiance(uint i, vec3 x, vec3 n, uint side) {
     SamplePoint p = samples[i];
-    vec3 x = p.position.xyz;
-    vec3 n = p.normal.xyz;
-    uint pattern = hash_combine(hash_combine(params.seed, params.step + 1u), i);
+    uint pattern = hash_combine(hash_combine(hash_combine(params.seed, params.step + 1u), i), side);
     if ((params.shooter & POINT_LIGHT_BIT) != 0u) {
         return point_light_irradiance_at(point_lights[params.shooter & ~POINT_LIGHT_BIT], x, n);
     }
@@ -44,6 +43,14 @@ vec3 sample_irradiance(uint i) {
     uint rays = 0u;
     vec2 f = form_factor(x, n, params.shooter, pattern, rays);
     return s.radiosity.rgb * f.x;
+}
+
+// Surfaces reflect on both sides, so a sample point receives on both: the inside of a
+// closed sphere and the outside of a ball are the same face.
+vec3 sample_irradiance(uint i) {
+    vec3 x = samples[i].position.xyz;
+    vec3 n = samples[i].normal.xyz;
+    return side_irradiance(i, x, n, 0u) + side_irradiance(i, x, -n, 1u);
 }
 
 // Landing ray k: from a stratified point of the source in a cosine-weighted direction

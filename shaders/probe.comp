@@ -19,6 +19,7 @@ layout(push_constant) uniform ProbeConstants { ProbeParams params; };
 #define PROBE_FORM_FACTOR 2u
 #define PROBE_POINT_LIGHTS 3u
 #define PROBE_FRESNEL 4u
+#define PROBE_RADIOSITY 5u
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
@@ -43,6 +44,14 @@ void main() {
         result = vec4(f, float(rays), lambert_form_factor(q.a.xyz, normalize(q.b.xyz), sources[params.source]));
     } else if (params.mode == PROBE_POINT_LIGHTS) {
         result = vec4(point_light_irradiance(q.a.xyz, normalize(q.b.xyz), rays), float(rays));
+    } else if (params.mode == PROBE_RADIOSITY) {
+        // The diffuse radiosity pass 2 computes at a visible point: rho * H + I.
+        uint face = uint(q.a.w);
+        vec3 n = normalize(q.b.xyz);
+        vec3 rho = materials[uint(q.b.w)].diffuse.rgb;
+        vec3 h = source_irradiance(q.a.xyz, n, face, hash_combine(params.seed, i), rays)
+               + point_light_irradiance(q.a.xyz, n, rays);
+        result = vec4(rho * h + indirect_component[face].rgb, float(rays));
     } else if (params.mode == PROBE_FRESNEL) {
         float cos_t;
         float f = fresnel_dielectric(q.a.x, q.a.y, cos_t);

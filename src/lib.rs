@@ -5,6 +5,7 @@ pub mod bvh;
 pub mod error;
 pub mod gpu;
 pub mod image_io;
+pub mod radiosity;
 pub mod render;
 pub mod scene;
 

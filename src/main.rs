@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use radioray::gpu::{self, DeviceRequest};
+use radioray::radiosity::{IndirectMode, RadiositySettings, SourceLimit};
+use radioray::render::frame::{CachePolicy, FrameOptions};
 use radioray::render::{frame, Renderer};
 use radioray::scene::{self, FormFactorEstimator, Scene};
 use radioray::{image_io, Error, Result};
@@ -55,6 +57,25 @@ struct RenderArgs {
     /// PNG exposure in stops (pixel = sRGB(radiance · 2^exposure)).
     #[arg(long, allow_negative_numbers = true)]
     exposure: Option<f32>,
+    /// Pass-1 steps: `all` sources, the N most powerful, or `auto` (then planar faces with
+    /// the most unshot power until --unshot-target).
+    #[arg(long, default_value = "all")]
+    sources: SourceLimit,
+    /// With --sources auto: stop when the unshot power is below this fraction of the emitted.
+    #[arg(long, default_value_t = 0.05)]
+    unshot_target: f32,
+    /// The indirect term of pass 2: `face` (the paper's, constant per face) or `none`.
+    #[arg(long, value_enum, default_value_t = IndirectMode::Face)]
+    indirect: IndirectMode,
+    /// Pass-1 cache file (default: SCENE's stem + .rrcache beside the scene; none for the built-in box).
+    #[arg(long)]
+    cache: Option<PathBuf>,
+    /// Always run pass 1; read and write no cache.
+    #[arg(long, conflicts_with = "cache")]
+    no_cache: bool,
+    /// Print pass 1's sources in shooting order and the energy balance.
+    #[arg(long)]
+    stats: bool,
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
     #[arg(long)]
     device: Option<String>,
@@ -67,7 +88,15 @@ struct RenderArgs {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // Bad options are bad input (exit 1), like a bad scene; exit 2 means no Vulkan device.
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 1 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Info => info(),
@@ -105,17 +134,43 @@ fn render(args: RenderArgs) -> Result<()> {
     image_io::output_format(&args.output)?;
     let scene = scene_for(&args)?;
     let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
-    let out = frame::render(&mut renderer, &scene, !args.quiet)?;
+    if !(args.unshot_target > 0.0 && args.unshot_target < 1.0) {
+        return Err(Error::Input(format!("--unshot-target {}: must be a fraction in (0, 1)", args.unshot_target)));
+    }
+    let cache = match (&args.cache, args.no_cache, &args.scene) {
+        (_, true, _) => CachePolicy::Off,
+        (Some(path), _, _) => CachePolicy::File(path.clone()),
+        (None, false, Some(scene)) => CachePolicy::BesideScene(scene.clone()),
+        (None, false, None) => CachePolicy::Off,
+    };
+    let options = FrameOptions {
+        progress: !args.quiet,
+        radiosity: RadiositySettings {
+            sources: args.sources,
+            unshot_target: args.unshot_target,
+            indirect: args.indirect,
+            ..Default::default()
+        },
+        cache,
+    };
+    let out = frame::render(&mut renderer, &scene, &options)?;
     image_io::write_image(&args.output, out.width, out.height, &out.pixels, scene.settings.exposure)?;
     let messages = gpu::validation_message_count();
     if renderer.ctx.validation && messages > 0 {
         return Err(Error::Gpu(format!("the Vulkan validation layers reported {messages} messages (above)")));
     }
     let s = &out.stats;
+    if args.stats {
+        if let Some(report) = &s.energy {
+            print!("{}", radioray::radiosity::report::format_report(report));
+        }
+    }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
+    let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
     println!(
-        "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sources, {} BVH nodes (build {:.1} ms) | \
-         upload {:.1} ms, pass 2 {} GPU ({:.1} ms wall), pipelines {:.0} ms | {} rays, {:.2} Mrays/s | total {:.0} ms",
+        "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sample points, {} sources shot, {} BVH nodes \
+         (build {:.1} ms) | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, pass 2 {} GPU ({:.1} ms wall), \
+         pipelines {:.0} ms | {} pass-2 rays, {:.2} Mrays/s | total {:.0} ms",
         args.output.display(),
         out.width,
         out.height,
@@ -123,10 +178,13 @@ fn render(args: RenderArgs) -> Result<()> {
         s.device,
         s.primitives,
         s.faces,
+        s.sample_points,
         s.sources,
         s.bvh_nodes,
         s.bvh_build_ms,
         s.upload_ms,
+        ms(s.pass1_gpu_ms),
+        ms(s.reduce_gpu_ms),
         ms(s.pass2_gpu_ms),
         s.pass2_wall_ms,
         s.pipeline_ms,

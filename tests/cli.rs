@@ -5,7 +5,7 @@ mod common;
 
 use std::process::{Command, Output};
 
-use radioray::render::frame::render;
+use radioray::render::frame::{render, FrameOptions};
 use radioray::scene;
 
 fn radioray(args: &[&str]) -> Output {
@@ -84,7 +84,7 @@ fn image_larger_than_the_storage_buffer_limit() {
     s.camera.width = width as u32;
     s.camera.height = height as u32;
     scene::validate(&s).expect("size is valid");
-    let err = match render(&mut renderer, &s, false) {
+    let err = match render(&mut renderer, &s, &FrameOptions::default()) {
         Ok(_) => panic!("a {width}x{height} image must exceed maxStorageBufferRange {limit}"),
         Err(e) => e.to_string(),
     };

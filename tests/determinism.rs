@@ -5,7 +5,7 @@ mod common;
 
 use std::process::Command;
 
-use radioray::render::frame::render;
+use radioray::render::frame::{render, FrameOptions};
 use radioray::scene;
 
 fn small_cornell() -> scene::Scene {
@@ -21,8 +21,8 @@ fn small_cornell() -> scene::Scene {
 fn two_renders_are_bit_identical() {
     let Some(mut renderer) = common::renderer() else { return };
     let scene = small_cornell();
-    let a = render(&mut renderer, &scene, false).expect("render");
-    let b = render(&mut renderer, &scene, false).expect("render");
+    let a = render(&mut renderer, &scene, &FrameOptions::default()).expect("render");
+    let b = render(&mut renderer, &scene, &FrameOptions::default()).expect("render");
     common::assert_no_validation_messages();
     let bits = |p: &Vec<[f32; 3]>| p.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&a.pixels), bits(&b.pixels), "two renders of the same scene differ");

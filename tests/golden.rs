@@ -5,21 +5,28 @@
 mod common;
 
 use radioray::image_io::to_srgb8;
-use radioray::render::frame::render;
+use radioray::radiosity::{IndirectMode, RadiositySettings};
+use radioray::render::frame::{render, FrameOptions};
 use radioray::scene::{self, FormFactorEstimator, Scene};
 
 fn load(file: &str) -> Scene {
     scene::load_scene(&common::repo_path(file)).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn golden(name: &str, mut scene: Scene, width: u32, height: u32, spp: u32, shadow_rays: u32) {
+/// Pass 2's features in isolation (issue #2's images) use `IndirectMode::None`.
+fn golden(name: &str, scene: Scene, width: u32, height: u32, spp: u32, shadow_rays: u32) {
+    golden_with(name, scene, width, height, spp, shadow_rays, IndirectMode::None);
+}
+
+fn golden_with(name: &str, mut scene: Scene, width: u32, height: u32, spp: u32, shadow_rays: u32, indirect: IndirectMode) {
     scene.camera.width = width;
     scene.camera.height = height;
     scene.settings.spp = spp;
     scene.settings.shadow_rays = shadow_rays;
     scene::validate(&scene).expect("valid test scene");
     let Some(mut renderer) = common::renderer() else { return };
-    let out = render(&mut renderer, &scene, false).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let options = FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
+    let out = render(&mut renderer, &scene, &options).unwrap_or_else(|e| panic!("{name}: {e}"));
     common::assert_no_validation_messages();
     assert!(out.pixels.iter().flatten().all(|c| c.is_finite()), "{name}: non-finite pixels");
     let srgb = to_srgb8(&out.pixels, scene.settings.exposure);
@@ -60,4 +67,14 @@ fn soft_shadow_analytic_estimator() {
 #[test]
 fn spheres_and_cylinders_on_a_floor() {
     golden("primitives", load("scenes/primitives.toml"), 160, 120, 4, 16);
+}
+
+#[test]
+fn cornell_with_the_indirect_component() {
+    golden_with("cornell_indirect", scene::cornell_box(), 128, 128, 4, 16, IndirectMode::Face);
+}
+
+#[test]
+fn room_lit_through_a_lamp_shade_marked_as_a_source() {
+    golden_with("lamp_shade_room", load("scenes/lamp_shade_room.toml"), 160, 120, 2, 16, IndirectMode::Face);
 }

@@ -22,7 +22,10 @@
 #define BVH_SHADOW_EPSILON 1e-4
 #define BVH_NO_HIT 0xffffffffu
 #define BVH_FLT_MAX 3.402823466e+38
-#define BVH_INF uintBitsToFloat(0x7f800000u)
+// The box test's "missed": larger than any entry t of a hit (tmax is clamped to FLT_MAX).
+// Not +inf: glslang folds an inf constant into the SPIR-V, which naga (the layout test's
+// reader) rejects.
+#define BVH_MISS BVH_FLT_MAX
 
 struct Hit {
     float t;
@@ -167,7 +170,7 @@ vec3 primitive_normal(Primitive p, vec3 hit_point) {
     return vec3(0.0, 0.0, 1.0);
 }
 
-// Entry t of the ray into the node's box clipped to [tmin, tmax], or +inf on a miss.
+// Entry t of the ray into the node's box clipped to [tmin, tmax], or BVH_MISS on a miss.
 // inv_d is 1/d, +-inf for a zero component. The only NaN left, 0 * inf (origin on a slab plane
 // of a ray parallel to it), either rejects through <= or is dropped by min/max: both are
 // right, since boxes are padded strictly around their primitives.
@@ -178,7 +181,7 @@ float bvh_box_entry(uint node, vec3 o, vec3 inv_d, float tmin, float tmax) {
     vec3 t_big = max(t0, t1);
     float t_near = max(max(t_small.x, t_small.y), max(t_small.z, tmin));
     float t_far = min(min(t_big.x, t_big.y), min(t_big.z, tmax));
-    return t_near <= t_far ? t_near : BVH_INF;
+    return t_near <= t_far ? t_near : BVH_MISS;
 }
 
 bool bvh_is_empty() {
@@ -193,7 +196,7 @@ bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
     hit.t = best;
     hit.prim = BVH_NO_HIT;
     vec3 inv_d = 1.0 / d;
-    if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, 0.0, best) == BVH_INF) {
+    if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, 0.0, best) == BVH_MISS) {
         return false;
     }
     uint stack_node[BVH_STACK_SIZE];
@@ -219,8 +222,8 @@ bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
                 uint c = near_child; near_child = far_child; far_child = c;
                 float tn = t_near; t_near = t_far; t_far = tn;
             }
-            if (t_near < BVH_INF) {
-                if (t_far < BVH_INF && sp < BVH_STACK_SIZE) {
+            if (t_near < BVH_MISS) {
+                if (t_far < BVH_MISS && sp < BVH_STACK_SIZE) {
                     stack_node[sp] = far_child;
                     stack_t[sp] = t_far;
                     ++sp;
@@ -252,9 +255,9 @@ bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
 bool trace_any(vec3 o, vec3 end) {
     vec3 d = end - o;
     float tmin = BVH_SHADOW_EPSILON;
-    float tmax = 1.0 - BVH_SHADOW_EPSILON;
+    float tmax = 1.0 - BVH_SHADOW_EPSILON;  // far below BVH_MISS
     vec3 inv_d = 1.0 / d;
-    if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, tmin, tmax) == BVH_INF) {
+    if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, tmin, tmax) == BVH_MISS) {
         return false;
     }
     uint stack_node[BVH_STACK_SIZE];
@@ -279,8 +282,8 @@ bool trace_any(vec3 o, vec3 end) {
                 uint c = near_child; near_child = far_child; far_child = c;
                 float tn = t_near; t_near = t_far; t_far = tn;
             }
-            if (t_near < BVH_INF) {
-                if (t_far < BVH_INF && sp < BVH_STACK_SIZE) {
+            if (t_near < BVH_MISS) {
+                if (t_far < BVH_MISS && sp < BVH_STACK_SIZE) {
                     stack_node[sp] = far_child;
                     stack_t[sp] = t_far;
                     ++sp;

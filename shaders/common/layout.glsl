@@ -109,7 +109,7 @@ struct ProbeParams {
 #define RADIORAY_LAYOUT_PASS1_GLSL
 struct SamplePoint {
     vec4 position;
-    vec4 normal;  // the side that receives light
+    vec4 normal;  // front normal; the point receives on both sides
     uint face;
     uint material;
     uint _pad0;

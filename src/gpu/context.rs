@@ -318,8 +318,9 @@ impl GpuContext {
         let validation = validation_wanted(request);
         let entry = load_entry()?;
         let instance = create_instance(&entry, validation)?;
-        // From here on, errors must destroy the instance: build the rest in a closure.
-        match Self::with_instance(entry, instance.clone(), request, validation) {
+        // From here on, errors must destroy the instance, while the loader (`entry`) is
+        // still loaded: calling into an unloaded loader crashes.
+        match Self::with_instance(&entry, instance.clone(), request, validation) {
             Ok(ctx) => Ok(ctx),
             Err(e) => {
                 unsafe { instance.destroy_instance(None) };
@@ -329,7 +330,7 @@ impl GpuContext {
     }
 
     fn with_instance(
-        entry: ash::Entry,
+        entry: &ash::Entry,
         instance: ash::Instance,
         request: &DeviceRequest,
         validation: bool,
@@ -340,9 +341,9 @@ impl GpuContext {
         let (physical, info) = choose_device(&devices, wanted.as_deref())?;
         let family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
 
-        let debug_utils_available = has_debug_utils(&entry);
+        let debug_utils_available = has_debug_utils(entry);
         let debug = if debug_utils_available && validation {
-            let loader = debug_utils::Instance::new(&entry, &instance);
+            let loader = debug_utils::Instance::new(entry, &instance);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
                 .message_severity(
                     vk::DebugUtilsMessageSeverityFlagsEXT::WARNING | vk::DebugUtilsMessageSeverityFlagsEXT::ERROR,
@@ -381,7 +382,7 @@ impl GpuContext {
         let debug_device = debug_utils_available.then(|| debug_utils::Device::new(&instance, &device));
 
         let shared = Arc::new(Shared {
-            _entry: entry,
+            _entry: entry.clone(),
             instance,
             debug,
             debug_device,

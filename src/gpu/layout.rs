@@ -154,6 +154,9 @@ pub mod probe_mode {
     pub const POINT_LIGHTS: u32 = 3;
     /// a = (cos θ_i, η = n_i / n_t, –, –) → (Fresnel reflectance, TIR ? 1 : 0, cos θ_t, –).
     pub const FRESNEL: u32 = 4;
+    /// a = (x, face index), b = (n_x, material index) → the diffuse radiosity
+    /// ρ·Σ B_s F̂(x → s) + point lights + I_face (rgb) of a solved scene.
+    pub const RADIOSITY: u32 = 5;
 }
 
 /// A sample point of pass 1: a face vertex (moved slightly into its face) or, for a
@@ -163,7 +166,7 @@ pub mod probe_mode {
 pub struct GpuSamplePoint {
     /// xyz = position (w unused).
     pub position: [f32; 4],
-    /// xyz = unit normal of the side that receives light (w unused).
+    /// xyz = unit front normal (w unused); the point receives on both sides.
     pub normal: [f32; 4],
     pub face: u32,
     pub material: u32,

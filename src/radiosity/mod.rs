@@ -5,6 +5,7 @@
 pub mod cache;
 pub mod pass1;
 pub mod reduce;
+pub mod report;
 pub mod sources;
 
 /// How many sources shoot in pass 1 (`--sources`).

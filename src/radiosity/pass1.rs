@@ -59,6 +59,10 @@ pub struct EnergyReport {
     pub energy_factor: [f64; 3],
     /// Ambient radiosity R · Σ U_i A_i / Σ A_i.
     pub ambient: [f64; 3],
+    /// The energy reduction's sums (GPU, f32 tree): Σ ρ_i A_i, Σ A_i, Σ U_i A_i.
+    pub rho_area: [f64; 3],
+    pub area: f64,
+    pub unshot_area: [f64; 3],
     pub steps: Vec<StepReport>,
 }
 
@@ -293,7 +297,7 @@ pub fn run(
             if raw.z > 0.0 { h * power.z / raw.z } else { 0.0 },
         );
         let step_absorbed = scale * (raw - d3(step_sums.rho_value_area));
-        let step_escaped = power - scale * raw;
+        let step_escaped = power * (1.0 - h);
         absorbed += step_absorbed;
         escaped += step_escaped;
 
@@ -375,6 +379,9 @@ pub fn run(
     report.energy_factor = arr(energy_factor);
     report.ambient = arr(ambient);
     report.indirect = arr(d3(sums.rho_area) * ambient);
+    report.rho_area = arr(d3(sums.rho_area));
+    report.area = area;
+    report.unshot_area = arr(d3(sums.value_area));
     let result = Pass1Result {
         sources: shot_sources,
         indirect: indirect[..faces.len()].to_vec(),

@@ -1,5 +1,7 @@
 //! One frame: the passes of the method in the order of DESIGN.md §2.
 
+use std::path::PathBuf;
+
 use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -8,6 +10,8 @@ use super::scene_arrays::{scene_arrays, SceneArrays};
 use super::upload::SceneBuffers;
 use super::{pass2_whitted, Renderer};
 use crate::bvh;
+use crate::radiosity::pass1::{self, EnergyReport, Pass1Result};
+use crate::radiosity::{cache, IndirectMode, RadiositySettings};
 use crate::error::Result;
 use crate::gpu::layout::{GpuBvhNode, GpuFrame, GpuPrimitive, GpuSource};
 use crate::gpu::Buffer;
@@ -20,10 +24,19 @@ pub struct RenderStats {
     pub primitives: usize,
     pub faces: usize,
     pub sources: usize,
+    pub sample_points: usize,
     pub bvh_nodes: usize,
     pub bvh_build_ms: f64,
     /// Wall time of the one upload of the scene and BVH.
     pub upload_ms: f64,
+    /// GPU time of pass 1's dispatches and of the energy reduction, None without
+    /// timestamps or when the cache was used.
+    pub pass1_gpu_ms: Option<f64>,
+    pub reduce_gpu_ms: Option<f64>,
+    pub pass1_wall_ms: f64,
+    /// What happened with the pass-1 cache, for the summary.
+    pub cache: String,
+    pub energy: Option<EnergyReport>,
     /// GPU time of pass 2 (sum of its tiles), None without timestamps.
     pub pass2_gpu_ms: Option<f64>,
     pub pass2_wall_ms: f64,
@@ -122,28 +135,58 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
     Ok(())
 }
 
-/// Renders a validated scene: BVH build and upload, pass 1 and the energy reduction
-/// (issue #3; the indirect component stays zero until then), pass 2, read back.
-pub fn render(renderer: &mut Renderer, scene: &Scene, show_progress: bool) -> Result<RenderOutput> {
-    let started = std::time::Instant::now();
-    let mut stats = RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
+/// Where pass 1's result is cached.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum CachePolicy {
+    /// Always run pass 1.
+    #[default]
+    Off,
+    /// Load from / save to this file.
+    File(PathBuf),
+    /// `<stem>.rrcache` beside this scene file (the key inside tells a stale one).
+    BesideScene(PathBuf),
+}
 
-    // BVH build on the CPU over the flattened primitives.
+impl CachePolicy {
+    pub fn path(&self) -> Option<PathBuf> {
+        match self {
+            CachePolicy::Off => None,
+            CachePolicy::File(p) => Some(p.clone()),
+            CachePolicy::BesideScene(scene) => Some(scene.with_extension("rrcache")),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct FrameOptions {
+    pub progress: bool,
+    pub radiosity: RadiositySettings,
+    pub cache: CachePolicy,
+}
+
+/// The scene flattened, its BVH built and everything uploaded once.
+pub struct PreparedScene {
+    pub arrays: SceneArrays,
+    pub bvh: bvh::Bvh,
+    pub buffers: SceneBuffers,
+    pub frame: GpuFrame,
+}
+
+/// Flattens the scene, builds the BVH on the CPU and uploads it with the scene buffers.
+pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> Result<PreparedScene> {
     let arrays = scene_arrays(scene);
     check_buffer_limits(&renderer.ctx, &arrays, &scene.camera)?;
     let bvh = bvh::build(arrays.primitives.clone());
     stats.primitives = arrays.primitives.len();
     stats.faces = arrays.faces.len();
-    stats.sources = arrays.sources.len();
+    stats.sample_points = arrays.samples.len();
     stats.bvh_nodes = bvh.nodes.len();
     stats.bvh_build_ms = bvh.stats.build_seconds * 1e3;
 
-    // The one upload.
     let upload_started = std::time::Instant::now();
     let frame = frame_constants(&scene.camera, &scene.settings, arrays.sources.len(), arrays.point_lights.len());
-    let ctx = &renderer.ctx;
     let buffers = SceneBuffers::upload(
-        ctx,
+        &renderer.ctx,
         &bvh,
         arrays.faces.len(),
         &arrays.materials,
@@ -151,20 +194,109 @@ pub fn render(renderer: &mut Renderer, scene: &Scene, show_progress: bool) -> Re
         &arrays.point_lights,
         &frame,
     )?;
-    let pixel_count = frame.width as u64 * frame.height as u64;
-    let output = Buffer::storage(ctx, "pass2 radiance", pixel_count * 16)?;
     stats.upload_ms = upload_started.elapsed().as_secs_f64() * 1e3;
+    Ok(PreparedScene { arrays, bvh, buffers, frame })
+}
 
-    // Pass 2: Whitted tracing with ray-traced form factors.
-    let features = Features {
+/// Pass 1 and the reduction, or their cached result; leaves the indirect component in the
+/// scene buffers and returns the result.
+fn radiosity(
+    renderer: &mut Renderer,
+    prepared: &PreparedScene,
+    scene: &Scene,
+    options: &FrameOptions,
+    specialization: &[(u32, u32)],
+    stats: &mut RenderStats,
+) -> Result<Pass1Result> {
+    let key = cache::cache_key(&prepared.arrays, &scene.settings, &options.radiosity);
+    let cache_path = options.cache.path();
+    if let Some(path) = &cache_path {
+        if path.is_dir() {
+            return Err(crate::Error::Input(format!("{}: the cache path is a directory; give a file", path.display())));
+        }
+        match cache::load(path, key) {
+            cache::Loaded::Hit(result) if result.indirect.len() == prepared.arrays.faces.len() => {
+                prepared.buffers.indirect.upload(&renderer.ctx, bytemuck::cast_slice(&result.indirect))?;
+                stats.cache = format!("loaded {}", path.display());
+                return Ok(*result);
+            }
+            cache::Loaded::Hit(_) => eprintln!("radioray: warning: {}: cache does not fit this scene; recomputing pass 1", path.display()),
+            cache::Loaded::Stale(why) => eprintln!("radioray: warning: {}: {why}; recomputing pass 1", path.display()),
+            cache::Loaded::Missing => {}
+        }
+    }
+    let (result, timing) = pass1::run(renderer, prepared, scene, &options.radiosity, specialization)?;
+    stats.pass1_gpu_ms = timing.pass1_gpu_ms;
+    stats.reduce_gpu_ms = timing.reduce_gpu_ms;
+    stats.pass1_wall_ms = timing.wall_ms;
+    if let Some(path) = &cache_path {
+        match cache::save(path, key, &result) {
+            Ok(()) => stats.cache = format!("saved {}", path.display()),
+            Err(e) => {
+                return Err(crate::Error::Input(format!("{}: cannot write the pass-1 cache: {e}", path.display())));
+            }
+        }
+    }
+    Ok(result)
+}
+
+/// Everything before pass 2: BVH build and upload, pass 1 and the energy reduction (or
+/// the cache), and the pass-2 sources and frame constants uploaded.
+pub struct SolvedScene {
+    pub prepared: PreparedScene,
+    pub pass1: Pass1Result,
+    pub frame: GpuFrame,
+    pub features: Features,
+}
+
+pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, stats: &mut RenderStats) -> Result<SolvedScene> {
+    let mut prepared = prepare(renderer, scene, stats)?;
+    let arrays = &prepared.arrays;
+    let mut features = Features {
         area_lights: !arrays.sources.is_empty(),
         point_lights: !arrays.point_lights.is_empty(),
         refraction: arrays.has_refraction(),
         mirrors: arrays.has_mirrors(),
         form_factor: scene.settings.form_factor,
     };
-    let progress = progress_bar(show_progress);
-    let timing = pass2_whitted::run(renderer, &buffers, &output, &frame, &features.specialization(), &progress)?;
+
+    // Pass 1 (vertex radiosity) and the energy reduction: the shot sources and I_i.
+    let shooters = !arrays.sources.is_empty() || !arrays.point_lights.is_empty();
+    let pass1 = if shooters {
+        radiosity(renderer, &prepared, scene, options, &features.specialization(), stats)?
+    } else {
+        Pass1Result::default()
+    };
+    if options.radiosity.indirect == IndirectMode::None {
+        prepared.buffers.indirect.upload(&renderer.ctx, &vec![0u8; prepared.buffers.indirect.size as usize])?;
+    }
+    // Pass 2 lights the scene from the sources that shot, with the radiosity they shot.
+    let mut frame = prepared.frame;
+    frame.source_count = pass1.sources.len() as u32;
+    features.area_lights = !pass1.sources.is_empty();
+    if !pass1.sources.is_empty() {
+        // `--sources auto` may have made more sources than the scene declared.
+        prepared.buffers.sources = Buffer::storage_with(&renderer.ctx, "source surfaces", &pass1.sources)?;
+    }
+    prepared.buffers.frame.upload(&renderer.ctx, bytemuck::bytes_of(&frame))?;
+    stats.sources = pass1.sources.len();
+    stats.energy = Some(pass1.report.clone());
+    Ok(SolvedScene { prepared, pass1, frame, features })
+}
+
+/// Renders a validated scene, the passes in order: BVH build and upload, pass 1 and the
+/// energy reduction (or the cache), pass 2, read back.
+pub fn render(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -> Result<RenderOutput> {
+    let started = std::time::Instant::now();
+    let mut stats = RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
+    let solved = solve(renderer, scene, options, &mut stats)?;
+    let (prepared, frame, features) = (&solved.prepared, solved.frame, solved.features);
+
+    // Pass 2: Whitted tracing with ray-traced form factors.
+    let pixel_count = frame.width as u64 * frame.height as u64;
+    let output = Buffer::storage(&renderer.ctx, "pass2 radiance", pixel_count * 16)?;
+    let progress = progress_bar(options.progress);
+    let timing = pass2_whitted::run(renderer, &prepared.buffers, &output, &frame, &features.specialization(), &progress)?;
     progress.finish_and_clear();
     stats.pass2_gpu_ms = timing.gpu_ms;
     stats.pass2_wall_ms = timing.wall_ms;

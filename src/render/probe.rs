@@ -24,6 +24,11 @@ pub struct ProbeRequest<'a> {
 
 /// Uploads `arrays` (BVH built here) and evaluates every query; one vec4 per query.
 pub fn run_probe(renderer: &mut Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
+    let buffers = upload_arrays(renderer, arrays, request)?;
+    run_probe_on(renderer, &buffers, request)
+}
+
+fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<SceneBuffers> {
     let bvh = bvh::build(arrays.primitives.clone());
     let camera = Camera {
         eye: glam::Vec3::ZERO,
@@ -45,6 +50,12 @@ pub fn run_probe(renderer: &mut Renderer, arrays: &SceneArrays, request: &ProbeR
         &arrays.point_lights,
         &frame,
     )?;
+    Ok(buffers)
+}
+
+/// Evaluates the queries on scene buffers already uploaded (a solved scene's, say).
+pub fn run_probe_on(renderer: &mut Renderer, buffers: &SceneBuffers, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
+    let ctx = &renderer.ctx;
     let queries = Buffer::storage_with(ctx, "probe queries", request.queries)?;
     let results = Buffer::storage(ctx, "probe results", request.queries.len() as u64 * 16)?;
 

@@ -1,0 +1,185 @@
+//! The energy reduction against a CPU f64 reference on 10⁵ faces, its determinism, and
+//! the pass-1 cache (reuse from another viewpoint, corruption detected).
+
+mod common;
+
+use std::process::Command;
+
+use glam::Vec3;
+use radioray::radiosity::pass1::gpu_faces;
+use radioray::radiosity::reduce::reduce_cpu;
+use radioray::render::frame::{render, solve, CachePolicy, FrameOptions, RenderStats};
+use radioray::scene::*;
+
+/// A floor of `n × n × 2` triangles under a square light, with a box on it.
+fn big_floor(n: usize) -> Scene {
+    let mut vertices = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            vertices.push(Vec3::new(i as f32 / n as f32 * 10.0 - 5.0, 0.0, j as f32 / n as f32 * 10.0 - 5.0));
+        }
+    }
+    let mut triangles = Vec::new();
+    let w = (n + 1) as u32;
+    for j in 0..n as u32 {
+        for i in 0..n as u32 {
+            let a = j * w + i;
+            // Counter-clockwise seen from above: (b − a) × (c − a) points up.
+            triangles.push([a, a + w, a + 1]);
+            triangles.push([a + 1, a + w, a + w + 1]);
+        }
+    }
+    let m = |name: &str, rho: f32, e: f32| Material {
+        name: name.into(),
+        diffuse: Vec3::splat(rho),
+        emission: Vec3::splat(e),
+        mirror: Vec3::ZERO,
+        transmission: Vec3::ZERO,
+        ior: 1.5,
+    };
+    Scene {
+        origin: "big floor".into(),
+        camera: Camera { eye: Vec3::new(0.0, 4.0, -8.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0, width: 24, height: 16 },
+        materials: vec![m("floor", 0.6, 0.0), m("light", 0.5, 20.0), m("box", 0.4, 0.0)],
+        objects: vec![
+            Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles }, source: None },
+            Object {
+                name: "light".into(),
+                material: 1,
+                shape: Shape::Quad { origin: Vec3::new(-0.5, 3.0, -0.5), edge_u: Vec3::X, edge_v: Vec3::Z },
+                source: None,
+            },
+            Object {
+                name: "box".into(),
+                material: 2,
+                shape: Shape::Box { min: Vec3::new(-1.0, 0.0, -1.0), max: Vec3::new(0.0, 1.0, 0.0), rotate_y_deg: 20.0 },
+                source: None,
+            },
+        ],
+        point_lights: vec![],
+        settings: RenderSettings { shadow_rays: 4, spp: 1, ..Default::default() },
+    }
+}
+
+#[test]
+fn gpu_reduction_matches_cpu_f64_on_100k_faces_and_is_bit_identical() {
+    let scene = big_floor(224);
+    let Some(mut renderer) = common::renderer() else { return };
+    let mut runs = Vec::new();
+    for _ in 0..5 {
+        let mut stats = RenderStats::default();
+        let solved = solve(&mut renderer, &scene, &FrameOptions::default(), &mut stats).expect("solve");
+        runs.push(solved);
+    }
+    common::assert_no_validation_messages();
+    let first = &runs[0];
+    let faces_count = first.prepared.arrays.faces.len();
+    assert!(faces_count >= 100_000, "{faces_count} faces");
+    // The CPU reference: the same sums in f64 over the same pass-1 result.
+    let mut faces = gpu_faces(&first.prepared);
+    for s in &first.pass1.sources {
+        // The light shot everything it had received (nothing); the box and floor never shot.
+        faces[s.face as usize].shot = [0.0; 4];
+    }
+    let cpu = reduce_cpu(&faces, &first.pass1.sample_radiosity, true);
+    let r = &first.pass1.report;
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-30);
+    assert!(rel(r.area, cpu.area) < 1e-5, "sum A: GPU {} CPU {}", r.area, cpu.area);
+    for c in 0..3 {
+        assert!(rel(r.rho_area[c], cpu.rho_area[c]) < 1e-5, "sum rho A: GPU {} CPU {}", r.rho_area[c], cpu.rho_area[c]);
+        assert!(rel(r.unshot_area[c], cpu.value_area[c]) < 1e-5, "sum U A: GPU {} CPU {}", r.unshot_area[c], cpu.value_area[c]);
+    }
+    assert!(cpu.value_area.x > 0.0, "nothing unshot: the test would prove nothing");
+    for other in &runs[1..] {
+        assert!(other.pass1 == first.pass1, "pass 1 and the reduction differ between runs");
+    }
+}
+
+fn temp(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("radioray-pass1-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+#[test]
+fn one_thread_and_default_threads_give_the_same_pass1_bits() {
+    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+        return;
+    }
+    let run = |cache: &std::path::Path, env: &[(&str, &str)]| {
+        let status = Command::new(env!("CARGO_BIN_EXE_radioray"))
+            .args(["render", "-o"])
+            .arg(temp("threads.png"))
+            .args(["--width", "16", "--height", "16", "--spp", "1", "--shadow-rays", "4", "--quiet", "--sources", "auto", "--cache"])
+            .arg(cache)
+            .envs(env.iter().copied())
+            .status()
+            .expect("run radioray");
+        assert!(status.success());
+        std::fs::read(cache).expect("cache written")
+    };
+    let one = run(&temp("one.rrcache"), &[("LP_NUM_THREADS", "1")]);
+    let default = run(&temp("default.rrcache"), &[]);
+    assert!(one == default, "pass 1 with LP_NUM_THREADS=1 and the default thread count wrote different bits");
+}
+
+fn small_cornell(eye: Vec3) -> Scene {
+    let mut s = cornell_box();
+    s.camera.eye = eye;
+    s.camera.width = 32;
+    s.camera.height = 32;
+    s.settings.spp = 1;
+    s.settings.shadow_rays = 4;
+    s
+}
+
+fn bits(p: &[[f32; 3]]) -> Vec<u32> {
+    p.iter().flatten().map(|c| c.to_bits()).collect()
+}
+
+#[test]
+fn cache_from_another_viewpoint_gives_the_same_bits_and_corruption_is_detected() {
+    let Some(mut renderer) = common::renderer() else { return };
+    let path = temp("cornell.rrcache");
+    let _ = std::fs::remove_file(&path);
+    let cached = FrameOptions { cache: CachePolicy::File(path.clone()), ..Default::default() };
+    let a = small_cornell(Vec3::new(278.0, 273.0, -800.0));
+    let b = small_cornell(Vec3::new(150.0, 300.0, -600.0));
+    let from_a = render(&mut renderer, &a, &cached).expect("render A");
+    assert!(from_a.stats.cache.starts_with("saved"), "{}", from_a.stats.cache);
+    let b_cached = render(&mut renderer, &b, &cached).expect("render B from A's cache");
+    assert!(b_cached.stats.cache.starts_with("loaded"), "B did not use the cache: {}", b_cached.stats.cache);
+    let b_fresh = render(&mut renderer, &b, &FrameOptions::default()).expect("render B");
+    assert_eq!(bits(&b_cached.pixels), bits(&b_fresh.pixels), "B from the cache differs from B without it");
+
+    // Flip one payload byte: the checksum must catch it and pass 1 must run again.
+    let mut bytes = std::fs::read(&path).expect("cache");
+    let last = bytes.len() - 1;
+    bytes[last] ^= 0x40;
+    std::fs::write(&path, &bytes).expect("write");
+    let corrupted = render(&mut renderer, &b, &cached).expect("render with a corrupted cache");
+    assert!(corrupted.stats.cache.starts_with("saved"), "a corrupted cache was used: {}", corrupted.stats.cache);
+    assert_eq!(bits(&corrupted.pixels), bits(&b_fresh.pixels));
+
+    // Truncated, and made for another scene: both recomputed.
+    let bytes = std::fs::read(&path).expect("cache");
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).expect("write");
+    let truncated = render(&mut renderer, &b, &cached).expect("render with a truncated cache");
+    assert!(truncated.stats.cache.starts_with("saved"), "{}", truncated.stats.cache);
+    let mut changed = small_cornell(Vec3::new(150.0, 300.0, -600.0));
+    changed.materials[0].diffuse *= 0.5;
+    let other = render(&mut renderer, &changed, &cached).expect("render a changed scene");
+    assert!(other.stats.cache.starts_with("saved"), "a stale cache was used for a changed scene: {}", other.stats.cache);
+    common::assert_no_validation_messages();
+}
+
+#[test]
+fn cache_path_that_is_a_directory_is_an_input_error() {
+    let Some(mut renderer) = common::renderer() else { return };
+    let dir = temp("a-directory.rrcache");
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    let options = FrameOptions { cache: CachePolicy::File(dir.clone()), ..Default::default() };
+    let err = render(&mut renderer, &small_cornell(Vec3::new(278.0, 273.0, -800.0)), &options).err().expect("must fail");
+    assert_eq!(err.exit_code(), 1);
+    assert!(err.to_string().contains("a-directory.rrcache") && err.to_string().contains("directory"), "{err}");
+}
