@@ -115,3 +115,23 @@ fn no_vulkan_driver_exits_2_with_a_hint() {
     assert_eq!(out.status.code(), Some(2), "stderr: {stderr}");
     assert!(stderr.contains("ci/setup.sh") && !stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn zero_sources() {
+    let out = temp("sources0.png");
+    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--sources", "0"], &["--sources 0", "at least 1"]);
+}
+
+#[test]
+fn stats_print_the_shooting_order_and_the_energy_balance() {
+    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+        return;
+    }
+    let png = temp("stats.png");
+    let out = radioray(&["render", "-o", png.to_str().unwrap(), "--width", "16", "--height", "16", "--spp", "1", "--stats", "-q"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for expected in ["pass 1: 1 steps", "light", "emitted", "absorbed in pass 1", "unshot", "imbalance"] {
+        assert!(stdout.contains(expected), "--stats output lacks {expected:?}: {stdout}");
+    }
+}

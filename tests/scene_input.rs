@@ -109,11 +109,11 @@ fn shipped_scenes_parse() {
     }
 }
 
-/// The example in docs/scene_format.md parses and uses every object type, so the
+/// The example in README.md parses and uses every object type, so the
 /// documentation cannot drift from the parser.
 #[test]
 fn docs_example_parses() {
-    let doc = std::fs::read_to_string(repo("docs/scene_format.md")).expect("docs exist");
+    let doc = std::fs::read_to_string(repo("README.md")).expect("docs exist");
     let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
     let end = start + doc[start..].find("```").expect("the block ends");
     let scene = parses(&doc[start..end]);

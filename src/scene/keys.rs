@@ -170,7 +170,7 @@ mod tests {
     /// (the integration test checks serde accepts them all).
     #[test]
     fn lists_match_the_docs_example() {
-        let doc = include_str!("../../docs/scene_format.md");
+        let doc = include_str!("../../README.md");
         let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
         let end = start + doc[start..].find("```").expect("the block ends");
         let top: Table = doc[start..end].parse().expect("the example is TOML");

@@ -1,4 +1,4 @@
-//! The native scene format (TOML; `docs/scene_format.md` is its reference).
+//! The native scene format (TOML; `README.md` is its reference).
 //!
 //! Three steps, each with the error messages it is best placed to give:
 //! 1. parse the text as a TOML table: syntax errors, with line and column;
