@@ -658,22 +658,3 @@ fn shadow_segments_ignore_their_end_surfaces() {
     let bvh = bvh::build(vec![floor, light, near_end]);
     assert!(!any_hit_bvh(&bvh, o, end));
 }
-
-// ---------------------------------------------------------------- timing (release only)
-
-/// `cargo test --release --test bvh_cpu -- --ignored --nocapture build_timing`
-#[test]
-#[ignore]
-fn build_timing() {
-    let mut rng = SmallRng::seed_from_u64(3);
-    for n in [100_000usize, 1_000_000] {
-        let prims: Vec<GpuPrimitive> = (0..n)
-            .map(|_| {
-                let c = point_in(&mut rng, 100.0);
-                triangle(c, c + unit(&mut rng), c + unit(&mut rng))
-            })
-            .collect();
-        let bvh = bvh::build(prims);
-        println!("{n} triangles: {:?}", bvh.stats);
-    }
-}

@@ -69,17 +69,19 @@ impl Buffer {
         Ok(())
     }
 
-    /// A zero-filled storage buffer of `size` bytes (at least 16: Vulkan has no empty buffers).
-    pub fn storage(ctx: &GpuContext, name: &str, size: u64) -> Result<Buffer> {
+    /// An uninitialised device-local storage buffer of at least 16 bytes (Vulkan has no
+    /// empty buffers), checked against maxStorageBufferRange first.
+    fn new_storage(ctx: &GpuContext, name: &str, size: u64) -> Result<Buffer> {
         let size = size.max(16);
         Self::check_storage_size(ctx, name, size)?;
-        let buffer = Self::new(
-            ctx,
-            name,
-            size,
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-        )?;
+        let usage =
+            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC;
+        Self::new(ctx, name, size, usage, MemoryLocation::GpuOnly)
+    }
+
+    /// A zero-filled storage buffer of `size` bytes.
+    pub fn storage(ctx: &GpuContext, name: &str, size: u64) -> Result<Buffer> {
+        let buffer = Self::new_storage(ctx, name, size)?;
         let raw = buffer.raw;
         ctx.submit(&format!("clear {name}"), |device, cmd| unsafe {
             device.cmd_fill_buffer(cmd, raw, 0, vk::WHOLE_SIZE, 0);
@@ -90,15 +92,7 @@ impl Buffer {
     /// A storage buffer holding `data` (a slice of layout structs).
     pub fn storage_with<T: bytemuck::Pod>(ctx: &GpuContext, name: &str, data: &[T]) -> Result<Buffer> {
         let bytes: &[u8] = bytemuck::cast_slice(data);
-        let size = (bytes.len() as u64).max(16);
-        Self::check_storage_size(ctx, name, size)?;
-        let buffer = Self::new(
-            ctx,
-            name,
-            size,
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC,
-            MemoryLocation::GpuOnly,
-        )?;
+        let buffer = Self::new_storage(ctx, name, bytes.len() as u64)?;
         buffer.upload(ctx, bytes)?;
         Ok(buffer)
     }

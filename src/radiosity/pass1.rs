@@ -183,25 +183,24 @@ pub fn run(
     )?;
     let timestamps = Timestamps::new(ctx, "pass1 timestamps", 4)?;
 
-    let mut pass1_bindings = super::super::render::upload::binding::SCENE.to_vec();
+    // Create both kernels once (cached across frames), then only look them up.
+    let mut pass1_bindings = binding::SCENE.to_vec();
     pass1_bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::STEP_IRRADIANCE, binding::ESCAPE]);
     let push = std::mem::size_of::<GpuPass1Params>() as u32;
     renderer.kernels.get(ctx, "pass1_vertex_radiosity", shaders::PASS1_VERTEX_RADIOSITY, &pass1_bindings, push, specialization)?;
     reduce::kernel(&mut renderer.kernels, ctx)?;
-    let pass1 = renderer.kernels.get(ctx, "pass1_vertex_radiosity", shaders::PASS1_VERTEX_RADIOSITY, &pass1_bindings, push, specialization)?;
-    let mut scene_set = prepared.buffers.bindings();
-    scene_set.retain(|(b, _)| *b != binding::SOURCES);
-    scene_set.extend([
+    // Pass 1 reads the candidate sources in place of the scene's source buffer.
+    let mut pass1_set: Vec<(u32, &Buffer)> =
+        prepared.buffers.bindings().into_iter().filter(|(b, _)| *b != binding::SOURCES).collect();
+    pass1_set.extend([
         (binding::SOURCES, &sources_buf),
         (binding::SAMPLES, &samples_buf),
         (binding::SAMPLE_RADIOSITY, &radiosity_buf),
         (binding::STEP_IRRADIANCE, &step_buf),
         (binding::ESCAPE, &landing_buf),
     ]);
-    pass1.bind(ctx, &scene_set)?;
-    // Only shared references from here on: look both kernels up again without creating.
-    let reduce_kernel = reduce::kernel(&mut renderer.kernels, ctx)?;
-    reduce_kernel.bind(
+    renderer.kernels.lookup("pass1_vertex_radiosity", specialization)?.bind(ctx, &pass1_set)?;
+    renderer.kernels.lookup("reduce_energy", &[])?.bind(
         ctx,
         &[
             (binding::INDIRECT, &prepared.buffers.indirect),
@@ -211,7 +210,6 @@ pub fn run(
             (binding::PARTIALS, &partials_buf),
         ],
     )?;
-    let _ = reduce_kernel;
 
     let candidates: &[Candidate] = &set.candidates;
     let mut shot = vec![false; candidates.len()];
