@@ -26,6 +26,7 @@ fn square_scene() -> Scene {
             mirror: Vec3::ZERO,
             transmission: Vec3::ZERO,
             ior: 1.5,
+            texture: None,
         }],
         objects: vec![Object {
             name: "light".into(),
@@ -35,6 +36,7 @@ fn square_scene() -> Scene {
             source: None,
         }],
         point_lights: vec![],
+        textures: vec![],
         settings: RenderSettings::default(),
     }
 }

@@ -36,13 +36,14 @@ fn big_floor(n: usize) -> Scene {
         mirror: Vec3::ZERO,
         transmission: Vec3::ZERO,
         ior: 1.5,
+        texture: None,
     };
     Scene {
         origin: "big floor".into(),
         camera: Camera { eye: Vec3::new(0.0, 4.0, -8.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0, width: 24, height: 16 },
         materials: vec![m("floor", 0.6, 0.0), m("light", 0.5, 20.0), m("box", 0.4, 0.0)],
         objects: vec![
-            Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles }, source: None },
+            Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles, uvs: vec![] }, source: None },
             Object {
                 name: "light".into(),
                 material: 1,
@@ -57,6 +58,7 @@ fn big_floor(n: usize) -> Scene {
             },
         ],
         point_lights: vec![],
+        textures: vec![],
         settings: RenderSettings { shadow_rays: 4, spp: 1, ..Default::default() },
     }
 }

@@ -18,6 +18,7 @@ fn material(name: &str, rho: f32, emission: f32) -> Material {
         mirror: Vec3::ZERO,
         transmission: Vec3::ZERO,
         ior: 1.5,
+        texture: None,
     }
 }
 
@@ -46,6 +47,7 @@ fn sphere_scene(rho: f32, a: f32, radiance: f32) -> Scene {
             ),
         ],
         point_lights: vec![],
+        textures: vec![],
         settings: RenderSettings { form_factor: FormFactorEstimator::Analytic, shadow_rays: 16, ..Default::default() },
     }
 }

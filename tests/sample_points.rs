@@ -17,6 +17,7 @@ fn scene() -> Scene {
         mirror: Vec3::ZERO,
         transmission: Vec3::ZERO,
         ior: 1.5,
+        texture: None,
     };
     // A 4 × 4 grid floor: its vertex at the origin lies under the box.
     let mut vertices = Vec::new();
@@ -38,7 +39,7 @@ fn scene() -> Scene {
         camera: Camera { eye: Vec3::new(0.0, 2.0, -4.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0, width: 8, height: 8 },
         materials: vec![m("floor", 0.5, 0.0), m("box", 0.5, 0.0), m("light", 0.5, 10.0)],
         objects: vec![
-            Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles }, source: None },
+            Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles, uvs: vec![] }, source: None },
             Object {
                 name: "box".into(),
                 material: 1,
@@ -54,6 +55,7 @@ fn scene() -> Scene {
             },
         ],
         point_lights: vec![],
+        textures: vec![],
         settings: RenderSettings { form_factor: FormFactorEstimator::Analytic, shadow_rays: 16, ..Default::default() },
     }
 }

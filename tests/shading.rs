@@ -20,9 +20,11 @@ fn scene(objects: Vec<Object>, point_lights: Vec<PointLight>) -> Scene {
             mirror: Vec3::ZERO,
             transmission: Vec3::ZERO,
             ior: 1.5,
+            texture: None,
         }],
         objects,
         point_lights,
+        textures: vec![],
         settings: RenderSettings::default(),
     }
 }

@@ -87,6 +87,28 @@ bool intersect_sphere(vec3 centre, float radius, vec3 o, vec3 d, float tmin, flo
     return t1 > tmin && t1 < tmax;
 }
 
+// A sphere cut by a plane: each root in order kept if (x - centre) . n <= offset.
+bool intersect_clipped_sphere(vec3 centre, float radius, vec3 n, float offset, vec3 o, vec3 d, float tmin, float tmax, out float t) {
+    t = 0.0;
+    vec3 f = o - centre;
+    float a = dot(d, d);
+    float b = -dot(f, d);
+    vec3 l = f + (b / a) * d;
+    float r2 = radius * radius;
+    float t0, t1;
+    if (!quadratic_roots(a, b, dot(f, f) - r2, r2 - dot(l, l), t0, t1)) {
+        return false;
+    }
+    for (int k = 0; k < 2; ++k) {
+        float tk = k == 0 ? t0 : t1;
+        if (tk > tmin && tk < tmax && dot(f + tk * d, n) <= offset) {
+            t = tk;
+            return true;
+        }
+    }
+    return false;
+}
+
 // Open cylinder side from base to base + axis: the sphere's quadratic perpendicular to the
 // axis, each root in order kept if its height along the axis is in [0, 1].
 bool intersect_cylinder(vec3 base, float radius, vec3 axis, vec3 o, vec3 d, float tmin, float tmax, out float t) {
@@ -145,6 +167,8 @@ bool intersect_primitive(Primitive p, vec3 o, vec3 d, float tmin, float tmax, ou
         hit = intersect_planar(p.p0.xyz, p.p1.xyz, p.p2.xyz, true, o, d, t);
     } else if (p.kind == PRIM_SPHERE) {
         return intersect_sphere(p.p0.xyz, p.p0.w, o, d, tmin, tmax, t);
+    } else if (p.kind == PRIM_CLIPPED_SPHERE) {
+        return intersect_clipped_sphere(p.p0.xyz, p.p0.w, p.p1.xyz, p.p1.w, o, d, tmin, tmax, t);
     } else if (p.kind == PRIM_CYLINDER) {
         return intersect_cylinder(p.p0.xyz, p.p0.w, p.p1.xyz, o, d, tmin, tmax, t);
     } else if (p.kind == PRIM_DISC) {
@@ -158,7 +182,7 @@ bool intersect_primitive(Primitive p, vec3 o, vec3 d, float tmin, float tmax, ou
 vec3 primitive_normal(Primitive p, vec3 hit_point) {
     if (p.kind == PRIM_TRIANGLE || p.kind == PRIM_PARALLELOGRAM) {
         return normalize(cross(p.p1.xyz, p.p2.xyz));
-    } else if (p.kind == PRIM_SPHERE) {
+    } else if (p.kind == PRIM_SPHERE || p.kind == PRIM_CLIPPED_SPHERE) {
         return normalize(hit_point - p.p0.xyz);
     } else if (p.kind == PRIM_CYLINDER) {
         vec3 v = hit_point - p.p0.xyz;

@@ -10,6 +10,8 @@
 #define PRIM_SPHERE        2u  // p0.xyz = centre, p0.w = radius
 #define PRIM_CYLINDER      3u  // p0.xyz = base, p0.w = radius, p1.xyz = top - base (open side)
 #define PRIM_DISC          4u  // p0.xyz = centre, p0.w = radius, p1.xyz = unit normal
+#define PRIM_CLIPPED_SPHERE 5u // p0 = sphere, p1.xyz = unit clip normal n, p1.w = offset h:
+                               // the part with (x - centre) . n <= h
 
 #define MAX_SOURCE_VERTICES 8
 

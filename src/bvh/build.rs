@@ -35,7 +35,8 @@ pub fn primitive_bounds(p: &GpuPrimitive) -> Aabb {
     let exact = match p.kind {
         kind::TRIANGLE => Aabb::from_points(&[origin, origin + p1, origin + p2]),
         kind::PARALLELOGRAM => Aabb::from_points(&[origin, origin + p1, origin + p2, origin + p1 + p2]),
-        kind::SPHERE => Aabb::new(origin - Vec3::splat(radius), origin + Vec3::splat(radius)),
+        // The whole sphere's box: conservative for a clipped one.
+        kind::SPHERE | kind::CLIPPED_SPHERE => Aabb::new(origin - Vec3::splat(radius), origin + Vec3::splat(radius)),
         kind::CYLINDER => {
             let e = disc_extent(p1, radius);
             let top = origin + p1;

@@ -33,6 +33,9 @@ pub fn intersect(p: &GpuPrimitive, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32
         kind::TRIANGLE => intersect_planar(p0.xyz(), p1, p2, false, origin, dir)?,
         kind::PARALLELOGRAM => intersect_planar(p0.xyz(), p1, p2, true, origin, dir)?,
         kind::SPHERE => return intersect_sphere(p0.xyz(), p0.w, origin, dir, tmin, tmax),
+        kind::CLIPPED_SPHERE => {
+            return intersect_clipped_sphere(p0.xyz(), p0.w, p1, p.p1[3], origin, dir, tmin, tmax);
+        }
         kind::CYLINDER => return intersect_cylinder(p0.xyz(), p0.w, p1, origin, dir, tmin, tmax),
         kind::DISC => intersect_disc(p0.xyz(), p0.w, p1, origin, dir)?,
         _ => return None,
@@ -70,6 +73,18 @@ fn quadratic_roots(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
     let (t0, t1) = (c / q, q / a);
     // Compare-and-swap rather than min/max, which the GPU leaves undefined for NaN.
     Some(if t0 > t1 { (t1, t0) } else { (t0, t1) })
+}
+
+/// A sphere cut by a plane: each root in order kept if (x − centre) · n ≤ offset.
+#[allow(clippy::too_many_arguments)]
+fn intersect_clipped_sphere(centre: Vec3, radius: f32, n: Vec3, offset: f32, o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
+    let f = o - centre;
+    let a = d.dot(d);
+    let b = -f.dot(d);
+    let l = f + (b / a) * d;
+    let r2 = radius * radius;
+    let (t0, t1) = quadratic_roots(a, b, f.dot(f) - r2, r2 - l.dot(l))?;
+    [t0, t1].into_iter().find(|&t| t > tmin && t < tmax && (f + t * d).dot(n) <= offset)
 }
 
 fn intersect_sphere(centre: Vec3, radius: f32, o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
@@ -138,7 +153,7 @@ pub fn primitive_normal(p: &GpuPrimitive, hit_point: Vec3) -> Vec3 {
     let p2 = Vec4::from_array(p.p2).xyz();
     match p.kind {
         kind::TRIANGLE | kind::PARALLELOGRAM => p1.cross(p2).normalize(),
-        kind::SPHERE => (hit_point - p0).normalize(),
+        kind::SPHERE | kind::CLIPPED_SPHERE => (hit_point - p0).normalize(),
         kind::CYLINDER => {
             let v = hit_point - p0;
             (v - p1 * (v.dot(p1) / p1.dot(p1))).normalize()

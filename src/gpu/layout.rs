@@ -17,6 +17,9 @@ pub mod kind {
     pub const CYLINDER: u32 = 3;
     /// Disc (a cylinder cap): p0.xyz = centre, p0.w = radius, p1.xyz = unit front normal.
     pub const DISC: u32 = 4;
+    /// Sphere cut by a plane: p0 = sphere, p1.xyz = unit clip normal n, p1.w = offset h;
+    /// the part with (x − centre) · n ≤ h is kept.
+    pub const CLIPPED_SPHERE: u32 = 5;
 }
 
 /// One flattened BVH node, 32 bytes. Interior (`count == 0`): the first child is the next

@@ -142,7 +142,7 @@ impl Builder<'_> {
                 }
                 self.source(face, object);
             }
-            Shape::Mesh { vertices, triangles } => {
+            Shape::Mesh { vertices, triangles, uvs: _ } => {
                 for t in triangles {
                     let [a, b, c] = t.map(|i| vertices[i as usize]);
                     let face = self.planar_face(&[a, b, c], m, object);
@@ -157,6 +157,15 @@ impl Builder<'_> {
                     .collect();
                 let face = self.face(4.0 * std::f32::consts::PI * radius * radius, m, object, vec![], &samples);
                 self.primitive(kind::SPHERE, [v4(*center, *radius), [0.0; 4], [0.0; 4]], face, m, object);
+            }
+            Shape::ClippedSphere { center, radius, clip_normal, clip_offset } => {
+                let n = clip_normal.normalize();
+                let samples: Vec<(Vec3, Vec3)> =
+                    box_corner_directions().map(|d| clipped_sphere_sample(*center, *radius, n, *clip_offset, d)).collect();
+                // The area of the kept part: 2πr·(h + r) for a cut at height h (a zone).
+                let area = 2.0 * std::f32::consts::PI * radius * (clip_offset + radius);
+                let face = self.face(area, m, object, vec![], &samples);
+                self.primitive(kind::CLIPPED_SPHERE, [v4(*center, *radius), v4(n, *clip_offset), [0.0; 4]], face, m, object);
             }
             Shape::Cylinder { base, top, radius, caps } => {
                 let axis = *top - *base;
@@ -226,6 +235,19 @@ fn box_corner_directions() -> impl Iterator<Item = Vec3> {
         let s = |bit: i32| if i & bit != 0 { 1.0 } else { -1.0 };
         Vec3::new(s(1), s(2), s(4)).normalize()
     })
+}
+
+/// The sample point of a clipped sphere for corner direction d: the surface point in that
+/// direction if it was kept, else the nearest point of the rim, moved SAMPLE_INSET of the
+/// radius back into the kept part.
+fn clipped_sphere_sample(c: Vec3, r: f32, n: Vec3, h: f32, d: Vec3) -> (Vec3, Vec3) {
+    if (r * d).dot(n) <= h - SAMPLE_INSET * r {
+        return (c + r * d, d);
+    }
+    let height = h - SAMPLE_INSET * r;
+    let tangent = (d - d.dot(n) * n).try_normalize().unwrap_or_else(|| n.any_orthonormal_vector());
+    let p = height * n + (r * r - height * height).max(0.0).sqrt() * tangent;
+    (c + p, p / r)
 }
 
 /// The points of a cylinder's side nearest the 8 corners of its bounding box, kept a

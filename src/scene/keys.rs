@@ -49,7 +49,10 @@ pub const OBJECT_TYPES: &[(&str, Keys)] = &[
     ("quad", Keys { what: "a quad", required: &["origin", "edge_u", "edge_v"], optional: &[] }),
     ("polygon", Keys { what: "a polygon", required: &["vertices"], optional: &[] }),
     ("mesh", Keys { what: "a mesh", required: &["vertices", "triangles"], optional: &[] }),
-    ("sphere", Keys { what: "a sphere", required: &["center", "radius"], optional: &[] }),
+    (
+        "sphere",
+        Keys { what: "a sphere", required: &["center", "radius"], optional: &["clip_normal", "clip_offset"] },
+    ),
     (
         "cylinder",
         Keys { what: "a cylinder", required: &["base", "top", "radius"], optional: &["caps"] },

@@ -16,7 +16,19 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub objects: Vec<Object>,
     pub point_lights: Vec<PointLight>,
+    /// Base-colour textures (glTF import); materials refer to them by index.
+    pub textures: Vec<Texture>,
     pub settings: RenderSettings,
+}
+
+/// An RGBA8 texture, sRGB-encoded like glTF's base colour; rows from the top, texture
+/// coordinate (0, 0) at the top-left texel, wrapping (repeat) outside [0, 1].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Texture {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub texels: Vec<[u8; 4]>,
 }
 
 /// A pinhole camera. `fov_y_deg` is the full vertical field of view; pixel (0, 0)
@@ -33,7 +45,7 @@ pub struct Camera {
 
 /// A mix of Lambertian diffuse, perfect mirror and smooth dielectric transmission.
 /// Per channel `diffuse + mirror + transmission <= 1`. Emission is front-side only.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Material {
     pub name: String,
     /// Diffuse reflectance ρ (linear RGB).
@@ -46,6 +58,9 @@ pub struct Material {
     pub transmission: Vec3,
     /// Index of refraction of the dielectric lobe (inside / outside).
     pub ior: f32,
+    /// Base-colour texture multiplying `diffuse` (index into `Scene::textures`); meshes
+    /// with texture coordinates sample it at the hit.
+    pub texture: Option<usize>,
 }
 
 impl Material {
@@ -79,9 +94,13 @@ pub enum Shape {
     Quad { origin: Vec3, edge_u: Vec3, edge_v: Vec3 },
     /// Planar convex polygon, counter-clockwise seen from the front.
     Polygon { vertices: Vec<Vec3> },
-    /// Triangle mesh; front normal of triangle (a, b, c) = (b − a) × (c − a).
-    Mesh { vertices: Vec<Vec3>, triangles: Vec<[u32; 3]> },
+    /// Triangle mesh; front normal of triangle (a, b, c) = (b − a) × (c − a). `uvs` is
+    /// empty or holds one texture coordinate per vertex.
+    Mesh { vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>, uvs: Vec<[f32; 2]> },
     Sphere { center: Vec3, radius: f32 },
+    /// A sphere cut by a plane: the part with (x − center) · clip_normal ≤ clip_offset is
+    /// kept (clip_normal unit; offset 0 keeps the half the normal points away from).
+    ClippedSphere { center: Vec3, radius: f32, clip_normal: Vec3, clip_offset: f32 },
     /// Circular cylinder from `base` to `top`; `caps` closes both ends with discs.
     Cylinder { base: Vec3, top: Vec3, radius: f32, caps: bool },
     /// Box from `min` to `max`, then rotated by `rotate_y_deg` about the vertical axis

@@ -123,6 +123,8 @@ struct RawObject {
     triangles: Option<Vec<[u32; 3]>>,
     center: Option<V3>,
     radius: Option<f32>,
+    clip_normal: Option<V3>,
+    clip_offset: Option<f32>,
     base: Option<V3>,
     top: Option<V3>,
     caps: Option<bool>,
@@ -177,10 +179,17 @@ impl RawObject {
             Kind::Mesh => Shape::Mesh {
                 vertices: list(self.vertices)?,
                 triangles: need(self.triangles, "triangles")?,
+                uvs: vec![],
             },
-            Kind::Sphere => Shape::Sphere {
-                center: v3(self.center, "center")?,
-                radius: need(self.radius, "radius")?,
+            Kind::Sphere => match self.clip_normal {
+                None if self.clip_offset.is_some() => return Err("clip_offset needs clip_normal".into()),
+                None => Shape::Sphere { center: v3(self.center, "center")?, radius: need(self.radius, "radius")? },
+                Some(n) => Shape::ClippedSphere {
+                    center: v3(self.center, "center")?,
+                    radius: need(self.radius, "radius")?,
+                    clip_normal: Vec3::from(n),
+                    clip_offset: self.clip_offset.unwrap_or(0.0),
+                },
             },
             Kind::Cylinder => Shape::Cylinder {
                 base: v3(self.base, "base")?,
@@ -276,6 +285,7 @@ fn convert(raw: RawScene, file: &str) -> Result<Scene> {
             mirror: m.mirror.into(),
             transmission: m.transmission.into(),
             ior: m.ior,
+            texture: None,
         })
         .collect();
 
@@ -323,7 +333,7 @@ fn convert(raw: RawScene, file: &str) -> Result<Scene> {
         exposure: r.exposure.unwrap_or(d.exposure),
     };
 
-    Ok(Scene { origin: file.to_string(), camera, materials, objects, point_lights, settings })
+    Ok(Scene { origin: file.to_string(), camera, materials, objects, point_lights, textures: vec![], settings })
 }
 
 fn unknown_material(name: &str, materials: &[Material]) -> String {

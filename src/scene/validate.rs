@@ -177,7 +177,7 @@ fn kind(shape: &Shape) -> &'static str {
         Shape::Quad { .. } => "quad",
         Shape::Polygon { .. } => "polygon",
         Shape::Mesh { .. } => "mesh",
-        Shape::Sphere { .. } => "sphere",
+        Shape::Sphere { .. } | Shape::ClippedSphere { .. } => "sphere",
         Shape::Cylinder { .. } => "cylinder",
         Shape::Box { .. } => "box",
     }
@@ -195,7 +195,7 @@ fn object(o: &Object, materials: &[Material]) -> Check {
 
     // Sources need planar faces: pass 1 and the form factors work on polygons. Quads,
     // polygons, mesh triangles and box faces are planar; spheres and cylinders are not.
-    let curved = matches!(o.shape, Shape::Sphere { .. } | Shape::Cylinder { .. });
+    let curved = matches!(o.shape, Shape::Sphere { .. } | Shape::ClippedSphere { .. } | Shape::Cylinder { .. });
     let emissive = material.is_emissive();
     let is_source = o.source.unwrap_or(emissive);
     if curved && o.source == Some(true) {
@@ -241,10 +241,33 @@ fn shape(s: &Shape) -> Check {
             Ok(())
         }
         Shape::Polygon { vertices } => polygon(vertices),
-        Shape::Mesh { vertices, triangles } => mesh(vertices, triangles),
+        Shape::Mesh { vertices, triangles, uvs } => {
+            if !uvs.is_empty() && uvs.len() != vertices.len() {
+                return Err(format!("{} texture coordinates for {} vertices", uvs.len(), vertices.len()));
+            }
+            if let Some(i) = uvs.iter().position(|uv| !uv[0].is_finite() || !uv[1].is_finite()) {
+                return Err(format!("texture coordinate {i} is not a finite number"));
+            }
+            mesh(vertices, triangles)
+        }
         Shape::Sphere { center, radius } => {
             finite3("center", *center)?;
             positive("radius", *radius)
+        }
+        Shape::ClippedSphere { center, radius, clip_normal, clip_offset } => {
+            finite3("center", *center)?;
+            positive("radius", *radius)?;
+            finite3("clip_normal", *clip_normal)?;
+            if clip_normal.length() <= 1e-6 {
+                return Err("clip_normal is zero: it must give the cutting plane's direction".into());
+            }
+            if !clip_offset.is_finite() || clip_offset.abs() >= *radius {
+                return Err(format!(
+                    "clip_offset = {clip_offset} must lie strictly between -radius and radius ({radius}), \
+                     or the plane cuts away all or none of the sphere"
+                ));
+            }
+            Ok(())
         }
         Shape::Cylinder { base, top, radius, caps: _ } => {
             finite3("base", *base)?;
