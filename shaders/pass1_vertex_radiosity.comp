@@ -78,14 +78,14 @@ vec4 landing_ray(uint k) {
     if (!trace_closest(origin, direction, 3.0e38, hit)) {
         return vec4(0.0);
     }
-    return vec4(1.0, materials[primitives[hit.prim].material].diffuse.rgb);
+    return vec4(1.0, materials[primitives[hit.prim].material].albedo.rgb);
 }
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
     if (params.mode == PASS1_ACCUMULATE) {
         if (i < params.sample_count) {
-            vec3 rho = materials[samples[i].material].diffuse.rgb;
+            vec3 rho = materials[samples[i].material].albedo.rgb;
             sample_radiosity[i] += vec4(params.scale.rgb * rho * step_irradiance[i].rgb, 0.0);
         }
         return;

@@ -11,6 +11,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 #include "common/bvh.glsl"
 #include "common/direct_light.glsl"
 #include "common/materials.glsl"
+#include "common/texture.glsl"
 
 // rgb = radiance (W sr^-1 m^-2), w = the pixel's traced rays as uint bits.
 layout(std430, set = 0, binding = BINDING_OUTPUT) buffer OutputBuffer { vec4 radiance[]; };
@@ -61,7 +62,11 @@ vec3 trace_sample(vec3 eye, vec3 direction, uint sample_key, inout uint rays) {
             uint pattern = hash_combine(sample_key, node);
             vec3 irradiance = source_irradiance(x, n, prim.face, pattern, rays)
                             + point_light_irradiance(x, n, rays);
-            radiance += b.weight * (mat.diffuse.rgb * irradiance + indirect_component[prim.face].rgb) / PI;
+            vec3 rho = diffuse_reflectance(prim, mat, x);
+            // I_i is rho_i * ambient with the face's mean reflectance; a texel scales it by
+            // its own reflectance over that mean.
+            vec3 indirect = indirect_component[prim.face].rgb * rho / max(mat.albedo.rgb, vec3(1e-6));
+            radiance += b.weight * (rho * irradiance + indirect) / PI;
         }
         if (b.depth >= frame.max_depth) {
             continue;

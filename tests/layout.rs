@@ -44,8 +44,20 @@ fn host_structs() -> Vec<HostStruct> {
                 ("emission", offset_of!(GpuMaterial, emission)),
                 ("mirror", offset_of!(GpuMaterial, mirror)),
                 ("transmission", offset_of!(GpuMaterial, transmission)),
+                ("albedo", offset_of!(GpuMaterial, albedo)),
             ],
         ),
+        (
+            "Texture",
+            size_of::<GpuTexture>(),
+            vec![
+                ("offset", offset_of!(GpuTexture, offset)),
+                ("width", offset_of!(GpuTexture, width)),
+                ("height", offset_of!(GpuTexture, height)),
+                ("_pad", offset_of!(GpuTexture, _pad)),
+            ],
+        ),
+        ("TriangleUv", size_of::<GpuTriangleUv>(), vec![("ab", offset_of!(GpuTriangleUv, ab)), ("c", offset_of!(GpuTriangleUv, c))]),
         (
             "Source",
             size_of::<GpuSource>(),

@@ -35,10 +35,24 @@ struct Primitive {
 };
 
 struct Material {
-    vec4 diffuse;       // rho (rgb)
+    vec4 diffuse;       // rho (rgb), w = base-colour texture index + 1 (0: none)
     vec4 emission;      // L_e radiance (rgb), front side only
     vec4 mirror;        // mirror weight (rgb)
     vec4 transmission;  // dielectric weight (rgb), w = ior
+    vec4 albedo;        // mean rho (texture included): pass 1 and the reduction
+};
+
+struct Texture {
+    uint offset;  // first texel in texels[]
+    uint width;
+    uint height;
+    uint _pad;
+};
+
+// A triangle's texture coordinates; primitives[i].p0.w holds the bits of index + 1.
+struct TriangleUv {
+    vec4 ab;  // (u_a, v_a, u_b, v_b)
+    vec4 c;   // (u_c, v_c, -, -)
 };
 
 struct Source {
@@ -104,6 +118,9 @@ struct ProbeParams {
 #define BINDING_INDIRECT    6
 #define BINDING_OUTPUT      7
 #define BINDING_PROBE       8
+#define BINDING_TEXELS      16
+#define BINDING_TEXTURES    17
+#define BINDING_UVS         18
 
 #endif
 

@@ -12,4 +12,9 @@ layout(std430, set = 0, binding = BINDING_POINT_LIGHTS) readonly buffer PointLig
 // Indirect component I_i per face (rgb); zero until pass 1 fills it.
 layout(std430, set = 0, binding = BINDING_INDIRECT) readonly buffer IndirectBuffer { vec4 indirect_component[]; };
 
+// Base-colour textures: RGBA8 sRGB texels packed in uints, and each texture's place.
+layout(std430, set = 0, binding = BINDING_TEXELS) readonly buffer TexelBuffer { uint texels[]; };
+layout(std430, set = 0, binding = BINDING_TEXTURES) readonly buffer TextureBuffer { Texture textures[]; };
+layout(std430, set = 0, binding = BINDING_UVS) readonly buffer UvBuffer { TriangleUv triangle_uvs[]; };
+
 #endif

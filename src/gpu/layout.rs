@@ -52,7 +52,8 @@ pub struct GpuPrimitive {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuMaterial {
-    /// Diffuse reflectance ρ (rgb).
+    /// Diffuse reflectance ρ (rgb); w = base-colour texture index + 1 (0: none), which
+    /// multiplies ρ at hits on triangles with texture coordinates.
     pub diffuse: [f32; 4],
     /// Emitted radiance L_e (rgb), front side only.
     pub emission: [f32; 4],
@@ -60,6 +61,31 @@ pub struct GpuMaterial {
     pub mirror: [f32; 4],
     /// Dielectric weight (rgb); w = index of refraction.
     pub transmission: [f32; 4],
+    /// The mean diffuse reflectance (ρ times the texture's mean), what pass 1 and the
+    /// energy reduction use: they work per sample point and per face, not per texel.
+    pub albedo: [f32; 4],
+}
+
+/// A base-colour texture in the texel buffer: `width × height` RGBA8 sRGB texels
+/// (packed in a u32 each, rows from the top) from `offset`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTexture {
+    pub offset: u32,
+    pub width: u32,
+    pub height: u32,
+    pub _pad: u32,
+}
+
+/// Texture coordinates of a triangle's vertices a, b, c; a triangle primitive refers to
+/// its record through p0.w (the bits of record index + 1; 0 = none).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuTriangleUv {
+    /// (u_a, v_a, u_b, v_b).
+    pub ab: [f32; 4],
+    /// (u_c, v_c, –, –).
+    pub c: [f32; 4],
 }
 
 /// A source surface: a planar convex polygon that lights the scene through a

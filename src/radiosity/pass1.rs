@@ -128,7 +128,7 @@ pub fn gpu_faces(prepared: &PreparedScene) -> Vec<GpuFace> {
         .map(|f| {
             let m = &prepared.arrays.materials[f.material as usize];
             GpuFace {
-                rho_area: [m.diffuse[0], m.diffuse[1], m.diffuse[2], f.area],
+                rho_area: [m.albedo[0], m.albedo[1], m.albedo[2], f.area],
                 shot: [0.0; 4],
                 first_sample: f.first_sample,
                 sample_count: f.sample_count,

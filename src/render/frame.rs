@@ -128,6 +128,7 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
         ("source surfaces", (arrays.sources.len() * size_of::<GpuSource>()) as u64),
         ("indirect component", arrays.faces.len() as u64 * 16),
         ("pass2 radiance", camera.width as u64 * camera.height as u64 * 16),
+        ("texels", arrays.texels.len() as u64 * 4),
     ];
     for (name, size) in sizes {
         Buffer::check_storage_size(ctx, name, size)?;
@@ -185,15 +186,7 @@ pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> R
 
     let upload_started = std::time::Instant::now();
     let frame = frame_constants(&scene.camera, &scene.settings, arrays.sources.len(), arrays.point_lights.len());
-    let buffers = SceneBuffers::upload(
-        &renderer.ctx,
-        &bvh,
-        arrays.faces.len(),
-        &arrays.materials,
-        &arrays.sources,
-        &arrays.point_lights,
-        &frame,
-    )?;
+    let buffers = SceneBuffers::upload(&renderer.ctx, &bvh, &arrays, &frame)?;
     stats.upload_ms = upload_started.elapsed().as_secs_f64() * 1e3;
     Ok(PreparedScene { arrays, bvh, buffers, frame })
 }

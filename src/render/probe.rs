@@ -41,15 +41,7 @@ fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeReque
     let settings = RenderSettings { shadow_rays: request.shadow_rays, form_factor: request.form_factor, ..Default::default() };
     let frame = frame_constants(&camera, &settings, arrays.sources.len(), arrays.point_lights.len());
     let ctx = &renderer.ctx;
-    let buffers = SceneBuffers::upload(
-        ctx,
-        &bvh,
-        arrays.faces.len().max(1),
-        &arrays.materials,
-        &arrays.sources,
-        &arrays.point_lights,
-        &frame,
-    )?;
+    let buffers = SceneBuffers::upload(ctx, &bvh, arrays, &frame)?;
     Ok(buffers)
 }
 

@@ -4,7 +4,10 @@
 
 use glam::{Mat3, Vec3};
 
-use crate::gpu::layout::{kind, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource};
+use crate::gpu::layout::{
+    kind, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv,
+};
+use crate::scene::Texture;
 use crate::scene::{Scene, Shape};
 
 /// A face: a quad, a polygon, a mesh triangle, a box side, a sphere, a cylinder side or
@@ -38,6 +41,11 @@ pub struct SceneArrays {
     pub samples: Vec<GpuSamplePoint>,
     pub materials: Vec<GpuMaterial>,
     pub point_lights: Vec<GpuPointLight>,
+    pub textures: Vec<GpuTexture>,
+    /// Every texture's RGBA8 sRGB texels, packed little-endian in a u32 each.
+    pub texels: Vec<u32>,
+    /// Texture coordinates of the textured triangles.
+    pub uvs: Vec<GpuTriangleUv>,
 }
 
 impl SceneArrays {
@@ -142,11 +150,20 @@ impl Builder<'_> {
                 }
                 self.source(face, object);
             }
-            Shape::Mesh { vertices, triangles, uvs: _ } => {
+            Shape::Mesh { vertices, triangles, uvs } => {
+                let textured = !uvs.is_empty() && self.scene.materials[m].texture.is_some();
                 for t in triangles {
                     let [a, b, c] = t.map(|i| vertices[i as usize]);
                     let face = self.planar_face(&[a, b, c], m, object);
-                    self.primitive(kind::TRIANGLE, [v4(a, 0.0), v4(b - a, 0.0), v4(c - a, 0.0)], face, m, object);
+                    // A textured triangle finds its texture coordinates through p0.w.
+                    let uv_ref = if textured {
+                        let [ua, ub, uc] = t.map(|i| uvs[i as usize]);
+                        self.out.uvs.push(GpuTriangleUv { ab: [ua[0], ua[1], ub[0], ub[1]], c: [uc[0], uc[1], 0.0, 0.0] });
+                        f32::from_bits(self.out.uvs.len() as u32)
+                    } else {
+                        0.0
+                    };
+                    self.primitive(kind::TRIANGLE, [v4(a, uv_ref), v4(b - a, 0.0), v4(c - a, 0.0)], face, m, object);
                     self.source(face, object);
                 }
             }
@@ -201,6 +218,20 @@ impl Builder<'_> {
                 }
             }
         }
+    }
+}
+
+/// The mean of a texture's texels in linear colour (the sRGB transfer undone).
+fn mean_linear(t: &Texture) -> Vec3 {
+    let decode = |c: u8| {
+        let c = c as f32 / 255.0;
+        if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+    };
+    let sum: Vec3 = t.texels.iter().map(|p| Vec3::new(decode(p[0]), decode(p[1]), decode(p[2]))).sum();
+    if t.texels.is_empty() {
+        Vec3::ONE
+    } else {
+        sum / t.texels.len() as f32
     }
 }
 
@@ -286,14 +317,22 @@ pub fn scene_arrays(scene: &Scene) -> SceneArrays {
     for object in 0..scene.objects.len() {
         b.object(object);
     }
+    for t in &scene.textures {
+        b.out.textures.push(GpuTexture { offset: b.out.texels.len() as u32, width: t.width, height: t.height, _pad: 0 });
+        b.out.texels.extend(t.texels.iter().map(|p| u32::from_le_bytes(*p)));
+    }
     b.out.materials = scene
         .materials
         .iter()
-        .map(|m| GpuMaterial {
-            diffuse: v4(m.diffuse, 0.0),
-            emission: v4(m.emission, 0.0),
-            mirror: v4(m.mirror, 0.0),
-            transmission: v4(m.transmission, m.ior),
+        .map(|m| {
+            let mean = m.texture.and_then(|t| scene.textures.get(t)).map_or(Vec3::ONE, mean_linear);
+            GpuMaterial {
+                diffuse: v4(m.diffuse, m.texture.map_or(0.0, |t| (t + 1) as f32)),
+                emission: v4(m.emission, 0.0),
+                mirror: v4(m.mirror, 0.0),
+                transmission: v4(m.transmission, m.ior),
+                albedo: v4(m.diffuse * mean, 0.0),
+            }
         })
         .collect();
     b.out.point_lights = scene

@@ -3,7 +3,8 @@
 
 use crate::bvh::Bvh;
 use crate::error::Result;
-use crate::gpu::layout::{GpuFrame, GpuMaterial, GpuPointLight, GpuSource};
+use super::scene_arrays::SceneArrays;
+use crate::gpu::layout::GpuFrame;
 use crate::gpu::{Buffer, GpuContext};
 
 /// Binding numbers of set 0, as in layout.glsl.
@@ -23,8 +24,12 @@ pub mod binding {
     pub const ESCAPE: u32 = 12;
     pub const FACES: u32 = 13;
     pub const PARTIALS: u32 = 14;
+    pub const TEXELS: u32 = 16;
+    pub const TEXTURES: u32 = 17;
+    pub const UVS: u32 = 18;
     /// The bindings every ray-tracing kernel reads.
-    pub const SCENE: [u32; 7] = [FRAME, NODES, PRIMITIVES, MATERIALS, SOURCES, POINT_LIGHTS, INDIRECT];
+    pub const SCENE: [u32; 10] =
+        [FRAME, NODES, PRIMITIVES, MATERIALS, SOURCES, POINT_LIGHTS, INDIRECT, TEXELS, TEXTURES, UVS];
 }
 
 pub struct SceneBuffers {
@@ -36,26 +41,24 @@ pub struct SceneBuffers {
     pub point_lights: Buffer,
     /// I_i per face (rgba, a unused): zero until pass 1 and the reduction fill it.
     pub indirect: Buffer,
+    pub texels: Buffer,
+    pub textures: Buffer,
+    pub uvs: Buffer,
 }
 
 impl SceneBuffers {
-    pub fn upload(
-        ctx: &GpuContext,
-        bvh: &Bvh,
-        face_count: usize,
-        materials: &[GpuMaterial],
-        sources: &[GpuSource],
-        point_lights: &[GpuPointLight],
-        frame: &GpuFrame,
-    ) -> Result<SceneBuffers> {
+    pub fn upload(ctx: &GpuContext, bvh: &Bvh, arrays: &SceneArrays, frame: &GpuFrame) -> Result<SceneBuffers> {
         Ok(SceneBuffers {
             frame: Buffer::storage_with(ctx, "frame", std::slice::from_ref(frame))?,
             nodes: Buffer::storage_with(ctx, "bvh nodes", &bvh.nodes)?,
             primitives: Buffer::storage_with(ctx, "primitives", &bvh.primitives)?,
-            materials: Buffer::storage_with(ctx, "materials", materials)?,
-            sources: Buffer::storage_with(ctx, "source surfaces", sources)?,
-            point_lights: Buffer::storage_with(ctx, "point lights", point_lights)?,
-            indirect: Buffer::storage(ctx, "indirect component", (face_count * 16) as u64)?,
+            materials: Buffer::storage_with(ctx, "materials", &arrays.materials)?,
+            sources: Buffer::storage_with(ctx, "source surfaces", &arrays.sources)?,
+            point_lights: Buffer::storage_with(ctx, "point lights", &arrays.point_lights)?,
+            indirect: Buffer::storage(ctx, "indirect component", (arrays.faces.len().max(1) * 16) as u64)?,
+            texels: Buffer::storage_with(ctx, "texels", &arrays.texels)?,
+            textures: Buffer::storage_with(ctx, "textures", &arrays.textures)?,
+            uvs: Buffer::storage_with(ctx, "triangle texture coordinates", &arrays.uvs)?,
         })
     }
 
@@ -69,6 +72,9 @@ impl SceneBuffers {
             (binding::SOURCES, &self.sources),
             (binding::POINT_LIGHTS, &self.point_lights),
             (binding::INDIRECT, &self.indirect),
+            (binding::TEXELS, &self.texels),
+            (binding::TEXTURES, &self.textures),
+            (binding::UVS, &self.uvs),
         ]
     }
 }
