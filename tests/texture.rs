@@ -1,0 +1,47 @@
+//! Base-colour textures: a textured mesh shows its texture in pass 2, the indirect term
+//! follows the texel's reflectance, and pass 1 uses the texture's mean.
+
+mod common;
+
+use glam::Vec3;
+use radioray::render::frame::{render, FrameOptions};
+use radioray::scene::*;
+
+/// A camera-facing square textured with a 2 × 1 texture: red on the left half of the
+/// texture, blue on the right, under a point light at the camera.
+fn scene() -> Scene {
+    let vertices = vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
+    // The camera looks along +z with up +y, so image right is world −x: texture u = 0 at x = +1.
+    let uvs = vec![[1.0, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]];
+    Scene {
+        origin: "texture test".into(),
+        camera: Camera { eye: Vec3::new(0.0, 0.0, -3.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 40.0, width: 32, height: 32 },
+        materials: vec![Material { name: "checker".into(), diffuse: Vec3::splat(0.8), ior: 1.5, texture: Some(0), ..Default::default() }],
+        objects: vec![Object {
+            name: "card".into(),
+            material: 0,
+            shape: Shape::Mesh { vertices, triangles: vec![[0, 2, 1], [0, 3, 2]], uvs },
+            source: None,
+        }],
+        point_lights: vec![PointLight { name: "flash".into(), position: Vec3::new(0.0, 0.0, -3.0), intensity: Vec3::splat(20.0) }],
+        textures: vec![Texture { name: "red-blue".into(), width: 2, height: 1, texels: vec![[255, 0, 0, 255], [0, 0, 255, 255]] }],
+        settings: RenderSettings { spp: 1, ..Default::default() },
+    }
+}
+
+#[test]
+fn a_textured_mesh_shows_its_texture() {
+    let scene = scene();
+    validate(&scene).expect("valid");
+    let Some(mut renderer) = common::renderer() else { return };
+    let out = render(&mut renderer, &scene, &FrameOptions::default()).expect("render");
+    common::assert_no_validation_messages();
+    let px = |x: u32, y: u32| out.pixels[(y * out.width + x) as usize];
+    // Texel centres u = 0.25 (red) and 0.75 (blue) are at world x = ±0.5, pixels 8 and 23
+    // (between them the bilinear filter blends the two).
+    let left = px(8, 16);
+    let right = px(23, 16);
+    assert!(left[0] > 10.0 * left[2].max(1e-6), "left of the card should be red: {left:?}");
+    assert!(right[2] > 10.0 * right[0].max(1e-6), "right of the card should be blue: {right:?}");
+    assert!(left[1] < 0.05 * left[0] && right[1] < 0.05 * right[2], "no green in either texel: {left:?} {right:?}");
+}
