@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use radioray::gpu::{self, DeviceRequest};
 use radioray::radiosity::{IndirectMode, RadiositySettings, SourceLimit};
-use radioray::render::frame::{CachePolicy, FrameOptions};
+use radioray::render::frame::{CachePolicy, FrameOptions, Method};
 use radioray::render::{frame, Renderer};
 use radioray::scene::{self, FormFactorEstimator, Scene};
 use radioray::{image_io, Error, Result};
@@ -57,6 +57,9 @@ struct RenderArgs {
     /// PNG exposure in stops (pixel = sRGB(radiance · 2^exposure)).
     #[arg(long, allow_negative_numbers = true)]
     exposure: Option<f32>,
+    /// `radioray` (the method) or `path` (the reference path tracer, --spp paths a pixel).
+    #[arg(long, value_enum, default_value_t = Method::Radioray)]
+    method: Method,
     /// Pass-1 steps: `all` sources, the N most powerful, or `auto` (then planar faces with
     /// the most unshot power until --unshot-target).
     #[arg(long, default_value = "all")]
@@ -144,6 +147,7 @@ fn render(args: RenderArgs) -> Result<()> {
         (None, false, None) => CachePolicy::Off,
     };
     let options = FrameOptions {
+        method: args.method,
         progress: !args.quiet,
         radiosity: RadiositySettings {
             sources: args.sources,
@@ -167,10 +171,11 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
+    let pass2 = if args.method == Method::Path { "path tracer" } else { "pass 2" };
     println!(
         "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sample points, {} sources shot, {} BVH nodes \
-         (build {:.1} ms) | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, pass 2 {} GPU ({:.1} ms wall), \
-         pipelines {:.0} ms | {} pass-2 rays, {:.2} Mrays/s | total {:.0} ms",
+         (build {:.1} ms) | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, {pass2} {} GPU ({:.1} ms wall), \
+         pipelines {:.0} ms | {} {pass2} rays, {:.2} Mrays/s | total {:.0} ms",
         args.output.display(),
         out.width,
         out.height,

@@ -171,6 +171,20 @@ fn host_structs() -> Vec<HostStruct> {
                 ("_pad2", offset_of!(GpuReduceParams, _pad) + 8),
             ],
         ),
+        (
+            "PathParams",
+            size_of::<GpuPathParams>(),
+            vec![
+                ("x0", offset_of!(GpuPathParams, x0)),
+                ("y0", offset_of!(GpuPathParams, y0)),
+                ("width", offset_of!(GpuPathParams, width)),
+                ("height", offset_of!(GpuPathParams, height)),
+                ("first_sample", offset_of!(GpuPathParams, first_sample)),
+                ("sample_count", offset_of!(GpuPathParams, sample_count)),
+                ("_pad0", offset_of!(GpuPathParams, _pad)),
+                ("_pad1", offset_of!(GpuPathParams, _pad) + 4),
+            ],
+        ),
         ("ProbeQuery", size_of::<GpuProbeQuery>(), vec![("a", offset_of!(GpuProbeQuery, a)), ("b", offset_of!(GpuProbeQuery, b))]),
         (
             "ProbeParams",

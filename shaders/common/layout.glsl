@@ -96,6 +96,17 @@ struct Tile {
     uint height;
 };
 
+struct PathParams {
+    uint x0;
+    uint y0;
+    uint width;
+    uint height;
+    uint first_sample;
+    uint sample_count;
+    uint _pad0;
+    uint _pad1;
+};
+
 struct ProbeQuery {
     vec4 a;
     vec4 b;

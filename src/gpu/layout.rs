@@ -152,6 +152,19 @@ pub struct GpuTile {
     pub height: u32,
 }
 
+/// Push constants of a path-tracer dispatch: a tile and a batch of samples.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPathParams {
+    pub x0: u32,
+    pub y0: u32,
+    pub width: u32,
+    pub height: u32,
+    pub first_sample: u32,
+    pub sample_count: u32,
+    pub _pad: [u32; 2],
+}
+
 /// One query of the probe kernel (tests and diagnostics call the shaders' own functions
 /// through it): meaning of a and b depends on the probe mode.
 #[repr(C)]

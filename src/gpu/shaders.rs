@@ -8,6 +8,7 @@ macro_rules! spirv {
 
 pub const PASS2_WHITTED: &[u8] = spirv!("pass2_whitted");
 pub const PROBE: &[u8] = spirv!("probe");
+pub const PATH_REFERENCE: &[u8] = spirv!("path_reference");
 pub const PASS1_VERTEX_RADIOSITY: &[u8] = spirv!("pass1_vertex_radiosity");
 pub const REDUCE_ENERGY: &[u8] = spirv!("reduce_energy");
 
@@ -17,4 +18,5 @@ pub const ALL: &[(&str, &[u8])] = &[
     ("reduce_energy", REDUCE_ENERGY),
     ("pass2_whitted", PASS2_WHITTED),
     ("probe", PROBE),
+    ("path_reference", PATH_REFERENCE),
 ];

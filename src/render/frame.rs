@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::features::Features;
 use super::scene_arrays::{scene_arrays, SceneArrays};
 use super::upload::SceneBuffers;
-use super::{pass2_whitted, Renderer};
+use super::{pass2_whitted, path, Renderer};
 use crate::bvh;
 use crate::radiosity::pass1::{self, EnergyReport, Pass1Result};
 use crate::radiosity::{cache, IndirectMode, RadiositySettings};
@@ -158,8 +158,19 @@ impl CachePolicy {
     }
 }
 
+/// Which renderer makes the image.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    /// The RadioRay method: pass 1, the energy reduction, pass 2.
+    #[default]
+    Radioray,
+    /// The reference path tracer (`--spp` paths per pixel).
+    Path,
+}
+
 #[derive(Clone, Debug, Default)]
 pub struct FrameOptions {
+    pub method: Method,
     pub progress: bool,
     pub radiosity: RadiositySettings,
     pub cache: CachePolicy,
@@ -280,6 +291,9 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
 /// Renders a validated scene, the passes in order: BVH build and upload, pass 1 and the
 /// energy reduction (or the cache), pass 2, read back.
 pub fn render(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -> Result<RenderOutput> {
+    if options.method == Method::Path {
+        return render_path(renderer, scene, options);
+    }
     let started = std::time::Instant::now();
     let mut stats = RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
     let solved = solve(renderer, scene, options, &mut stats)?;
@@ -295,9 +309,54 @@ pub fn render(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) ->
     stats.pass2_wall_ms = timing.wall_ms;
     stats.pipeline_ms = renderer.kernels.take_pipeline_seconds() * 1e3;
 
+    finish(renderer, &output, frame, 1.0, stats, started)
+}
+
+/// The reference path tracer over the same scene: no pass 1; the emitters are its lights.
+fn render_path(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -> Result<RenderOutput> {
+    let started = std::time::Instant::now();
+    let mut stats = RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
+    let mut prepared = prepare(renderer, scene, &mut stats)?;
+    let lights: Vec<_> =
+        prepared.arrays.sources.iter().filter(|s| s.radiosity[..3].iter().any(|&b| b > 0.0)).copied().collect();
+    let mut frame = prepared.frame;
+    frame.source_count = lights.len() as u32;
+    if !lights.is_empty() {
+        prepared.buffers.sources = Buffer::storage_with(&renderer.ctx, "path lights", &lights)?;
+    }
+    prepared.buffers.frame.upload(&renderer.ctx, bytemuck::bytes_of(&frame))?;
+    stats.sources = lights.len();
+    let arrays = &prepared.arrays;
+    let features = Features {
+        area_lights: !lights.is_empty(),
+        point_lights: !arrays.point_lights.is_empty(),
+        refraction: arrays.has_refraction(),
+        mirrors: arrays.has_mirrors(),
+        form_factor: scene.settings.form_factor,
+    };
+    let output = Buffer::storage(&renderer.ctx, "path accumulation", frame.width as u64 * frame.height as u64 * 16)?;
+    let progress = progress_bar(options.progress);
+    progress.set_prefix("path");
+    let timing = path::run(renderer, &prepared.buffers, &output, &frame, &features.specialization(), &progress)?;
+    progress.finish_and_clear();
+    stats.pass2_gpu_ms = timing.gpu_ms;
+    stats.pass2_wall_ms = timing.wall_ms;
+    stats.pipeline_ms = renderer.kernels.take_pipeline_seconds() * 1e3;
+    finish(renderer, &output, frame, 1.0 / frame.spp as f32, stats, started)
+}
+
+/// Reads the image back (scaled), counts the rays, refuses non-finite pixels.
+fn finish(
+    renderer: &Renderer,
+    output: &Buffer,
+    frame: GpuFrame,
+    scale: f32,
+    mut stats: RenderStats,
+    started: std::time::Instant,
+) -> Result<RenderOutput> {
     let raw: Vec<[f32; 4]> = output.read_as(&renderer.ctx)?;
     stats.rays = raw.iter().map(|p| p[3].to_bits() as u64).sum();
-    let pixels: Vec<[f32; 3]> = raw.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    let pixels: Vec<[f32; 3]> = raw.iter().map(|p| [p[0] * scale, p[1] * scale, p[2] * scale]).collect();
     let bad = pixels.iter().filter(|p| p.iter().any(|c| !c.is_finite())).count();
     if bad > 0 {
         // Never write NaN or infinite pixels: this is a bug in radioray, not in the scene.

@@ -4,6 +4,7 @@
 pub mod features;
 pub mod frame;
 pub mod pass2_whitted;
+pub mod path;
 pub mod probe;
 pub mod scene_arrays;
 pub mod upload;
