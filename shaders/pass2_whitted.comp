@@ -12,6 +12,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 #include "common/direct_light.glsl"
 #include "common/materials.glsl"
 #include "common/texture.glsl"
+#include "common/indirect.glsl"
 
 // rgb = radiance (W sr^-1 m^-2), w = the pixel's traced rays as uint bits.
 layout(std430, set = 0, binding = BINDING_OUTPUT) buffer OutputBuffer { vec4 radiance[]; };
@@ -63,9 +64,7 @@ vec3 trace_sample(vec3 eye, vec3 direction, uint sample_key, inout uint rays) {
             vec3 irradiance = source_irradiance(x, n, prim.face, pattern, rays)
                             + point_light_irradiance(x, n, rays);
             vec3 rho = diffuse_reflectance(prim, mat, x);
-            // I_i is rho_i * ambient with the face's mean reflectance; a texel scales it by
-            // its own reflectance over that mean.
-            vec3 indirect = indirect_component[prim.face].rgb * rho / max(mat.albedo.rgb, vec3(1e-6));
+            vec3 indirect = indirect_at(prim.face, x, n, rho, mat.albedo.rgb, hash_combine(pattern, 0x85ebca6bu), rays);
             radiance += b.weight * (rho * irradiance + indirect) / PI;
         }
         if (b.depth >= frame.max_depth) {

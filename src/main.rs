@@ -67,9 +67,13 @@ struct RenderArgs {
     /// With --sources auto: stop when the unshot power is below this fraction of the emitted.
     #[arg(long, default_value_t = 0.05)]
     unshot_target: f32,
-    /// The indirect term of pass 2: `face` (the paper's, constant per face) or `none`.
+    /// The indirect term of pass 2: `face` (the paper's, constant per face), `vertex`
+    /// (interpolated from pass 1's sample points), `gather` (one traced bounce) or `none`.
     #[arg(long, value_enum, default_value_t = IndirectMode::Face)]
     indirect: IndirectMode,
+    /// Final-gathering rays per visible diffuse point, for --indirect gather.
+    #[arg(long, default_value_t = 16)]
+    gather_rays: u32,
     /// Pass-1 cache file (default: SCENE's stem + .rrcache beside the scene; none for the built-in box).
     #[arg(long)]
     cache: Option<PathBuf>,
@@ -137,6 +141,13 @@ fn render(args: RenderArgs) -> Result<()> {
     image_io::output_format(&args.output)?;
     let scene = scene_for(&args)?;
     let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
+    if args.gather_rays == 0 || args.gather_rays > scene::limits::MAX_SHADOW_RAYS {
+        return Err(Error::Input(format!(
+            "--gather-rays {}: must be 1 to {}",
+            args.gather_rays,
+            scene::limits::MAX_SHADOW_RAYS
+        )));
+    }
     if !(args.unshot_target > 0.0 && args.unshot_target < 1.0) {
         return Err(Error::Input(format!("--unshot-target {}: must be a fraction in (0, 1)", args.unshot_target)));
     }
@@ -153,6 +164,7 @@ fn render(args: RenderArgs) -> Result<()> {
             sources: args.sources,
             unshot_target: args.unshot_target,
             indirect: args.indirect,
+            gather_rays: args.gather_rays,
             ..Default::default()
         },
         cache,

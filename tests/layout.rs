@@ -96,6 +96,11 @@ fn host_structs() -> Vec<HostStruct> {
                 ("pixel_grid_n", offset_of!(GpuFrame, pixel_grid_n)),
                 ("source_count", offset_of!(GpuFrame, source_count)),
                 ("point_light_count", offset_of!(GpuFrame, point_light_count)),
+                ("indirect_scale", offset_of!(GpuFrame, indirect_scale)),
+                ("gather_rays", offset_of!(GpuFrame, gather_rays)),
+                ("_pad0", offset_of!(GpuFrame, _pad)),
+                ("_pad1", offset_of!(GpuFrame, _pad) + 4),
+                ("_pad2", offset_of!(GpuFrame, _pad) + 8),
             ],
         ),
         (

@@ -78,7 +78,7 @@ fn gpu_reduction_matches_cpu_f64_on_100k_faces_and_is_bit_identical() {
     let faces_count = first.prepared.arrays.faces.len();
     assert!(faces_count >= 100_000, "{faces_count} faces");
     // The CPU reference: the same sums in f64 over the same pass-1 result.
-    let mut faces = gpu_faces(&first.prepared);
+    let mut faces = gpu_faces(&first.prepared.arrays);
     for s in &first.pass1.sources {
         // The light shot everything it had received (nothing); the box and floor never shot.
         faces[s.face as usize].shot = [0.0; 4];

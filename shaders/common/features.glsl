@@ -9,6 +9,8 @@ layout(constant_id = 2) const bool HAS_REFRACTION = true;
 layout(constant_id = 3) const bool HAS_MIRRORS = true;
 // 0 = area sampling, 1 = Wallace 89 disc, 2 = analytic (Lambert) x visibility
 layout(constant_id = 4) const uint FORM_FACTOR = 0u;
+// 0 = per face (the paper's; also `none`, with the buffer zeroed), 1 = vertex, 2 = gather
+layout(constant_id = 5) const uint INDIRECT_MODE = 0u;
 
 // Read the constants through these functions only. An expression built directly on a
 // specialization constant becomes OpSpecConstantOp, which naga (the layout test's SPIR-V
@@ -19,6 +21,11 @@ bool has_point_lights() { bool v = HAS_POINT_LIGHTS; return v; }
 bool has_refraction() { bool v = HAS_REFRACTION; return v; }
 bool has_mirrors() { bool v = HAS_MIRRORS; return v; }
 uint form_factor_mode() { uint v = FORM_FACTOR; return v; }
+uint indirect_mode() { uint v = INDIRECT_MODE; return v; }
+
+#define INDIRECT_FACE 0u
+#define INDIRECT_VERTEX 1u
+#define INDIRECT_GATHER 2u
 
 #define FORM_FACTOR_AREA 0u
 #define FORM_FACTOR_DISC 1u

@@ -87,6 +87,11 @@ struct Frame {
     uint pixel_grid_n;
     uint source_count;
     uint point_light_count;
+    vec4 indirect_scale;  // vertex: energy scale k; gather: (R - 1) * ambient unshot
+    uint gather_rays;
+    uint _pad0;
+    uint _pad1;
+    uint _pad2;
 };
 
 struct Tile {

@@ -140,6 +140,12 @@ pub struct GpuFrame {
     pub pixel_grid_n: u32,
     pub source_count: u32,
     pub point_light_count: u32,
+    /// rgb: `vertex` mode: the energy scale k of the interpolated unshot radiosity;
+    /// `gather` mode: the ambient beyond the first bounce, (R − 1)·Σ U_i A_i / Σ A_i.
+    pub indirect_scale: [f32; 4],
+    /// Final-gathering rays per visible diffuse point (`gather` mode).
+    pub gather_rays: u32,
+    pub _pad: [u32; 3],
 }
 
 /// Push constants of a pass-2 tile dispatch.

@@ -9,6 +9,7 @@ macro_rules! spirv {
 pub const PASS2_WHITTED: &[u8] = spirv!("pass2_whitted");
 pub const PROBE: &[u8] = spirv!("probe");
 pub const PATH_REFERENCE: &[u8] = spirv!("path_reference");
+pub const VERTEX_GATHER: &[u8] = spirv!("vertex_gather");
 pub const PASS1_VERTEX_RADIOSITY: &[u8] = spirv!("pass1_vertex_radiosity");
 pub const REDUCE_ENERGY: &[u8] = spirv!("reduce_energy");
 
@@ -19,4 +20,5 @@ pub const ALL: &[(&str, &[u8])] = &[
     ("pass2_whitted", PASS2_WHITTED),
     ("probe", PROBE),
     ("path_reference", PATH_REFERENCE),
+    ("vertex_gather", VERTEX_GATHER),
 ];

@@ -17,7 +17,7 @@ use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";
 /// Bump when the payload layout or anything pass 1 computes changes meaning.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// 64-bit FNV-1a: a stable hash (std's hasher may change between Rust releases, which
@@ -91,6 +91,7 @@ fn encode(result: &Pass1Result) -> Vec<u8> {
     push_section(&mut payload, bytemuck::cast_slice(&result.sources));
     push_section(&mut payload, bytemuck::cast_slice(&result.indirect));
     push_section(&mut payload, bytemuck::cast_slice(&result.sample_radiosity));
+    push_section(&mut payload, bytemuck::cast_slice(&result.face_shot));
     // The report is small and for people: TOML keeps it readable in a hex dump too.
     let report = toml::to_string(&result.report).unwrap_or_default();
     push_section(&mut payload, report.as_bytes());
@@ -128,12 +129,13 @@ fn decode(payload: &[u8]) -> Option<Pass1Result> {
     let sources: Vec<GpuSource> = r.section()?;
     let indirect: Vec<[f32; 4]> = r.section()?;
     let sample_radiosity: Vec<[f32; 4]> = r.section()?;
+    let face_shot: Vec<[f32; 4]> = r.section()?;
     let report_bytes: Vec<u8> = r.section()?;
     let report: EnergyReport = toml::from_str(std::str::from_utf8(&report_bytes).ok()?).ok()?;
     if !r.0.is_empty() {
         return None;
     }
-    Some(Pass1Result { sources, indirect, sample_radiosity, report })
+    Some(Pass1Result { sources, indirect, sample_radiosity, face_shot, report })
 }
 
 /// Writes the cache (through a temporary file and a rename, so a reader never sees half).

@@ -43,6 +43,23 @@ pub enum IndirectMode {
     /// The paper's: constant per face, I_i = ρ_i · R · Σ U_j A_j / Σ A_j.
     #[default]
     Face,
+    /// Pass 1's unshot radiosity interpolated over each face from its sample points,
+    /// scaled so the total indirect power equals `face`'s.
+    Vertex,
+    /// One bounce of final gathering (`--gather-rays` cosine rays) into pass 1's
+    /// interpolated unshot radiosity, plus the energy factor's further bounces.
+    Gather,
+}
+
+impl IndirectMode {
+    /// The INDIRECT_MODE specialization constant (`none` is `face` with a zero buffer).
+    pub fn shader_id(self) -> u32 {
+        match self {
+            IndirectMode::None | IndirectMode::Face => 0,
+            IndirectMode::Vertex => 1,
+            IndirectMode::Gather => 2,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,6 +68,8 @@ pub struct RadiositySettings {
     /// `--unshot-target`: the unshot fraction at which `--sources auto` stops.
     pub unshot_target: f32,
     pub indirect: IndirectMode,
+    /// Final-gathering rays per visible diffuse point (`--indirect gather`).
+    pub gather_rays: u32,
     /// Rays per step that measure the fraction of the shot power landing on a surface.
     pub landing_rays: u32,
     /// Most steps `auto` may take, so a scene that cannot reach the target still ends.
@@ -63,6 +82,7 @@ impl Default for RadiositySettings {
             sources: SourceLimit::All,
             unshot_target: 0.05,
             indirect: IndirectMode::Face,
+            gather_rays: 16,
             landing_rays: 64 * 64,
             max_auto_steps: 256,
         }

@@ -21,6 +21,7 @@ use crate::gpu::layout::{pass1_mode, reduce_mode, GpuEnergySums, GpuFace, GpuPas
 use crate::gpu::pipeline::record_compute_barrier;
 use crate::gpu::{shaders, Buffer, Timestamps};
 use crate::render::frame::PreparedScene;
+use crate::render::scene_arrays::SceneArrays;
 use crate::render::upload::binding;
 use crate::render::Renderer;
 use crate::scene::Scene;
@@ -63,6 +64,8 @@ pub struct EnergyReport {
     pub rho_area: [f64; 3],
     pub area: f64,
     pub unshot_area: [f64; 3],
+    /// Σ ρ_i U_i A_i (the `vertex` variant's normalisation).
+    pub rho_unshot_area: [f64; 3],
     pub steps: Vec<StepReport>,
 }
 
@@ -90,6 +93,8 @@ pub struct Pass1Result {
     pub indirect: Vec<[f32; 4]>,
     /// Received radiosity per sample point (rgba).
     pub sample_radiosity: Vec<[f32; 4]>,
+    /// Per face, the received radiosity it shot as a source (zero if it never shot).
+    pub face_shot: Vec<[f32; 4]>,
     pub report: EnergyReport,
 }
 
@@ -120,13 +125,12 @@ fn add_ms(total: &mut Option<f64>, t: Option<f64>) {
 }
 
 /// The GPU faces of the reduction (ρ, area, sample range, nothing shot yet).
-pub fn gpu_faces(prepared: &PreparedScene) -> Vec<GpuFace> {
-    prepared
-        .arrays
+pub fn gpu_faces(arrays: &SceneArrays) -> Vec<GpuFace> {
+    arrays
         .faces
         .iter()
         .map(|f| {
-            let m = &prepared.arrays.materials[f.material as usize];
+            let m = &arrays.materials[f.material as usize];
             GpuFace {
                 rho_area: [m.albedo[0], m.albedo[1], m.albedo[2], f.area],
                 shot: [0.0; 4],
@@ -164,7 +168,7 @@ pub fn run(
     let started = std::time::Instant::now();
     let auto = settings.sources == SourceLimit::Auto;
     let set = source_set(scene, &prepared.arrays, auto);
-    let mut faces = gpu_faces(prepared);
+    let mut faces = gpu_faces(&prepared.arrays);
     let sample_count = prepared.arrays.samples.len() as u32;
     let landing_rays = settings.landing_rays;
     let plan = ReductionPlan::new(faces.len() as u32);
@@ -380,10 +384,12 @@ pub fn run(
     report.rho_area = arr(d3(sums.rho_area));
     report.area = area;
     report.unshot_area = arr(d3(sums.value_area));
+    report.rho_unshot_area = arr(d3(sums.rho_value_area));
     let result = Pass1Result {
         sources: shot_sources,
         indirect: indirect[..faces.len()].to_vec(),
         sample_radiosity: radiosity,
+        face_shot: faces.iter().map(|f| f.shot).collect(),
         report,
     };
     let timing = Pass1Timing { pass1_gpu_ms: pass1_ms, reduce_gpu_ms: reduce_ms, wall_ms: started.elapsed().as_secs_f64() * 1e3 };

@@ -9,12 +9,14 @@ pub struct Features {
     pub refraction: bool,
     pub mirrors: bool,
     pub form_factor: FormFactorEstimator,
+    /// The INDIRECT_MODE constant (see IndirectMode::shader_id).
+    pub indirect: u32,
 }
 
 impl Features {
     /// Every feature on: for kernels (the probe) that must exercise all the code.
     pub fn all(form_factor: FormFactorEstimator) -> Features {
-        Features { area_lights: true, point_lights: true, refraction: true, mirrors: true, form_factor }
+        Features { area_lights: true, point_lights: true, refraction: true, mirrors: true, form_factor, indirect: 0 }
     }
 
     /// (constant_id, value) pairs, ids as in features.glsl.
@@ -25,6 +27,7 @@ impl Features {
             (2, self.refraction as u32),
             (3, self.mirrors as u32),
             (4, self.form_factor.shader_id()),
+            (5, self.indirect),
         ]
     }
 }

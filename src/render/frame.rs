@@ -101,6 +101,9 @@ pub fn frame_constants(camera: &Camera, settings: &RenderSettings, sources: usiz
         pixel_grid_n: pixel_n,
         source_count: sources as u32,
         point_light_count: point_lights as u32,
+        indirect_scale: [0.0; 4],
+        gather_rays: 0,
+        _pad: [0; 3],
     }
 }
 
@@ -244,6 +247,38 @@ fn radiosity(
     Ok(result)
 }
 
+/// The frame's indirect_scale for the smoother variants (see indirect.glsl): both trace
+/// (or interpolate) the first indirect bounce and add the energy factor's further bounces,
+/// (R − 1) · Σ U_i A_i / Σ A_i.
+fn indirect_scale(mode: IndirectMode, r: &EnergyReport) -> [f32; 4] {
+    let mut out = [0.0f32; 4];
+    if matches!(mode, IndirectMode::Vertex | IndirectMode::Gather) && r.area > 0.0 {
+        for c in 0..3 {
+            out[c] = ((r.energy_factor[c] - 1.0) * r.unshot_area[c] / r.area) as f32;
+        }
+    }
+    out
+}
+
+/// The `vertex` variant's first-bounce gather at every sample point, into
+/// `sample_gathered` (shaders/vertex_gather.comp).
+fn vertex_gather(renderer: &mut Renderer, prepared: &PreparedScene, specialization: &[(u32, u32)]) -> Result<()> {
+    let mut bindings: Vec<u32> = super::upload::binding::SCENE.to_vec();
+    use super::upload::binding;
+    bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::FACES, binding::OUTPUT]);
+    let ctx = &renderer.ctx;
+    let kernel = renderer.kernels.get(ctx, "vertex_gather", crate::gpu::shaders::VERTEX_GATHER, &bindings, 0, specialization)?;
+    let mut set = prepared.buffers.bindings();
+    set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| *b != binding::STEP_IRRADIANCE));
+    set.push((binding::OUTPUT, &prepared.buffers.sample_gathered));
+    kernel.bind(ctx, &set)?;
+    let groups = (prepared.arrays.samples.len() as u32).div_ceil(64);
+    ctx.submit("vertex gather", |device, cmd| {
+        kernel.record_dispatch(device, cmd, [groups, 1, 1], &[]);
+        crate::gpu::pipeline::record_compute_barrier(device, cmd);
+    })
+}
+
 /// Everything before pass 2: BVH build and upload, pass 1 and the energy reduction (or
 /// the cache), and the pass-2 sources and frame constants uploaded.
 pub struct SolvedScene {
@@ -262,6 +297,7 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
         refraction: arrays.has_refraction(),
         mirrors: arrays.has_mirrors(),
         form_factor: scene.settings.form_factor,
+        indirect: 0,
     };
 
     // Pass 1 (vertex radiosity) and the energy reduction: the shot sources and I_i.
@@ -274,8 +310,26 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
     if options.radiosity.indirect == IndirectMode::None {
         prepared.buffers.indirect.upload(&renderer.ctx, &vec![0u8; prepared.buffers.indirect.size as usize])?;
     }
-    // Pass 2 lights the scene from the sources that shot, with the radiosity they shot.
+    // The smoother variants read pass 1's unshot radiosity per sample point.
     let mut frame = prepared.frame;
+    let indirect = options.radiosity.indirect;
+    features.indirect = indirect.shader_id();
+    frame.gather_rays = options.radiosity.gather_rays;
+    frame.indirect_scale = indirect_scale(indirect, &pass1.report);
+    if matches!(indirect, IndirectMode::Vertex | IndirectMode::Gather) && !pass1.sample_radiosity.is_empty() {
+        let unshot: Vec<[f32; 4]> = prepared
+            .arrays
+            .samples
+            .iter()
+            .zip(&pass1.sample_radiosity)
+            .map(|(s, r)| {
+                let shot = pass1.face_shot.get(s.face as usize).copied().unwrap_or_default();
+                [r[0] - shot[0], r[1] - shot[1], r[2] - shot[2], 0.0]
+            })
+            .collect();
+        prepared.buffers.sample_unshot.upload(&renderer.ctx, bytemuck::cast_slice(&unshot))?;
+    }
+    // Pass 2 lights the scene from the sources that shot, with the radiosity they shot.
     frame.source_count = pass1.sources.len() as u32;
     features.area_lights = !pass1.sources.is_empty();
     if !pass1.sources.is_empty() {
@@ -283,6 +337,9 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
         prepared.buffers.sources = Buffer::storage_with(&renderer.ctx, "source surfaces", &pass1.sources)?;
     }
     prepared.buffers.frame.upload(&renderer.ctx, bytemuck::bytes_of(&frame))?;
+    if indirect == IndirectMode::Vertex && !prepared.arrays.samples.is_empty() {
+        vertex_gather(renderer, &prepared, &features.specialization())?;
+    }
     stats.sources = pass1.sources.len();
     stats.energy = Some(pass1.report.clone());
     Ok(SolvedScene { prepared, pass1, frame, features })
@@ -333,6 +390,7 @@ fn render_path(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -
         refraction: arrays.has_refraction(),
         mirrors: arrays.has_mirrors(),
         form_factor: scene.settings.form_factor,
+        indirect: 0,
     };
     let output = Buffer::storage(&renderer.ctx, "path accumulation", frame.width as u64 * frame.height as u64 * 16)?;
     let progress = progress_bar(options.progress);

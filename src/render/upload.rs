@@ -44,6 +44,13 @@ pub struct SceneBuffers {
     pub texels: Buffer,
     pub textures: Buffer,
     pub uvs: Buffer,
+    /// Pass-1 sample points and faces, and the unshot radiosity per sample point once
+    /// pass 1 has run: what the `vertex` and `gather` indirect variants read.
+    pub samples: Buffer,
+    pub faces: Buffer,
+    pub sample_unshot: Buffer,
+    /// The first-bounce irradiance gathered at each sample point (`vertex` variant).
+    pub sample_gathered: Buffer,
 }
 
 impl SceneBuffers {
@@ -59,7 +66,21 @@ impl SceneBuffers {
             texels: Buffer::storage_with(ctx, "texels", &arrays.texels)?,
             textures: Buffer::storage_with(ctx, "textures", &arrays.textures)?,
             uvs: Buffer::storage_with(ctx, "triangle texture coordinates", &arrays.uvs)?,
+            samples: Buffer::storage_with(ctx, "sample points", &arrays.samples)?,
+            faces: Buffer::storage_with(ctx, "faces", &crate::radiosity::pass1::gpu_faces(arrays))?,
+            sample_unshot: Buffer::storage(ctx, "sample unshot radiosity", arrays.samples.len() as u64 * 16)?,
+            sample_gathered: Buffer::storage(ctx, "sample gathered irradiance", arrays.samples.len() as u64 * 16)?,
         })
+    }
+
+    /// (binding, buffer) pairs of pass 1's results, as pass 2's indirect variants read them.
+    pub fn pass1_result_bindings(&self) -> Vec<(u32, &Buffer)> {
+        vec![
+            (binding::SAMPLES, &self.samples),
+            (binding::SAMPLE_RADIOSITY, &self.sample_unshot),
+            (binding::STEP_IRRADIANCE, &self.sample_gathered),
+            (binding::FACES, &self.faces),
+        ]
     }
 
     /// (binding, buffer) pairs of the scene bindings.

@@ -1,0 +1,27 @@
+#version 460
+// The `vertex` indirect variant's camera-independent part: at every pass-1 sample point,
+// the first-bounce irradiance G(p) from the other surfaces' unshot radiosity, gathered
+// with frame.gather_rays cosine rays on each side (sample points receive on both sides).
+layout(local_size_x = 64) in;
+
+#define INDIRECT_GATHERS_VERTICES
+#include "common/features.glsl"
+#include "common/scene_buffers.glsl"
+#include "common/indirect.glsl"
+
+layout(std430, set = 0, binding = BINDING_OUTPUT) buffer GatheredBuffer { vec4 gathered[]; };
+
+void main() {
+    uint i = gl_GlobalInvocationID.x;
+    if (i >= uint(samples.length())) {
+        return;
+    }
+    vec3 x = samples[i].position.xyz;
+    vec3 n = samples[i].normal.xyz;
+    uint count = max(frame.gather_rays, 1u);
+    uint pattern = hash_combine(frame.seed ^ 0x27d4eb2fu, i);
+    uint rays = 0u;
+    vec3 g = gather_unshot(x, n, count, hash_combine(pattern, 1u), rays)
+           + gather_unshot(x, -n, count, hash_combine(pattern, 2u), rays);
+    gathered[i] = vec4(g, 0.0);
+}
