@@ -51,9 +51,10 @@ struct RenderArgs {
     /// Form-factor estimator for the area lights.
     #[arg(long, value_enum)]
     form_factor: Option<FormFactorEstimator>,
-    /// Shadow rays per source per visible diffuse point.
+    /// Shadow rays per source per visible diffuse point, or `auto`: 4 first, and where they
+    /// disagree (a penumbra) up to 64, fewer for a source of small solid angle.
     #[arg(long)]
-    shadow_rays: Option<u32>,
+    shadow_rays: Option<ShadowRays>,
     /// PNG exposure in stops (pixel = sRGB(radiance · 2^exposure)).
     #[arg(long, allow_negative_numbers = true)]
     exposure: Option<f32>,
@@ -94,6 +95,25 @@ struct RenderArgs {
     quiet: bool,
 }
 
+/// The most shadow rays `--shadow-rays auto` spends on one source at one point.
+const AUTO_MAX_SHADOW_RAYS: u32 = 64;
+
+#[derive(Clone, Copy, Debug)]
+enum ShadowRays {
+    Fixed(u32),
+    Auto,
+}
+
+impl std::str::FromStr for ShadowRays {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "auto" => Ok(ShadowRays::Auto),
+            n => n.parse::<u32>().map(ShadowRays::Fixed).map_err(|_| format!("'{n}' is not a number of rays or `auto`")),
+        }
+    }
+}
+
 fn main() -> ExitCode {
     // Bad options are bad input (exit 1), like a bad scene; exit 2 means no Vulkan device.
     let cli = match Cli::try_parse() {
@@ -131,7 +151,17 @@ fn scene_for(args: &RenderArgs) -> Result<Scene> {
     s.seed = args.seed.unwrap_or(s.seed);
     s.max_depth = args.max_depth.unwrap_or(s.max_depth);
     s.form_factor = args.form_factor.unwrap_or(s.form_factor);
-    s.shadow_rays = args.shadow_rays.unwrap_or(s.shadow_rays);
+    match args.shadow_rays {
+        Some(ShadowRays::Fixed(n)) => {
+            s.shadow_rays = n;
+            s.adaptive_shadow_rays = false;
+        }
+        Some(ShadowRays::Auto) => {
+            s.shadow_rays = AUTO_MAX_SHADOW_RAYS;
+            s.adaptive_shadow_rays = true;
+        }
+        None => {}
+    }
     s.exposure = args.exposure.unwrap_or(s.exposure);
     scene::validate(&scene)?;
     Ok(scene)

@@ -56,7 +56,7 @@ fn arrays(primitives: Vec<GpuPrimitive>) -> SceneArrays {
 
 fn probe(arrays: &SceneArrays, mode: u32, queries: &[GpuProbeQuery]) -> Option<Vec<[f32; 4]>> {
     let mut renderer = common::renderer()?;
-    let request = ProbeRequest { mode, source: 0, seed: 0, shadow_rays: 1, form_factor: FormFactorEstimator::Area, queries };
+    let request = ProbeRequest { mode, source: 0, seed: 0, shadow_rays: 1, form_factor: FormFactorEstimator::Area, adaptive_shadow_rays: false, queries };
     let out = run_probe(&mut renderer, arrays, &request).expect("probe");
     common::assert_no_validation_messages();
     Some(out)

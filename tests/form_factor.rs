@@ -97,7 +97,7 @@ fn estimate(estimator: FormFactorEstimator, rays: u32, seed: u32, pts: &[(DVec3,
         .map(|(x, n)| GpuProbeQuery { a: [x.x as f32, x.y as f32, x.z as f32, 0.0], b: [n.x as f32, n.y as f32, n.z as f32, 0.0] })
         .collect();
     let mut renderer = common::renderer()?;
-    let request = ProbeRequest { mode: probe_mode::FORM_FACTOR, source: 0, seed, shadow_rays: rays, form_factor: estimator, queries: &queries };
+    let request = ProbeRequest { mode: probe_mode::FORM_FACTOR, source: 0, seed, shadow_rays: rays, form_factor: estimator, adaptive_shadow_rays: false, queries: &queries };
     let out = run_probe(&mut renderer, &scene_arrays(&square_scene()), &request).expect("probe");
     common::assert_no_validation_messages();
     Some(out)
@@ -191,4 +191,40 @@ fn area_estimator_converges() {
     let (first, last) = (errors[0], errors[errors.len() - 1]);
     let slope = (last.1 / first.1).ln() / (last.0 as f64 / first.0 as f64).ln();
     assert!(slope < -0.5, "error falls as N^{slope:.2}, slower than N^-0.5: {errors:?}");
+}
+
+#[test]
+fn adaptive_shadow_rays_spend_four_where_unoccluded_and_more_in_a_penumbra() {
+    let mut scene = square_scene();
+    // A blocker at y = 0.5 covering x < 0: points under its edge see part of the source.
+    scene.materials.push(Material { name: "grey".into(), diffuse: Vec3::splat(0.5), ior: 1.5, ..Default::default() });
+    scene.objects.push(Object {
+        name: "blocker".into(),
+        material: 1,
+        shape: Shape::Quad { origin: Vec3::new(-3.0, 0.5, -3.0), edge_u: Vec3::new(3.0, 0.0, 0.0), edge_v: Vec3::new(0.0, 0.0, 6.0) },
+        source: None,
+    });
+    let lit = (DVec3::new(2.5, 0.0, 0.0), DVec3::Y); // far right: the blocker hides nothing
+    let penumbra = (DVec3::new(0.0, 0.0, 0.0), DVec3::Y); // under the blocker's edge
+    let queries: Vec<GpuProbeQuery> = [lit, penumbra]
+        .iter()
+        .map(|(x, n)| GpuProbeQuery { a: [x.x as f32, x.y as f32, x.z as f32, 0.0], b: [n.x as f32, n.y as f32, n.z as f32, 0.0] })
+        .collect();
+    let Some(mut renderer) = common::renderer() else { return };
+    let request = ProbeRequest {
+        mode: probe_mode::FORM_FACTOR,
+        source: 0,
+        seed: 5,
+        shadow_rays: 64,
+        form_factor: FormFactorEstimator::Analytic,
+        adaptive_shadow_rays: true,
+        queries: &queries,
+    };
+    let out = run_probe(&mut renderer, &scene_arrays(&scene), &request).expect("probe");
+    common::assert_no_validation_messages();
+    let want = lambert(lit.0, lit.1);
+    assert_eq!(out[0][2], 4.0, "an unoccluded point spends the first 4 rays only: {:?}", out[0]);
+    assert!((out[0][0] as f64 - want).abs() < 1e-5 * want + 2e-6, "and is exact with the analytic estimator: {} vs {want}", out[0][0]);
+    assert!(out[1][2] > 4.0, "a penumbra point spends more: {:?}", out[1]);
+    assert!(out[1][1] > 0.0 && out[1][1] < 1.0, "the penumbra point is partly visible: {:?}", out[1]);
 }

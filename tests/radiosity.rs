@@ -79,6 +79,7 @@ fn sphere_interior_matches_the_closed_form() {
             seed: 1,
             shadow_rays: 16,
             form_factor: FormFactorEstimator::Analytic,
+            adaptive_shadow_rays: false,
             queries: &queries,
         };
         let out = run_probe_on(&mut renderer, &solved.prepared.buffers, &request).expect("probe");

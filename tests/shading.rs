@@ -41,6 +41,7 @@ fn probe(scene: &Scene, mode: u32, queries: &[GpuProbeQuery]) -> Option<Vec<[f32
         seed: 1,
         shadow_rays: 1,
         form_factor: FormFactorEstimator::Area,
+        adaptive_shadow_rays: false,
         queries,
     };
     let out = run_probe(&mut renderer, &scene_arrays(scene), &request).expect("probe");

@@ -11,6 +11,8 @@ layout(constant_id = 3) const bool HAS_MIRRORS = true;
 layout(constant_id = 4) const uint FORM_FACTOR = 0u;
 // 0 = per face (the paper's; also `none`, with the buffer zeroed), 1 = vertex, 2 = gather
 layout(constant_id = 5) const uint INDIRECT_MODE = 0u;
+// --shadow-rays auto: 4 rays first, the full count only in a penumbra
+layout(constant_id = 6) const bool ADAPTIVE_SHADOW_RAYS = false;
 
 // Read the constants through these functions only. An expression built directly on a
 // specialization constant becomes OpSpecConstantOp, which naga (the layout test's SPIR-V
@@ -22,6 +24,7 @@ bool has_refraction() { bool v = HAS_REFRACTION; return v; }
 bool has_mirrors() { bool v = HAS_MIRRORS; return v; }
 uint form_factor_mode() { uint v = FORM_FACTOR; return v; }
 uint indirect_mode() { uint v = INDIRECT_MODE; return v; }
+bool adaptive_shadow_rays() { bool v = ADAPTIVE_SHADOW_RAYS; return v; }
 
 #define INDIRECT_FACE 0u
 #define INDIRECT_VERTEX 1u

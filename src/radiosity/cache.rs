@@ -68,9 +68,10 @@ pub fn cache_key(arrays: &SceneArrays, render: &RenderSettings, settings: &Radio
     }
     // The indirect mode is pass 2's business: both modes share one pass-1 result.
     let pass1 = format!(
-        "{:?}|{}|{}|{:?}|{}|{}|{}",
+        "{:?}|{}|{}|{}|{:?}|{}|{}|{}",
         render.form_factor,
         render.shadow_rays,
+        render.adaptive_shadow_rays,
         render.seed,
         settings.sources,
         settings.unshot_target,

@@ -11,12 +11,14 @@ pub struct Features {
     pub form_factor: FormFactorEstimator,
     /// The INDIRECT_MODE constant (see IndirectMode::shader_id).
     pub indirect: u32,
+    /// `--shadow-rays auto`.
+    pub adaptive_shadow_rays: bool,
 }
 
 impl Features {
     /// Every feature on: for kernels (the probe) that must exercise all the code.
     pub fn all(form_factor: FormFactorEstimator) -> Features {
-        Features { area_lights: true, point_lights: true, refraction: true, mirrors: true, form_factor, indirect: 0 }
+        Features { area_lights: true, point_lights: true, refraction: true, mirrors: true, form_factor, indirect: 0, adaptive_shadow_rays: false }
     }
 
     /// (constant_id, value) pairs, ids as in features.glsl.
@@ -28,6 +30,7 @@ impl Features {
             (3, self.mirrors as u32),
             (4, self.form_factor.shader_id()),
             (5, self.indirect),
+            (6, self.adaptive_shadow_rays as u32),
         ]
     }
 }

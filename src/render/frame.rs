@@ -298,6 +298,7 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
         mirrors: arrays.has_mirrors(),
         form_factor: scene.settings.form_factor,
         indirect: 0,
+        adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
     };
 
     // Pass 1 (vertex radiosity) and the energy reduction: the shot sources and I_i.
@@ -391,6 +392,7 @@ fn render_path(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -
         mirrors: arrays.has_mirrors(),
         form_factor: scene.settings.form_factor,
         indirect: 0,
+        adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
     };
     let output = Buffer::storage(&renderer.ctx, "path accumulation", frame.width as u64 * frame.height as u64 * 16)?;
     let progress = progress_bar(options.progress);

@@ -19,6 +19,8 @@ pub struct ProbeRequest<'a> {
     pub seed: u32,
     pub shadow_rays: u32,
     pub form_factor: FormFactorEstimator,
+    /// `--shadow-rays auto` in the form-factor mode.
+    pub adaptive_shadow_rays: bool,
     pub queries: &'a [GpuProbeQuery],
 }
 
@@ -53,7 +55,8 @@ pub fn run_probe_on(renderer: &mut Renderer, buffers: &SceneBuffers, request: &P
 
     let mut bindings: Vec<u32> = binding::SCENE.to_vec();
     bindings.extend([binding::OUTPUT, binding::PROBE]);
-    let spec = Features::all(request.form_factor).specialization();
+    let features = Features { adaptive_shadow_rays: request.adaptive_shadow_rays, ..Features::all(request.form_factor) };
+    let spec = features.specialization();
     let push_size = std::mem::size_of::<GpuProbeParams>() as u32;
     let kernel = renderer.kernels.get(ctx, "probe", shaders::PROBE, &bindings, push_size, &spec)?;
     let mut set = buffers.bindings();

@@ -149,8 +149,12 @@ pub struct RenderSettings {
     /// Seed of every random number (hash of pixel, sample, seed).
     pub seed: u32,
     pub form_factor: FormFactorEstimator,
-    /// Shadow rays (source sample points) per source per visible diffuse point.
+    /// Shadow rays (source sample points) per source per visible diffuse point; with
+    /// `adaptive_shadow_rays`, the most a receiver spends on one source.
     pub shadow_rays: u32,
+    /// `--shadow-rays auto`: 4 rays first; only where they disagree (a penumbra) the full
+    /// count, scaled down for a source of small solid angle.
+    pub adaptive_shadow_rays: bool,
     /// PNG exposure in stops: pixel = sRGB(radiance · 2^exposure).
     pub exposure: f32,
 }
@@ -163,6 +167,7 @@ impl Default for RenderSettings {
             seed: 0,
             form_factor: FormFactorEstimator::Area,
             shadow_rays: 16,
+            adaptive_shadow_rays: false,
             exposure: 0.0,
         }
     }

@@ -331,6 +331,7 @@ fn convert(raw: RawScene, file: &str) -> Result<Scene> {
         form_factor: r.form_factor.unwrap_or(d.form_factor),
         shadow_rays: r.shadow_rays.unwrap_or(d.shadow_rays),
         exposure: r.exposure.unwrap_or(d.exposure),
+        ..d
     };
 
     Ok(Scene { origin: file.to_string(), camera, materials, objects, point_lights, textures: vec![], settings })
