@@ -18,8 +18,12 @@
 #include "ray.glsl"
 
 #define BVH_STACK_SIZE 32
-// Segment parameter margin of shadow rays at both ends (SHADOW_EPSILON in reference.rs).
+// Segment parameter margin of shadow rays at their far end only (SHADOW_EPSILON in
+// reference.rs): the origin is already offset off its surface (ray.glsl), and a margin
+// there would let a blocker close to the receiver (a box's inner edge) leak light.
 #define BVH_SHADOW_EPSILON 1e-4
+// Relative difference of two hit distances below which trace_closest calls them a tie.
+#define BVH_TIE 1e-6
 #define BVH_NO_HIT 0xffffffffu
 #define BVH_FLT_MAX 3.402823466e+38
 // The box test's "missed": larger than any entry t of a hit (tmax is clamped to FLT_MAX).
@@ -214,7 +218,13 @@ bool bvh_is_empty() {
 
 // Closest hit with t in (0, tmax); hit.prim indexes primitives[]. Visits the nearer child
 // first and pushes the farther with its entry t; popped entries beyond the best hit so far
-// are skipped.
+// are skipped. Two hits within BVH_TIE of each other are a tie (coplanar surfaces, such as a
+// light set into the ceiling's plane): an emitter wins it, so rounding never decides what
+// is seen. (The CPU twin in reference.rs has no materials and keeps the nearer.)
+bool is_emitter(uint prim) {
+    return any(greaterThan(materials[primitives[prim].material].emission.rgb, vec3(0.0)));
+}
+
 bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
     float best = min(tmax, BVH_FLT_MAX);  // a finite tmax keeps the empty box at +inf missed
     hit.t = best;
@@ -232,16 +242,20 @@ bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
         if (node.count > 0u) {
             for (uint i = node.index; i < node.index + node.count; ++i) {
                 float t;
-                if (intersect_primitive(primitives[i], o, d, 0.0, best, t)) {
-                    best = t;
-                    hit.prim = i;
+                if (intersect_primitive(primitives[i], o, d, 0.0, best * (1.0 + BVH_TIE), t)) {
+                    bool tie = hit.prim != BVH_NO_HIT && abs(t - best) <= BVH_TIE * best;
+                    if (tie ? (is_emitter(i) && !is_emitter(hit.prim)) : t < best) {
+                        best = t;
+                        hit.prim = i;
+                    }
                 }
             }
         } else {
             uint near_child = current + 1u;
             uint far_child = node.index;
-            float t_near = bvh_box_entry(near_child, o, inv_d, 0.0, best);
-            float t_far = bvh_box_entry(far_child, o, inv_d, 0.0, best);
+            float reach = best * (1.0 + BVH_TIE);
+            float t_near = bvh_box_entry(near_child, o, inv_d, 0.0, reach);
+            float t_far = bvh_box_entry(far_child, o, inv_d, 0.0, reach);
             if (t_near > t_far) {
                 uint c = near_child; near_child = far_child; far_child = c;
                 float tn = t_near; t_near = t_far; t_far = tn;
@@ -260,7 +274,7 @@ bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
         bool found = false;
         while (sp > 0) {
             --sp;
-            if (stack_t[sp] < best) {
+            if (stack_t[sp] <= best * (1.0 + BVH_TIE)) {
                 current = stack_node[sp];
                 found = true;
                 break;
@@ -275,10 +289,10 @@ bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
 }
 
 // Whether anything blocks the segment o -> end, i.e. meets it at a parameter in
-// (BVH_SHADOW_EPSILON, 1 - BVH_SHADOW_EPSILON) of d = end - o. Stops at the first blocker.
+// (0, 1 - BVH_SHADOW_EPSILON) of d = end - o. Stops at the first blocker.
 bool trace_any(vec3 o, vec3 end) {
     vec3 d = end - o;
-    float tmin = BVH_SHADOW_EPSILON;
+    float tmin = 0.0;
     float tmax = 1.0 - BVH_SHADOW_EPSILON;  // far below BVH_MISS
     vec3 inv_d = 1.0 / d;
     if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, tmin, tmax) == BVH_MISS) {

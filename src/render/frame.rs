@@ -189,6 +189,9 @@ pub struct PreparedScene {
 
 /// Flattens the scene, builds the BVH on the CPU and uploads it with the scene buffers.
 pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> Result<PreparedScene> {
+    // A scene far from the origin is moved to it, exactly, before anything is flattened.
+    let moved = crate::scene::recentre::far_shift(scene).map(|by| crate::scene::recentre::shifted(scene, by));
+    let scene = moved.as_ref().unwrap_or(scene);
     let arrays = scene_arrays(scene);
     check_buffer_limits(&renderer.ctx, &arrays, &scene.camera)?;
     let bvh = bvh::build(arrays.primitives.clone());

@@ -3,6 +3,7 @@
 pub mod cornell;
 mod keys;
 pub mod model;
+pub mod recentre;
 pub mod native;
 pub mod validate;
 
