@@ -102,11 +102,22 @@ fn cornell_box_parses() {
 
 #[test]
 fn shipped_scenes_parse() {
-    for name in ["cornell", "mirror_glass", "soft_shadow", "primitives"] {
-        let path = repo(&format!("scenes/{name}.toml"));
-        let scene = load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
-        assert!(scene.origin.ends_with(&format!("{name}.toml")));
+    // Every .toml under scenes/, so a scene added later cannot be left unchecked.
+    let mut pending = vec![repo("scenes")];
+    let mut count = 0;
+    while let Some(dir) = pending.pop() {
+        for entry in std::fs::read_dir(&dir).expect("scenes/ exists").flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                pending.push(path);
+            } else if path.extension().is_some_and(|e| e == "toml") {
+                let scene = load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+                assert!(scene.origin.ends_with(path.file_name().unwrap().to_str().unwrap()));
+                count += 1;
+            }
+        }
     }
+    assert!(count >= 20, "only {count} scenes found under scenes/");
 }
 
 /// The example in README.md parses and uses every object type, so the

@@ -18,10 +18,13 @@
 #include "ray.glsl"
 
 #define BVH_STACK_SIZE 32
-// Segment parameter margin of shadow rays at their far end only (SHADOW_EPSILON in
-// reference.rs): the origin is already offset off its surface (ray.glsl), and a margin
-// there would let a blocker close to the receiver (a box's inner edge) leak light.
+// Segment parameter margins of shadow rays (SHADOW_EPSILON, SHADOW_ORIGIN_EPSILON in
+// reference.rs). The far end keeps pbrt's 1e-4: the end point sits on the light. The origin
+// is already offset off its surface (ray.glsl), so its margin is only 1e-6: enough for the
+// rounding of the receiver's own plane where the ulp offset is smallest (coordinates near
+// zero), small enough that a blocker close to the receiver (a box's inner edge) still counts.
 #define BVH_SHADOW_EPSILON 1e-4
+#define BVH_SHADOW_ORIGIN_EPSILON 1e-6
 // Relative difference of two hit distances below which trace_closest calls them a tie.
 #define BVH_TIE 1e-6
 #define BVH_NO_HIT 0xffffffffu
@@ -289,10 +292,10 @@ bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
 }
 
 // Whether anything blocks the segment o -> end, i.e. meets it at a parameter in
-// (0, 1 - BVH_SHADOW_EPSILON) of d = end - o. Stops at the first blocker.
+// (BVH_SHADOW_ORIGIN_EPSILON, 1 - BVH_SHADOW_EPSILON) of d = end - o. Stops at the first blocker.
 bool trace_any(vec3 o, vec3 end) {
     vec3 d = end - o;
-    float tmin = 0.0;
+    float tmin = BVH_SHADOW_ORIGIN_EPSILON;
     float tmax = 1.0 - BVH_SHADOW_EPSILON;  // far below BVH_MISS
     vec3 inv_d = 1.0 / d;
     if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, tmin, tmax) == BVH_MISS) {

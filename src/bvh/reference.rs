@@ -8,7 +8,8 @@
 //! - triangles, parallelograms and discs are two-sided; spheres and cylinder sides give the
 //!   nearest root in range, so a ray from inside hits the far side;
 //! - a shadow segment origin → end is blocked by a hit with segment parameter in
-//!   (0, 1 − ε), ε = [`SHADOW_EPSILON`]; d = end − origin is not normalised.
+//!   (ε₀, 1 − ε), ε₀ = [`SHADOW_ORIGIN_EPSILON`], ε = [`SHADOW_EPSILON`]; d = end − origin
+//!   is not normalised.
 //!
 //! Comparisons are written so that NaN (degenerate primitives, zero directions) rejects,
 //! hence the `!(x >= 0.0)` forms.
@@ -19,11 +20,14 @@ use glam::{Vec3, Vec4, Vec4Swizzles};
 use super::{Bvh, TRAVERSAL_STACK_SIZE};
 use crate::gpu::layout::{kind, GpuBvhNode, GpuPrimitive};
 
-/// Segment parameter margin of shadow rays at their far end (`BVH_SHADOW_EPSILON` in bvh.glsl;
-/// the origin end has none: origins are offset off their surface),
+/// Segment parameter margin of shadow rays at their far end (`BVH_SHADOW_EPSILON` in bvh.glsl),
 /// as pbrt's ShadowEpsilon: the end point usually lies on the light's surface, and 1 − ε
 /// keeps that surface from blocking its own sample; the origin end is already offset.
 pub const SHADOW_EPSILON: f32 = 1e-4;
+
+/// The origin end's margin (`BVH_SHADOW_ORIGIN_EPSILON`): only the rounding of the receiver's
+/// own plane, so a blocker close to the receiver still counts.
+pub const SHADOW_ORIGIN_EPSILON: f32 = 1e-6;
 
 /// Nearest t in (tmin, tmax) where the ray o + t·d meets `p`, if any.
 pub fn intersect(p: &GpuPrimitive, origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
@@ -201,7 +205,7 @@ pub fn closest_hit_brute_force(prims: &[GpuPrimitive], origin: Vec3, dir: Vec3, 
 /// Whether anything blocks the segment origin → end (parameter in (ε, 1 − ε)).
 pub fn any_hit_brute_force(prims: &[GpuPrimitive], origin: Vec3, end: Vec3) -> bool {
     let d = end - origin;
-    prims.iter().any(|p| intersect(p, origin, d, 0.0, 1.0 - SHADOW_EPSILON).is_some())
+    prims.iter().any(|p| intersect(p, origin, d, SHADOW_ORIGIN_EPSILON, 1.0 - SHADOW_EPSILON).is_some())
 }
 
 /// What a traversal did, for tests and diagnostics.
@@ -269,7 +273,7 @@ pub fn closest_hit_bvh_with_stats(
 /// Any hit with the traversal's figures added to `stats`; stops at the first blocker.
 pub fn any_hit_bvh_with_stats(bvh: &Bvh, origin: Vec3, end: Vec3, stats: &mut TraversalStats) -> bool {
     let d = end - origin;
-    let (tmin, tmax) = (0.0, 1.0 - SHADOW_EPSILON);
+    let (tmin, tmax) = (SHADOW_ORIGIN_EPSILON, 1.0 - SHADOW_EPSILON);
     let mut blocked = false;
     traverse(bvh, origin, d, tmin, tmax, stats, |_, p| {
         blocked = intersect(p, origin, d, tmin, tmax).is_some();

@@ -368,9 +368,10 @@ fn polygon(vertices: &[Vec3]) -> Check {
         let d = (*v - centroid).dot(normal).abs();
         if d > 1e-4 * size {
             return Err(format!(
-                "the polygon is not planar: vertex {i} is {} from the best-fit plane (tolerance {})",
-                num(d),
-                num(1e-4 * size)
+                "the polygon is not planar: vertex {i} is {:.3e} from the best-fit plane (tolerance {:.3e}, \
+                 1e-4 of the polygon's size)",
+                d,
+                1e-4 * size
             ));
         }
     }
