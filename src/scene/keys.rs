@@ -22,6 +22,15 @@ pub const TOP: Keys = Keys {
     required: &["camera"],
     optional: &["render", "materials", "objects", "point_lights"],
 };
+/// Top-level keys outside `TOP`, because the README's example (which must use every key
+/// of `TOP`, see the test below) is parsed on its own and cannot include a file.
+pub const TOP_EXTRA_OPTIONAL: &[&str] = &["include"];
+/// An `[[include]]` entry (src/scene/include.rs); the README's glTF section shows one.
+pub const INCLUDE: Keys = Keys {
+    what: "an include",
+    required: &["file"],
+    optional: &["translate", "rotate_y_deg", "scale"],
+};
 pub const CAMERA: Keys = Keys {
     what: "[camera]",
     required: &["eye", "target", "up", "fov_y_deg", "width", "height"],

@@ -14,6 +14,7 @@ use glam::Vec3;
 use serde::Deserialize;
 use toml::{Table, Value};
 
+use super::include::{self, Include};
 use super::keys;
 use super::model::{
     Camera, FormFactorEstimator, Material, Object, PointLight, RenderSettings, Scene, Shape,
@@ -21,25 +22,39 @@ use super::model::{
 use super::validate::validate;
 use crate::error::{Error, Result};
 
-/// Reads and parses a scene file; the path (as given) names the file in messages.
-pub fn load_scene(path: &Path) -> Result<Scene> {
+/// Reads and parses a scene file, with the warnings of the glTF files it includes; the
+/// path (as given) names the file in messages.
+pub fn load_native(path: &Path) -> Result<(Scene, Vec<String>)> {
     let origin = path.display().to_string();
     let text = std::fs::read_to_string(path)
         .map_err(|e| Error::file(&origin, format!("cannot read the scene file: {e}")))?;
-    parse_scene(&text, &origin)
+    parse_scene_reporting(&text, &origin)
 }
 
-/// Parses and validates a scene given as TOML text; `origin` names it in messages.
+/// Parses and validates a scene given as TOML text; `origin` names it in messages (and
+/// its folder is where `[[include]]` files are looked for). Warnings of included glTF
+/// files go to stderr.
 pub fn parse_scene(text: &str, origin: &str) -> Result<Scene> {
+    let (scene, warnings) = parse_scene_reporting(text, origin)?;
+    for w in warnings {
+        eprintln!("radioray: warning: {w}");
+    }
+    Ok(scene)
+}
+
+/// `parse_scene`, returning the included files' warnings instead of printing them.
+pub fn parse_scene_reporting(text: &str, origin: &str) -> Result<(Scene, Vec<String>)> {
     // toml's error Display starts with "TOML parse error at line L, column C".
     let table: Table = text.parse().map_err(|e| Error::file(origin, e))?;
     check_keys(&table, origin)?;
     // Parsing again (instead of converting `table`) keeps the spans, so type errors
     // also get a line and column. Scene files are small.
     let raw: RawScene = toml::from_str(text).map_err(|e| Error::file(origin, e))?;
-    let scene = convert(raw, origin)?;
+    let includes: Vec<Include> = raw.include.iter().map(RawInclude::to_include).collect();
+    let mut scene = convert(raw, origin)?;
+    let warnings = include::append(&mut scene, &includes, origin)?;
     validate(&scene)?;
-    Ok(scene)
+    Ok((scene, warnings))
 }
 
 /// `[x, y, z]`; serde's float visitors accept TOML integers too, so `[278, 273, -800]` works.
@@ -57,6 +72,29 @@ struct RawScene {
     objects: Vec<RawObject>,
     #[serde(default)]
     point_lights: Vec<RawPointLight>,
+    #[serde(default)]
+    include: Vec<RawInclude>,
+}
+
+/// One `[[include]]` entry (`include.rs`): a glTF file and where to place it.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawInclude {
+    file: String,
+    translate: Option<V3>,
+    rotate_y_deg: Option<f32>,
+    scale: Option<f32>,
+}
+
+impl RawInclude {
+    fn to_include(&self) -> Include {
+        Include {
+            file: self.file.clone(),
+            translate: self.translate.map_or(Vec3::ZERO, Vec3::from),
+            rotate_y_deg: self.rotate_y_deg.unwrap_or(0.0),
+            scale: self.scale.unwrap_or(1.0),
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -223,7 +261,7 @@ fn default_name(kind: &str, index: usize) -> String {
 /// Step 2: key names, section by section. Sections of the wrong TOML type are left
 /// to serde, which reports them with a line and column.
 fn check_keys(table: &Table, file: &str) -> Result<()> {
-    keys::check(table, &keys::TOP, &|m| Error::file(file, m))?;
+    keys::check_with(table, &keys::TOP, &[], keys::TOP_EXTRA_OPTIONAL, &|m| Error::file(file, m))?;
     if let Some(Value::Table(t)) = table.get("camera") {
         keys::check(t, &keys::CAMERA, &|m| Error::file(file, format!("camera: {m}")))?;
     }
@@ -250,6 +288,13 @@ fn check_keys(table: &Table, file: &str) -> Result<()> {
             keys::OBJECT_COMMON_OPTIONAL,
             &fail,
         )?;
+    }
+    for (i, t) in tables(table.get("include")) {
+        let name = match t.get("file").and_then(Value::as_str) {
+            Some(f) => format!("include #{} ('{f}')", i + 1),
+            None => format!("include #{}", i + 1),
+        };
+        keys::check(t, &keys::INCLUDE, &|m| Error::file(file, format!("{name}: {m}")))?;
     }
     for (i, t) in tables(table.get("point_lights")) {
         let name = entry_name(t, "point light", i);
