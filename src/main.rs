@@ -28,8 +28,11 @@ enum Command {
 
 #[derive(Args)]
 struct RenderArgs {
-    /// Scene file (.toml); without it, the built-in Cornell box.
+    /// Scene file (.toml, .gltf or .glb); without it, the built-in Cornell box.
     scene: Option<PathBuf>,
+    /// glTF scenes: the camera to view from, by its camera or node name (default: the first).
+    #[arg(long, value_name = "NAME")]
+    camera: Option<String>,
     /// Output image: .png (sRGB, with --exposure) or .exr (linear radiance).
     #[arg(short, long)]
     output: PathBuf,
@@ -112,9 +115,19 @@ fn main() -> ExitCode {
 
 /// The scene with the command line's overrides applied, validated again as a whole.
 fn scene_for(args: &RenderArgs) -> Result<Scene> {
-    let mut scene = match &args.scene {
-        Some(path) => scene::load_scene(path)?,
-        None => scene::cornell_box(),
+    let mut scene = match (&args.scene, &args.camera) {
+        (Some(path), camera) if scene::is_gltf_path(path) => {
+            let (scene, warnings) = scene::load_gltf(path, &scene::GltfOptions { camera: camera.clone() })?;
+            for w in warnings {
+                eprintln!("radioray: warning: {w}");
+            }
+            scene
+        }
+        (_, Some(_)) => {
+            return Err(Error::Input("--camera selects a camera of a glTF scene (.gltf, .glb); this scene is not one".into()))
+        }
+        (Some(path), None) => scene::load_scene(path)?,
+        (None, None) => scene::cornell_box(),
     };
     let c = &mut scene.camera;
     c.width = args.width.unwrap_or(c.width);
