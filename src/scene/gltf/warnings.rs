@@ -3,6 +3,8 @@
 //! and `finish` turns each key into one line, so a file with 300 glossy materials gives
 //! one warning, not 300.
 
+use std::collections::HashSet;
+
 /// What one warning says: `what` names the kind of item ("materials with ..."), `then`
 /// what the importer did about it.
 pub struct Kind {
@@ -14,6 +16,9 @@ pub struct Kind {
 pub struct Warnings {
     /// In the order first seen, so the output does not depend on hashing.
     entries: Vec<(&'static Kind, Vec<String>)>,
+    /// (kind's address, item) pairs already recorded: a file with 10⁵ primitives must not
+    /// make `add` quadratic.
+    seen: HashSet<(usize, String)>,
 }
 
 /// Items named in a warning line; the rest are counted.
@@ -23,17 +28,17 @@ impl Warnings {
     /// Records that `item` is approximated as `kind` says; an item is listed once per kind.
     pub fn add(&mut self, kind: &'static Kind, item: impl Into<String>) {
         let item = item.into();
-        let position = self.entries.iter().position(|(k, _)| std::ptr::eq(*k, kind));
-        let items = match position {
-            Some(i) => &mut self.entries[i].1,
+        if !self.seen.insert((kind as *const Kind as usize, item.clone())) {
+            return;
+        }
+        let i = match self.entries.iter().position(|(k, _)| std::ptr::eq(*k, kind)) {
+            Some(i) => i,
             None => {
                 self.entries.push((kind, Vec::new()));
-                &mut self.entries.last_mut().expect("just pushed").1
+                self.entries.len() - 1
             }
         };
-        if !items.contains(&item) {
-            items.push(item);
-        }
+        self.entries[i].1.push(item);
     }
 
     /// Adds `other`'s entries (kinds already here get its items).
