@@ -1,6 +1,7 @@
 //! radioray: the hybrid radiosity + ray tracing method of Nigri, Dreux & Melo ("RadioRay")
 //! as Vulkan compute passes. See DESIGN.md in the shared folder and the README.
 
+pub mod bench;
 pub mod bvh;
 pub mod error;
 pub mod gpu;

@@ -1,0 +1,440 @@
+//! `radioray bench`: scenes × configurations against a converged path-traced reference.
+//! Each configuration is rendered `runs` times (median timings; the images must be
+//! bit-identical), one CSV row each in `DIR/bench.csv`; error-against-time charts with the
+//! Pareto front per scene and metric, `DIR/pareto.md`; then the throughput figures.
+//!
+//! - [`presets`]: what `quick` and `full` sweep,
+//! - [`metrics`]: relMSE, SMAPE, FLIP, the median and the Pareto front,
+//! - [`reference`]: the cached path-traced references,
+//! - [`chart`]: the PNG charts,
+//! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling.
+
+pub mod chart;
+pub mod metrics;
+pub mod presets;
+pub mod reference;
+pub mod throughput;
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use clap::ValueEnum;
+
+use crate::error::{Error, Result};
+use crate::gpu::DeviceRequest;
+use crate::radiosity::RadiositySettings;
+use crate::render::frame::{self, CachePolicy, FrameOptions, RenderStats};
+use crate::render::Renderer;
+use crate::scene::{self, Scene};
+use chart::Series;
+use metrics::median;
+pub use presets::{Config, Preset, PresetName, SceneSpec};
+
+/// What to run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Part {
+    /// The error sweep, then the throughput figures.
+    All,
+    /// The error sweep only (bench.csv, the charts, pareto.md).
+    Sweep,
+    /// The throughput figures only (throughput.csv and its charts).
+    Throughput,
+}
+
+/// `radioray bench`'s options.
+#[derive(Clone, Debug, clap::Args)]
+pub struct BenchArgs {
+    /// `quick` (minutes on lavapipe: 64-pixel images, 256-spp references) or `full`
+    /// (256², every scene in scenes/, 4096-spp references; meant for a GPU).
+    #[arg(long, value_enum, default_value_t = PresetName::Quick)]
+    pub preset: PresetName,
+    /// Output folder: bench.csv, the charts, pareto.md, throughput.csv, references/.
+    #[arg(long, default_value = "target/bench")]
+    pub out: PathBuf,
+    /// Scenes to bench instead of the preset's (`builtin` is the built-in Cornell box).
+    #[arg(long = "scene", value_name = "FILE", num_args = 1..)]
+    pub scenes: Vec<PathBuf>,
+    /// Renders per configuration (median timings), at least 3.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(3..))]
+    pub runs: Option<u32>,
+    /// Which part to run.
+    #[arg(long, value_enum, default_value_t = Part::All)]
+    pub part: Part,
+    /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
+    #[arg(long)]
+    pub device: Option<String>,
+    /// No progress bar while a reference renders.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// The columns of `bench.csv`, in order.
+pub const CSV_COLUMNS: &[&str] = &[
+    "scene",
+    "method",
+    "form_factor",
+    "shadow_rays",
+    "sources_used",
+    "indirect",
+    "spp",
+    "width",
+    "height",
+    "bvh_upload_ms",
+    "pass1_ms",
+    "reduction_ms",
+    "pass2_ms",
+    "wall_ms",
+    "pipeline_ms",
+    "rays",
+    "mrays_per_s",
+    "relmse",
+    "smape",
+    "flip_mean",
+];
+
+pub fn csv_header() -> String {
+    CSV_COLUMNS.join(",")
+}
+
+/// A name made safe for an unquoted CSV field.
+pub fn csv_name(s: &str) -> String {
+    s.chars().map(|c| if matches!(c, ',' | '"' | '\n' | '\r') { '_' } else { c }).collect()
+}
+
+/// The error metrics of the charts and the Pareto tables.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Metric {
+    RelMse,
+    Smape,
+    Flip,
+}
+
+impl Metric {
+    pub const ALL: [Metric; 3] = [Metric::RelMse, Metric::Smape, Metric::Flip];
+    /// Used in file names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Metric::RelMse => "relmse",
+            Metric::Smape => "smape",
+            Metric::Flip => "flip",
+        }
+    }
+    pub fn title(self) -> &'static str {
+        match self {
+            Metric::RelMse => "relMSE",
+            Metric::Smape => "SMAPE",
+            Metric::Flip => "mean FLIP",
+        }
+    }
+}
+
+/// One configuration's medians and errors: one line of `bench.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub scene: String,
+    pub config: Config,
+    pub sources_used: usize,
+    pub width: u32,
+    pub height: u32,
+    /// BVH build + upload.
+    pub bvh_upload_ms: f64,
+    /// GPU times; None where the pass did not run (the path tracer has no pass 1) or the
+    /// device has no timestamps.
+    pub pass1_ms: Option<f64>,
+    pub reduction_ms: Option<f64>,
+    pub pass2_ms: Option<f64>,
+    /// Wall time of the whole render call.
+    pub wall_ms: f64,
+    /// Pipeline creation, the most of any run (the first creates them, later runs reuse them).
+    pub pipeline_ms: f64,
+    pub rays: u64,
+    pub mrays_per_s: f64,
+    pub relmse: f64,
+    pub smape: f64,
+    pub flip_mean: f64,
+}
+
+impl Row {
+    /// The time the charts plot: pass 1 + reduction + pass 2 GPU time, or the wall time
+    /// where the device gave no pass-2 timestamps.
+    pub fn time_ms(&self) -> f64 {
+        match self.pass2_ms {
+            Some(p2) => self.pass1_ms.unwrap_or(0.0) + self.reduction_ms.unwrap_or(0.0) + p2,
+            None => self.wall_ms,
+        }
+    }
+
+    pub fn metric(&self, m: Metric) -> f64 {
+        match m {
+            Metric::RelMse => self.relmse,
+            Metric::Smape => self.smape,
+            Metric::Flip => self.flip_mean,
+        }
+    }
+
+    /// The CSV fields: `-` for a setting that does not apply, empty for a time not measured.
+    pub fn csv_line(&self) -> String {
+        let c = &self.config;
+        let ms = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.3}"));
+        [
+            csv_name(&self.scene),
+            presets::value_name(&c.method),
+            c.form_factor.as_ref().map_or("-".into(), presets::value_name),
+            c.shadow_rays.map_or("-".into(), |v| v.to_string()),
+            self.sources_used.to_string(),
+            c.indirect.as_ref().map_or("-".into(), presets::value_name),
+            c.spp.to_string(),
+            self.width.to_string(),
+            self.height.to_string(),
+            format!("{:.3}", self.bvh_upload_ms),
+            ms(self.pass1_ms),
+            ms(self.reduction_ms),
+            ms(self.pass2_ms),
+            format!("{:.3}", self.wall_ms),
+            format!("{:.3}", self.pipeline_ms),
+            self.rays.to_string(),
+            format!("{:.4}", self.mrays_per_s),
+            format!("{:.6e}", self.relmse),
+            format!("{:.6e}", self.smape),
+            format!("{:.6e}", self.flip_mean),
+        ]
+        .join(",")
+    }
+}
+
+/// The error for two runs of one configuration that gave different images.
+pub fn nondeterministic(what: &str, run: u32, pixels: usize) -> Error {
+    Error::Gpu(format!(
+        "bench: {what}: run {} gave another image than run 1 ({pixels} pixels differ); renders must be bit-identical",
+        run + 1
+    ))
+}
+
+/// The median of the values present; None if any run had none.
+fn median_opt(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let v: Option<Vec<f64>> = values.collect();
+    v.filter(|v| !v.is_empty()).map(|v| median(&v))
+}
+
+/// A scene to bench: its name, the scene sized for the preset, and the bytes its reference key hashes.
+struct BenchScene {
+    name: String,
+    scene: Scene,
+    bytes: Vec<u8>,
+}
+
+fn load(spec: &SceneSpec, width: u32, taken: &[String]) -> Result<BenchScene> {
+    let (mut name, mut scene, bytes) = match spec {
+        SceneSpec::Cornell => ("cornell".to_string(), scene::cornell_box(), reference::CORNELL_TEXT.as_bytes().to_vec()),
+        SceneSpec::File(path) => {
+            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read the scene: {e}", path.display())))?;
+            let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+            let name: String =
+                stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+            (name, scene::load_scene(path)?, bytes)
+        }
+    };
+    let base = name.clone();
+    let mut k = 2;
+    while taken.contains(&name) {
+        name = format!("{base}-{k}");
+        k += 1;
+    }
+    let c = &mut scene.camera;
+    let height = ((width as f64 * c.height as f64 / c.width as f64).round() as u32).max(1);
+    (c.width, c.height) = (width, height);
+    Ok(BenchScene { name, scene, bytes })
+}
+
+/// Renders one configuration `runs` times and measures its errors against the reference.
+fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, reference: &reference::Reference) -> Result<Row> {
+    let mut scene = s.scene.clone();
+    scene.settings.spp = config.spp;
+    if let Some(f) = config.form_factor {
+        scene.settings.form_factor = f;
+    }
+    if let Some(n) = config.shadow_rays {
+        scene.settings.shadow_rays = n;
+    }
+    scene::validate(&scene)?;
+    let mut radiosity = RadiositySettings::default();
+    if let Some(i) = config.indirect {
+        radiosity.indirect = i;
+    }
+    let options = FrameOptions { method: config.method, progress: false, radiosity, cache: CachePolicy::Off };
+    let what = format!("{} {}", s.name, config.label());
+    let mut image: Option<Vec<[f32; 3]>> = None;
+    let mut stats: Vec<RenderStats> = Vec::new();
+    for run in 0..runs {
+        let out = frame::render(renderer, &scene, &options)?;
+        match &image {
+            None => image = Some(out.pixels),
+            Some(first) if !metrics::identical(first, &out.pixels) => {
+                return Err(nondeterministic(&what, run, metrics::differing_pixels(first, &out.pixels)))
+            }
+            Some(_) => {}
+        }
+        stats.push(out.stats);
+    }
+    let image = image.unwrap_or_default();
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let of = |f: &dyn Fn(&RenderStats) -> f64| median(&stats.iter().map(f).collect::<Vec<_>>());
+    Ok(Row {
+        scene: s.name.clone(),
+        config: *config,
+        sources_used: stats[0].sources,
+        width: w,
+        height: h,
+        bvh_upload_ms: of(&|s| s.bvh_build_ms + s.upload_ms),
+        pass1_ms: median_opt(stats.iter().map(|s| s.pass1_gpu_ms)),
+        reduction_ms: median_opt(stats.iter().map(|s| s.reduce_gpu_ms)),
+        pass2_ms: median_opt(stats.iter().map(|s| s.pass2_gpu_ms)),
+        wall_ms: of(&|s| s.total_ms),
+        pipeline_ms: stats.iter().map(|s| s.pipeline_ms).fold(0.0, f64::max),
+        rays: stats[0].rays,
+        mrays_per_s: of(&|s| s.mrays_per_second()),
+        relmse: metrics::relmse(&image, &reference.pixels),
+        smape: metrics::smape(&image, &reference.pixels),
+        flip_mean: metrics::flip_mean(&image, &reference.pixels, w, h),
+    })
+}
+
+/// The curves of one scene and metric: a family's points in order along its parameter.
+pub fn families(rows: &[Row], metric: Metric) -> Vec<Series> {
+    let mut series: Vec<(String, Vec<(u32, f64, f64)>)> = Vec::new();
+    for r in rows {
+        let family = r.config.family();
+        let point = (r.config.position(), r.time_ms(), r.metric(metric));
+        match series.iter_mut().find(|(name, _)| *name == family) {
+            Some((_, points)) => points.push(point),
+            None => series.push((family, vec![point])),
+        }
+    }
+    series
+        .into_iter()
+        .map(|(name, mut points)| {
+            points.sort_by_key(|p| p.0);
+            Series { name, points: points.into_iter().map(|p| (p.1, p.2)).collect() }
+        })
+        .collect()
+}
+
+/// The Markdown table of one scene's Pareto front in one metric.
+pub fn pareto_table(rows: &[Row], metric: Metric) -> String {
+    let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.time_ms(), r.metric(metric))).collect();
+    let mut md = String::from("| configuration | time ms | relMSE | SMAPE | mean FLIP |\n|---|---:|---:|---:|---:|\n");
+    for i in metrics::pareto_front(&points) {
+        let r = &rows[i];
+        md += &format!(
+            "| {} | {:.2} | {:.4e} | {:.4} | {:.4} |\n",
+            r.config.label(),
+            r.time_ms(),
+            r.relmse,
+            r.smape,
+            r.flip_mean
+        );
+    }
+    md
+}
+
+fn write_file(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::Input(format!("{}: cannot write: {e}", path.display())))
+}
+
+/// The error sweep: bench.csv, the charts, pareto.md. Returns the rows.
+fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u32, out: &Path, quiet: bool) -> Result<Vec<Row>> {
+    let configs = preset.configurations();
+    let csv_path = out.join("bench.csv");
+    let io = |e: std::io::Error| Error::Input(format!("{}: cannot write: {e}", csv_path.display()));
+    let mut csv = std::fs::File::create(&csv_path).map_err(io)?;
+    writeln!(csv, "{}", csv_header()).map_err(io)?;
+    let mut md = format!(
+        "# Pareto fronts\n\n`radioray bench --preset {}` on {}. Time is pass 1 + reduction + pass 2 GPU time \
+         (wall time where the device has no timestamps), the median of {runs} runs; errors against a {}-spp \
+         path-traced reference. Each table lists the configurations no other beats in both time and that \
+         table's metric.\n",
+        presets::value_name(&preset.name),
+        renderer.ctx.info.name,
+        preset.reference_spp
+    );
+    let mut all_rows = Vec::new();
+    let mut names: Vec<String> = Vec::new();
+    for spec in scenes {
+        let s = load(spec, preset.width, &names)?;
+        names.push(s.name.clone());
+        let (w, h) = (s.scene.camera.width, s.scene.camera.height);
+        let reference = reference::reference(renderer, &s.scene, &s.bytes, preset.reference_spp, &out.join("references"), !quiet)?;
+        println!(
+            "{}: {w}x{h}, reference {} ({}, {:.1} s)",
+            s.name,
+            reference.path.display(),
+            if reference.rendered { "rendered" } else { "cached" },
+            reference.ms / 1e3
+        );
+        let mut rows = Vec::new();
+        for (k, config) in configs.iter().enumerate() {
+            let row = measure(renderer, &s, config, runs, &reference)?;
+            println!(
+                "  [{:>3}/{}] {:<40} {:>9.2} ms  relMSE {:.3e}  SMAPE {:.4}  FLIP {:.4}",
+                k + 1,
+                configs.len(),
+                config.label(),
+                row.time_ms(),
+                row.relmse,
+                row.smape,
+                row.flip_mean
+            );
+            writeln!(csv, "{}", row.csv_line()).map_err(io)?;
+            csv.flush().map_err(io)?;
+            rows.push(row);
+        }
+        for metric in Metric::ALL {
+            let series = families(&rows, metric);
+            let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.time_ms(), r.metric(metric))).collect();
+            let front: Vec<(f64, f64)> = metrics::pareto_front(&points).into_iter().map(|i| points[i]).collect();
+            chart::log_log_chart(
+                &out.join(format!("{}-{}.png", s.name, metric.name())),
+                &format!("{} {w}x{h}: {} against time (reference: path tracer, {} spp)", s.name, metric.title(), preset.reference_spp),
+                "pass 1 + reduction + pass 2 GPU ms",
+                metric.title(),
+                &series,
+                Some(&front),
+                "RadioRay: along shadow rays; path: along spp",
+            )?;
+            md += &format!("\n## {} ({w}x{h}), {}\n\n{}", s.name, metric.title(), pareto_table(&rows, metric));
+        }
+        all_rows.extend(rows);
+    }
+    write_file(&out.join("pareto.md"), &md)?;
+    Ok(all_rows)
+}
+
+/// `radioray bench`.
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let started = std::time::Instant::now();
+    // A missing font fails now, not after minutes of rendering.
+    chart::load_font()?;
+    let preset = Preset::new(args.preset)?;
+    let scenes: Vec<SceneSpec> =
+        if args.scenes.is_empty() { preset.scenes.clone() } else { args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect() };
+    let runs = args.runs.unwrap_or(preset.runs);
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| Error::Input(format!("{}: cannot create the output folder: {e}", args.out.display())))?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false })?;
+    println!(
+        "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",
+        presets::value_name(&args.preset),
+        renderer.ctx.info.name,
+        if args.part == Part::Throughput { 0 } else { scenes.len() },
+        preset.configurations().len()
+    );
+    if args.part != Part::Throughput {
+        let rows = sweep(&mut renderer, &preset, &scenes, runs, &args.out, args.quiet)?;
+        println!("sweep: {} rows in {}", rows.len(), args.out.join("bench.csv").display());
+    }
+    if args.part != Part::Sweep {
+        throughput::run(&mut renderer, &preset.throughput, runs, &args.out)?;
+    }
+    println!("radioray bench: done in {:.0} s; results in {}", started.elapsed().as_secs_f64(), args.out.display());
+    Ok(())
+}

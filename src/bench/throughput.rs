@@ -1,0 +1,352 @@
+//! Throughput figures, apart from the error sweep: pass-2 Mrays/s of three kinds of rays,
+//! BVH build time over generated meshes, and pass-1 time against sample points × sources.
+//! Written to `DIR/throughput.csv`, `throughput.png`, `bvh_growth.png`, `pass1_scaling.png`.
+
+use std::path::Path;
+
+use glam::Vec3;
+
+use super::chart::{self, Series};
+use super::metrics::{self, median};
+use super::presets::ThroughputPreset;
+use crate::bvh;
+use crate::error::{Error, Result};
+use crate::gpu::layout::{kind, GpuPrimitive};
+use crate::radiosity::{IndirectMode, RadiositySettings};
+use crate::render::frame::{self, CachePolicy, FrameOptions, Method, RenderStats};
+use crate::render::Renderer;
+use crate::scene::{self, Camera, Material, Object, RenderSettings, Scene, Shape};
+
+/// One line of `throughput.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThroughputRow {
+    /// `rays`, `bvh` or `pass1`.
+    pub figure: &'static str,
+    pub setting: String,
+    /// Rays traced, triangles built, or sample points × sources.
+    pub items: u64,
+    /// Median pass-2 GPU time, build time, or pass-1 GPU time (+ reduction not included).
+    pub time_ms: f64,
+    pub rate: f64,
+    pub unit: &'static str,
+    pub sah_cost: Option<f64>,
+    pub sample_points: Option<usize>,
+    pub sources: Option<usize>,
+}
+
+pub const THROUGHPUT_COLUMNS: &[&str] =
+    &["figure", "setting", "items", "time_ms", "rate", "unit", "sah_cost", "sample_points", "sources"];
+
+impl ThroughputRow {
+    pub fn csv_line(&self) -> String {
+        let opt = |v: Option<String>| v.unwrap_or_default();
+        [
+            self.figure.to_string(),
+            super::csv_name(&self.setting),
+            self.items.to_string(),
+            format!("{:.3}", self.time_ms),
+            format!("{:.4}", self.rate),
+            self.unit.to_string(),
+            opt(self.sah_cost.map(|v| format!("{v:.3}"))),
+            opt(self.sample_points.map(|v| v.to_string())),
+            opt(self.sources.map(|v| v.to_string())),
+        ]
+        .join(",")
+    }
+}
+
+/// Renders `runs` times, checks the images are bit-identical, returns every run's stats.
+fn repeat(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, runs: u32, what: &str) -> Result<Vec<RenderStats>> {
+    let mut first: Option<Vec<[f32; 3]>> = None;
+    let mut stats = Vec::new();
+    for run in 0..runs {
+        let out = frame::render(renderer, scene, options)?;
+        match &first {
+            None => first = Some(out.pixels),
+            Some(f) if !metrics::identical(f, &out.pixels) => {
+                return Err(super::nondeterministic(what, run, metrics::differing_pixels(f, &out.pixels)));
+            }
+            Some(_) => {}
+        }
+        stats.push(out.stats);
+    }
+    Ok(stats)
+}
+
+/// The built-in Cornell box at `size` with its light but nothing lighting pass 2 (primary
+/// rays only), or as it is.
+fn cornell(size: (u32, u32), spp: u32, lit: bool) -> Scene {
+    let mut s = scene::cornell_box();
+    (s.camera.width, s.camera.height) = size;
+    s.settings.spp = spp;
+    s.settings.max_depth = 0;
+    if !lit {
+        for o in &mut s.objects {
+            o.source = Some(false);
+        }
+        s.point_lights.clear();
+    }
+    s
+}
+
+fn ray_rates(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32) -> Result<Vec<ThroughputRow>> {
+    let (w, h) = p.size;
+    let mut shadow = cornell(p.size, p.spp, true);
+    shadow.settings.shadow_rays = p.shadow_rays;
+    let cases = [
+        (format!("primary only {w}x{h} spp {}", p.spp), cornell(p.size, p.spp, false), Method::Radioray),
+        (format!("primary + {} shadow rays {w}x{h} spp {}", p.shadow_rays, p.spp), shadow, Method::Radioray),
+        (format!("path tracer {w}x{h} spp {}", p.path_spp), cornell(p.size, p.path_spp, true), Method::Path),
+    ];
+    let mut rows = Vec::new();
+    for (setting, scene, method) in cases {
+        let options = FrameOptions {
+            method,
+            progress: false,
+            radiosity: RadiositySettings { indirect: IndirectMode::None, ..Default::default() },
+            cache: CachePolicy::Off,
+        };
+        let stats = repeat(renderer, &scene, &options, runs, &setting)?;
+        let ms = median(&stats.iter().map(|s| s.pass2_gpu_ms.unwrap_or(s.pass2_wall_ms)).collect::<Vec<_>>());
+        let rays = stats[0].rays;
+        let row = ThroughputRow {
+            figure: "rays",
+            setting,
+            items: rays,
+            time_ms: ms,
+            rate: rays as f64 / (ms * 1e3),
+            unit: "Mrays/s",
+            sah_cost: None,
+            sample_points: None,
+            sources: None,
+        };
+        println!("  {}: {} rays in {:.1} ms, {:.3} Mrays/s", row.setting, row.items, row.time_ms, row.rate);
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// splitmix64: a tiny deterministic generator for the generated meshes.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn vec(&mut self) -> Vec3 {
+        Vec3::new(self.unit(), self.unit(), self.unit())
+    }
+}
+
+/// `n` random small triangles in the unit cube, each about half the mean spacing across.
+pub fn random_triangles(n: usize, seed: u64) -> Vec<GpuPrimitive> {
+    let mut rng = SplitMix(seed);
+    let size = 0.5 / (n.max(1) as f32).cbrt();
+    (0..n)
+        .map(|i| {
+            let a = rng.vec();
+            let e1 = (rng.vec() - 0.5) * size;
+            let e2 = (rng.vec() - 0.5) * size;
+            let v4 = |v: Vec3| [v.x, v.y, v.z, 0.0];
+            GpuPrimitive { p0: v4(a), p1: v4(e1), p2: v4(e2), kind: kind::TRIANGLE, material: 0, face: i as u32, object: 0 }
+        })
+        .collect()
+}
+
+fn bvh_growth(p: &ThroughputPreset, runs: u32) -> Vec<ThroughputRow> {
+    let mut rows = Vec::new();
+    for &n in &p.bvh_triangles {
+        let triangles = random_triangles(n, 0x5eed ^ n as u64);
+        let mut seconds = Vec::new();
+        let mut stats = None;
+        for _ in 0..runs {
+            let built = bvh::build(triangles.clone());
+            seconds.push(built.stats.build_seconds);
+            stats = Some(built.stats);
+        }
+        let s = stats.unwrap_or_default();
+        let t = median(&seconds);
+        let row = ThroughputRow {
+            figure: "bvh",
+            setting: format!("{n} random triangles"),
+            items: n as u64,
+            time_ms: t * 1e3,
+            rate: n as f64 / t / 1e6,
+            unit: "Mtriangles/s",
+            sah_cost: Some(s.sah_cost as f64),
+            sample_points: None,
+            sources: None,
+        };
+        println!(
+            "  BVH of {n} triangles: {:.1} ms, {:.2} Mtriangles/s, SAH cost {:.2}, {} nodes, depth {}",
+            row.time_ms, row.rate, s.sah_cost, s.nodes, s.max_depth
+        );
+        rows.push(row);
+    }
+    rows
+}
+
+/// `k` small emissive quads facing down at y = 1 over a floor of 2·n² triangles (2 × 2 units).
+pub fn pass1_scene(k: u32, n: u32, shadow_rays: u32) -> Scene {
+    let materials = vec![
+        Material { name: "floor".into(), diffuse: Vec3::splat(0.7), ior: 1.5, ..Default::default() },
+        Material { name: "lamp".into(), emission: Vec3::splat(10.0), ior: 1.5, ..Default::default() },
+    ];
+    let mut vertices = Vec::new();
+    for j in 0..=n {
+        for i in 0..=n {
+            vertices.push(Vec3::new(-1.0 + 2.0 * i as f32 / n as f32, 0.0, -1.0 + 2.0 * j as f32 / n as f32));
+        }
+    }
+    let at = |i: u32, j: u32| j * (n + 1) + i;
+    let mut triangles = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            // Both front normals +y: (b − a) × (c − a) with b one step in z, c one in x.
+            triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+            triangles.push([at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)]);
+        }
+    }
+    let mut objects =
+        vec![Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles, uvs: vec![] }, source: None }];
+    let side = (k as f32).sqrt().ceil() as u32;
+    let size = 0.1;
+    for l in 0..k {
+        let (gx, gz) = (l % side, l / side);
+        let centre = |g: u32| -0.8 + 1.6 * (g as f32 + 0.5) / side as f32;
+        objects.push(Object {
+            name: format!("lamp {l}"),
+            material: 1,
+            shape: Shape::Quad {
+                origin: Vec3::new(centre(gx) - size / 2.0, 1.0, centre(gz) - size / 2.0),
+                edge_u: Vec3::new(size, 0.0, 0.0),
+                edge_v: Vec3::new(0.0, 0.0, size),
+            },
+            source: None,
+        });
+    }
+    Scene {
+        origin: format!("<generated pass-1 scene: {k} lamps over {} triangles>", 2 * n * n),
+        camera: Camera {
+            eye: Vec3::new(0.0, 2.0, -3.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 45.0,
+            width: 16,
+            height: 16,
+        },
+        materials,
+        objects,
+        point_lights: vec![],
+        textures: vec![],
+        settings: RenderSettings { spp: 1, shadow_rays, ..Default::default() },
+    }
+}
+
+fn pass1_scaling(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32) -> Result<Vec<ThroughputRow>> {
+    let mut rows = Vec::new();
+    for &(k, n) in &p.pass1_scenes {
+        let scene = pass1_scene(k, n, p.pass1_shadow_rays);
+        scene::validate(&scene)?;
+        let options = FrameOptions { progress: false, cache: CachePolicy::Off, ..Default::default() };
+        let mut times = Vec::new();
+        let mut stats = RenderStats::default();
+        for _ in 0..runs {
+            stats = RenderStats::default();
+            frame::solve(renderer, &scene, &options, &mut stats)?;
+            times.push(stats.pass1_gpu_ms.unwrap_or(stats.pass1_wall_ms));
+        }
+        let ms = median(&times);
+        let items = (stats.sample_points * stats.sources) as u64;
+        let row = ThroughputRow {
+            figure: "pass1",
+            setting: format!("{k} lamps over {} floor triangles, {} shadow rays", 2 * n * n, p.pass1_shadow_rays),
+            items,
+            time_ms: ms,
+            rate: items as f64 / (ms * 1e3),
+            unit: "M point-sources/s",
+            sah_cost: None,
+            sample_points: Some(stats.sample_points),
+            sources: Some(stats.sources),
+        };
+        println!(
+            "  pass 1, {} sources × {} sample points: {:.2} ms, {:.3} M point-sources/s",
+            stats.sources, stats.sample_points, row.time_ms, row.rate
+        );
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// Every throughput figure; writes the CSV and the charts into `out`.
+pub fn run(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32, out: &Path) -> Result<Vec<ThroughputRow>> {
+    println!("throughput: pass-2 rays");
+    let mut rows = ray_rates(renderer, p, runs)?;
+    println!("throughput: BVH builds (CPU)");
+    rows.extend(bvh_growth(p, runs));
+    println!("throughput: pass 1");
+    rows.extend(pass1_scaling(renderer, p, runs)?);
+
+    let mut csv = THROUGHPUT_COLUMNS.join(",") + "\n";
+    for r in &rows {
+        csv += &(r.csv_line() + "\n");
+    }
+    let path = out.join("throughput.csv");
+    std::fs::write(&path, csv).map_err(|e| Error::Input(format!("{}: cannot write: {e}", path.display())))?;
+
+    let bars: Vec<(String, f64)> = rows
+        .iter()
+        .filter(|r| r.figure == "rays")
+        .map(|r| (r.setting.split(' ').take_while(|w| !w.contains('x')).collect::<Vec<_>>().join(" "), r.rate))
+        .collect();
+    let (w, h) = p.size;
+    chart::bar_chart(&out.join("throughput.png"), &format!("Pass-2 throughput, Cornell box {w}x{h}"), "Mrays/s", &bars)?;
+
+    let bvh: Vec<(f64, f64)> = rows.iter().filter(|r| r.figure == "bvh").map(|r| (r.items as f64, r.time_ms)).collect();
+    let mut series = vec![Series { name: "binned SAH build (median)".into(), points: bvh.clone() }];
+    if let Some(&(n0, t0)) = bvh.first() {
+        series.push(Series { name: "linear in n, from the first".into(), points: bvh.iter().map(|&(n, _)| (n, t0 * n / n0)).collect() });
+    }
+    chart::log_log_chart(
+        &out.join("bvh_growth.png"),
+        "BVH build time (CPU, binned SAH), random small triangles",
+        "triangles",
+        "build ms",
+        &series,
+        None,
+        "median of the runs",
+    )?;
+
+    let pass1: Vec<&ThroughputRow> = rows.iter().filter(|r| r.figure == "pass1").collect();
+    let mut by_floor: Vec<Series> = Vec::new();
+    for &(_, n) in &p.pass1_scenes {
+        let name = format!("floor of {} triangles", 2 * n * n);
+        if by_floor.iter().any(|s| s.name == name) {
+            continue;
+        }
+        let points = pass1
+            .iter()
+            .filter(|r| r.setting.contains(&format!(" over {} floor", 2 * n * n)))
+            .map(|r| (r.items as f64, r.time_ms))
+            .collect();
+        by_floor.push(Series { name, points });
+    }
+    chart::log_log_chart(
+        &out.join("pass1_scaling.png"),
+        &format!("Pass 1 GPU time, {} shadow rays", p.pass1_shadow_rays),
+        "sample points × sources",
+        "pass-1 ms",
+        &by_floor,
+        None,
+        "one curve per floor, points along the lamps",
+    )?;
+    Ok(rows)
+}
