@@ -24,6 +24,8 @@ enum Command {
     Render(RenderArgs),
     /// List the Vulkan devices and the limits that matter to radioray.
     Info,
+    /// Sweep scenes × configurations against path-traced references: CSV, charts, Pareto table.
+    Bench(radioray::bench::BenchArgs),
 }
 
 #[derive(Args)]
@@ -103,6 +105,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Render(args) => render(args),
         Command::Info => info(),
+        Command::Bench(args) => radioray::bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
