@@ -192,7 +192,7 @@ fn pareto_table_lists_the_front() {
 
 #[test]
 fn every_estimator_and_indirect_mode_is_benched() {
-    let preset = Preset::new(PresetName::Quick).unwrap();
+    let preset = Preset::new(PresetName::Quick);
     let configs = preset.configurations();
     for f in FormFactorEstimator::value_variants() {
         for i in IndirectMode::value_variants() {

@@ -44,7 +44,7 @@ pub enum Part {
 /// `radioray bench`'s options.
 #[derive(Clone, Debug, clap::Args)]
 pub struct BenchArgs {
-    /// `quick` (minutes on lavapipe: 64-pixel images, 256-spp references) or `full`
+    /// `quick` (minutes on lavapipe: 64-pixel images, 1024-spp references) or `full`
     /// (256², every scene in scenes/, 4096-spp references; meant for a GPU).
     #[arg(long, value_enum, default_value_t = PresetName::Quick)]
     pub preset: PresetName,
@@ -301,7 +301,9 @@ fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, 
 
 /// The curves of one scene and metric: a family's points in order along its parameter.
 pub fn families(rows: &[Row], metric: Metric) -> Vec<Series> {
-    let mut series: Vec<(String, Vec<(u32, f64, f64)>)> = Vec::new();
+    // (family, its points as (position along the family, time, error)).
+    type Points = Vec<(u32, f64, f64)>;
+    let mut series: Vec<(String, Points)> = Vec::new();
     for r in rows {
         let family = r.config.family();
         let point = (r.config.position(), r.time_ms(), r.metric(metric));
@@ -414,7 +416,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let started = std::time::Instant::now();
     // A missing font fails now, not after minutes of rendering.
     chart::load_font()?;
-    let preset = Preset::new(args.preset)?;
+    let preset = Preset::new(args.preset);
     let scenes: Vec<SceneSpec> =
         if args.scenes.is_empty() { preset.scenes.clone() } else { args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect() };
     let runs = args.runs.unwrap_or(preset.runs);

@@ -5,14 +5,13 @@ use std::path::{Path, PathBuf};
 
 use clap::ValueEnum;
 
-use crate::error::{Error, Result};
 use crate::radiosity::IndirectMode;
 use crate::render::frame::Method;
 use crate::scene::FormFactorEstimator;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum PresetName {
-    /// Minutes on lavapipe: the Cornell box and soft_shadow at 64 pixels wide.
+    /// A few minutes on lavapipe: the Cornell box and soft_shadow at 64 pixels wide, 1024-spp references.
     Quick,
     /// For a real GPU: the Cornell box at 256² and every scene in scenes/, 4096-spp references.
     Full,
@@ -122,23 +121,30 @@ fn scenes_dir() -> Option<PathBuf> {
     [PathBuf::from("scenes"), Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")].into_iter().find(|p| p.is_dir())
 }
 
-/// The shipped scene files except `cornell.toml`, which is the built-in box.
-fn shipped_scenes() -> Result<Vec<SceneSpec>> {
-    let dir = scenes_dir().ok_or_else(|| {
-        Error::Input("bench --preset full: no scenes/ folder here; run from the repository root or give --scene FILE".into())
-    })?;
-    let entries = std::fs::read_dir(&dir).map_err(|e| Error::Input(format!("{}: cannot list the scenes: {e}", dir.display())))?;
-    let mut files: Vec<PathBuf> = entries
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "toml") && p.file_stem().is_some_and(|s| s != "cornell"))
-        .collect();
+/// The shipped scene files except `cornell.toml`, which is the built-in box; none (with a
+/// warning) where there is no scenes/ folder.
+fn shipped_scenes() -> Vec<SceneSpec> {
+    let Some(dir) = scenes_dir() else {
+        eprintln!("radioray bench: warning: no scenes/ folder here; the full preset benches the built-in Cornell box only");
+        return Vec::new();
+    };
+    let mut files: Vec<PathBuf> = match std::fs::read_dir(&dir) {
+        Ok(entries) => entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "toml") && p.file_stem().is_some_and(|s| s != "cornell"))
+            .collect(),
+        Err(e) => {
+            eprintln!("radioray bench: warning: {}: cannot list the scenes ({e}); benching the built-in Cornell box only", dir.display());
+            Vec::new()
+        }
+    };
     files.sort();
-    Ok(files.into_iter().map(SceneSpec::File).collect())
+    files.into_iter().map(SceneSpec::File).collect()
 }
 
 impl Preset {
-    pub fn new(name: PresetName) -> Result<Preset> {
-        Ok(match name {
+    pub fn new(name: PresetName) -> Preset {
+        match name {
             PresetName::Quick => {
                 let soft = scenes_dir().map(|d| d.join("soft_shadow.toml")).filter(|p| p.is_file());
                 let mut scenes = vec![SceneSpec::Cornell];
@@ -147,8 +153,10 @@ impl Preset {
                     name,
                     scenes,
                     width: 64,
-                    reference_spp: 256,
-                    runs: 3,
+                    // 1024 rather than 256: the reference's own noise then adds about 1/16 of
+                    // the 64-spp path tracer's variance to its error, not 1/4.
+                    reference_spp: 1024,
+                    runs: 5,
                     shadow_rays: vec![4, 16],
                     radioray_spp: vec![1, 4],
                     path_spp: vec![1, 4, 16, 64],
@@ -165,7 +173,7 @@ impl Preset {
             }
             PresetName::Full => {
                 let mut scenes = vec![SceneSpec::Cornell];
-                scenes.extend(shipped_scenes()?);
+                scenes.extend(shipped_scenes());
                 Preset {
                     name,
                     scenes,
@@ -196,7 +204,7 @@ impl Preset {
                     },
                 }
             }
-        })
+        }
     }
 
     /// Every configuration: RadioRay for each estimator × indirect mode × spp × shadow

@@ -268,7 +268,7 @@ fn pass1_scaling(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32) -> Re
         let items = (stats.sample_points * stats.sources) as u64;
         let row = ThroughputRow {
             figure: "pass1",
-            setting: format!("{k} lamps over {} floor triangles, {} shadow rays", 2 * n * n, p.pass1_shadow_rays),
+            setting: format!("{k} lamps over {} floor triangles ({} shadow rays)", 2 * n * n, p.pass1_shadow_rays),
             items,
             time_ms: ms,
             rate: items as f64 / (ms * 1e3),
