@@ -205,3 +205,19 @@ fn every_estimator_and_indirect_mode_is_benched() {
         * preset.shadow_rays.len();
     assert_eq!(configs.len(), radioray + preset.path_spp.len());
 }
+
+#[test]
+fn full_preset_benches_the_shipped_scenes_once() {
+    use radioray::bench::SceneSpec;
+    let preset = Preset::new(PresetName::Full);
+    assert_eq!(preset.scenes[0], SceneSpec::Cornell);
+    let files: Vec<String> = preset.scenes[1..]
+        .iter()
+        .map(|s| match s {
+            SceneSpec::File(p) => p.file_name().unwrap().to_string_lossy().into_owned(),
+            SceneSpec::Cornell => panic!("the built-in box twice"),
+        })
+        .collect();
+    assert!(files.contains(&"soft_shadow.toml".to_string()), "{files:?}");
+    assert!(!files.contains(&"cornell.toml".to_string()), "scenes/cornell.toml is the built-in box: {files:?}");
+}
