@@ -159,7 +159,7 @@ impl Preset {
                     runs: 5,
                     shadow_rays: vec![4, 16],
                     radioray_spp: vec![1, 4],
-                    path_spp: vec![1, 4, 16, 64],
+                    path_spp: vec![1, 4, 16, 64, 256],
                     throughput: ThroughputPreset {
                         size: (128, 128),
                         spp: 4,
