@@ -15,6 +15,9 @@ pub enum PresetName {
     Quick,
     /// For a real GPU: the Cornell box at 256² and every scene in scenes/, 4096-spp references.
     Full,
+    /// The stress suite (scenes/stress/) at 48 pixels wide against 256-spp references:
+    /// the error of every estimator and indirect mode where such methods fail.
+    Stress,
 }
 
 /// A scene to bench: the built-in Cornell box or a scene file.
@@ -124,7 +127,11 @@ fn scenes_dir() -> Option<PathBuf> {
 /// The shipped scene files except `cornell.toml`, which is the built-in box; none (with a
 /// warning) where there is no scenes/ folder.
 fn shipped_scenes() -> Vec<SceneSpec> {
-    let Some(dir) = scenes_dir() else {
+    scenes_in(scenes_dir())
+}
+
+fn scenes_in(dir: Option<PathBuf>) -> Vec<SceneSpec> {
+    let Some(dir) = dir else {
         eprintln!("radioray bench: warning: no scenes/ folder here; the full preset benches the built-in Cornell box only");
         return Vec::new();
     };
@@ -171,6 +178,17 @@ impl Preset {
                     },
                 }
             }
+            PresetName::Stress => Preset {
+                name,
+                scenes: scenes_in(scenes_dir().map(|d| d.join("stress"))),
+                width: 48,
+                reference_spp: 256,
+                runs: 3,
+                shadow_rays: vec![4],
+                radioray_spp: vec![1],
+                path_spp: vec![1, 16],
+                throughput: Preset::new(PresetName::Quick).throughput,
+            },
             PresetName::Full => {
                 let mut scenes = vec![SceneSpec::Cornell];
                 scenes.extend(shipped_scenes());
