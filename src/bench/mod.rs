@@ -180,7 +180,7 @@ impl Row {
             csv_name(&self.scene),
             presets::value_name(&c.method),
             c.form_factor.as_ref().map_or("-".into(), presets::value_name),
-            c.shadow_rays.map_or("-".into(), |v| v.to_string()),
+            presets::shadow_rays_name(c.shadow_rays),
             self.sources_used.to_string(),
             c.indirect.as_ref().map_or("-".into(), presets::value_name),
             c.spp.to_string(),
@@ -253,8 +253,13 @@ fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, 
     if let Some(f) = config.form_factor {
         scene.settings.form_factor = f;
     }
-    if let Some(n) = config.shadow_rays {
-        scene.settings.shadow_rays = n;
+    match config.shadow_rays {
+        Some(presets::AUTO_SHADOW_RAYS) => {
+            scene.settings.shadow_rays = presets::AUTO_MAX_SHADOW_RAYS;
+            scene.settings.adaptive_shadow_rays = true;
+        }
+        Some(n) => scene.settings.shadow_rays = n,
+        None => {}
     }
     scene::validate(&scene)?;
     let mut radiosity = RadiositySettings::default();

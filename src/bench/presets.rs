@@ -50,6 +50,20 @@ pub struct Config {
     pub spp: u32,
 }
 
+/// `shadow_rays` of a configuration: `Some(AUTO_SHADOW_RAYS)` stands for `--shadow-rays auto`.
+pub const AUTO_SHADOW_RAYS: u32 = 0;
+/// The most rays `auto` spends on a source at a point (as `radioray render --shadow-rays auto`).
+pub const AUTO_MAX_SHADOW_RAYS: u32 = 64;
+
+/// The CSV and label text of a shadow-ray setting.
+pub fn shadow_rays_name(rays: Option<u32>) -> String {
+    match rays {
+        None => "-".into(),
+        Some(AUTO_SHADOW_RAYS) => "auto".into(),
+        Some(n) => n.to_string(),
+    }
+}
+
 /// The command-line name of a clap value (`area`, `face`, `path`, ...).
 pub fn value_name<T: ValueEnum>(value: &T) -> String {
     value.to_possible_value().map_or_else(|| "?".to_string(), |v| v.get_name().to_string())
@@ -71,11 +85,12 @@ impl Config {
         }
     }
 
-    /// The family and the point along it: `radioray area face spp1 16sr`, `path 64spp`.
+    /// The family and the point along it: `radioray area face spp1 16sr`, `path 64spp`,
+    /// `radioray area face spp1 autosr` (`--shadow-rays auto`).
     pub fn label(&self) -> String {
         match self.method {
             Method::Path => format!("path {}spp", self.spp),
-            Method::Radioray => format!("{} {}sr", self.family(), self.shadow_rays.unwrap_or(0)),
+            Method::Radioray => format!("{} {}sr", self.family(), shadow_rays_name(self.shadow_rays)),
         }
     }
 
@@ -164,7 +179,8 @@ impl Preset {
                     // the 64-spp path tracer's variance to its error, not 1/4.
                     reference_spp: 1024,
                     runs: 5,
-                    shadow_rays: vec![4, 16],
+                    // `auto` (first on each curve) against the fixed counts.
+                    shadow_rays: vec![AUTO_SHADOW_RAYS, 4, 16],
                     radioray_spp: vec![1, 4],
                     path_spp: vec![1, 4, 16, 64, 256],
                     throughput: ThroughputPreset {
