@@ -80,13 +80,6 @@ pub struct Object {
     pub source: Option<bool>,
 }
 
-impl Object {
-    /// Planar shapes can be source surfaces (the form factor needs a polygon).
-    pub fn is_planar(&self) -> bool {
-        matches!(self.shape, Shape::Quad { .. } | Shape::Polygon { .. })
-    }
-}
-
 #[derive(Clone, Debug)]
 pub enum Shape {
     /// Parallelogram `origin + s·edge_u + t·edge_v`, s, t in [0, 1];
