@@ -7,9 +7,9 @@ cd "$(dirname "$0")/.."
 ci/setup.sh
 
 # Force the software driver, so results do not depend on which GPU the machine has.
-icd=$(ls /usr/share/vulkan/icd.d/lvp_icd.*.json 2>/dev/null | head -n 1 || true)
+icd=$(ls /usr/share/vulkan/icd.d/lvp_icd*.json 2>/dev/null | head -n 1 || true)
 if [ -z "$icd" ]; then
-  echo "ci/test.sh: lavapipe's ICD file is missing (/usr/share/vulkan/icd.d/lvp_icd.*.json); run ci/setup.sh" >&2
+  echo "ci/test.sh: lavapipe's ICD file is missing (/usr/share/vulkan/icd.d/lvp_icd*.json); run ci/setup.sh" >&2
   exit 1
 fi
 export VK_ICD_FILENAMES="$icd"
