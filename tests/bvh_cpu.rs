@@ -172,15 +172,18 @@ fn normals() {
 
 #[test]
 fn offset_ray_origin_in_ulps() {
-    // Far from the origin: 256 ulps along n, towards n whatever the sign of p.
+    // 256 ulps of the largest coordinate, the same step in every component, towards n.
     let p = offset_ray_origin(Vec3::new(4.0, -2.0, 1.0), Vec3::new(1.0, 1.0, 0.0));
-    assert_eq!(p.x, 4.0 + 2.0f32.powi(-13)); // ulp(4) = 2^-21
-    assert_eq!(p.y, -2.0 + 2.0f32.powi(-15)); // below 2 the ulp is 2^-23
-    assert_eq!(p.z, 1.0);
+    let step = 2.0f32.powi(-13); // ulp(4) = 2^-21
+    assert_eq!(p, Vec3::new(4.0 + step, -2.0 + step, 1.0));
     let p = offset_ray_origin(Vec3::new(4.0, -2.0, 1.0), Vec3::new(-1.0, -1.0, 0.0));
-    assert_eq!(p.x, 4.0 - 2.0f32.powi(-14)); // below 4 the ulp is 2^-22
-    assert_eq!(p.y, -2.0 - 2.0f32.powi(-14)); // ulp(2) = 2^-22
-    // Near the origin: a fixed step of n / 65536.
+    assert_eq!(p, Vec3::new(4.0 - step, -2.0 - step, 1.0));
+    // A coordinate at zero beside large ones moves by the large ones' step: the Cornell
+    // box's floor (y = 0, x and z in mm) needs it, or bounce rays hit the floor again.
+    let p = offset_ray_origin(Vec3::new(300.0, 0.0, 500.0), Vec3::Y);
+    assert_eq!(p, Vec3::new(300.0, 2.0f32.powi(-7), 500.0)); // 256 ulp(500) = 2^(8 - 23 + 8)
+    assert!(p.y > 100.0 * f32::EPSILON * 500.0);
+    // Near the origin: at least 2^-16.
     let p = offset_ray_origin(Vec3::new(0.01, 0.0, -0.02), Vec3::new(0.0, 1.0, -1.0));
     assert_eq!(p, Vec3::new(0.01, 1.0 / 65536.0, -0.02 - 1.0 / 65536.0));
 }

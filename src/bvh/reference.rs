@@ -168,25 +168,19 @@ pub fn primitive_normal(p: &GpuPrimitive, hit_point: Vec3) -> Vec3 {
     }
 }
 
-/// Wächter & Binder, "A Fast and Robust Method for Avoiding Self-Intersection" (Ray Tracing
-/// Gems ch. 6): moves `p` off its surface along `n` (the geometric normal, flipped by the
-/// caller to the side the new ray leaves on) by a fixed number of ulps, so the offset scales
-/// with the magnitude of p's coordinates; near the origin, where ulps get tiny, by a fixed
-/// distance instead.
+/// The origin of a ray leaving surface point p (normal n, flipped by the caller to the side
+/// the ray leaves on): p moved along n by [`offset_ray_step`]. Twin of ray.glsl.
 pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
-    let offset = |p: f32, n: f32| {
-        if p.abs() < ORIGIN {
-            p + FLOAT_SCALE * n
-        } else {
-            // `as i32` truncates toward zero like GLSL's int().
-            let of = (INT_SCALE * n) as i32;
-            f32::from_bits((p.to_bits() as i32).wrapping_add(if p < 0.0 { -of } else { of }) as u32)
-        }
-    };
-    Vec3::new(offset(p.x, n.x), offset(p.y, n.y), offset(p.z, n.z))
+    p + offset_ray_step(p) * n
+}
+
+/// The step of [`offset_ray_origin`]: 256 ulps of the point's largest coordinate (at
+/// least 2^-16), in every component (see ray.glsl for why not per component).
+pub fn offset_ray_step(p: Vec3) -> f32 {
+    const MIN_MAGNITUDE: f32 = 0.5;
+    const ULP_SCALE: f32 = 256.0 / 8388608.0;
+    let m = p.abs().max_element().max(MIN_MAGNITUDE);
+    f32::from_bits(m.to_bits() & 0x7f80_0000) * ULP_SCALE
 }
 
 /// Closest hit over all of `prims` in order: (t, index) with t in (0, tmax).
