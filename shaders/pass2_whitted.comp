@@ -77,7 +77,9 @@ vec3 trace_sample(vec3 eye, vec3 direction, uint sample_key, inout uint rays) {
             float cos_t;
             float fresnel = fresnel_dielectric(-dot(b.direction, n), eta, cos_t);
             reflect_weight += mat.transmission.rgb * fresnel;
-            vec3 refract_weight = mat.transmission.rgb * (1.0 - fresnel);
+            // Radiance crossing into a medium of another index scales by eta^2 (the beam's
+            // solid angle is compressed): a camera inside glass sees the room 2.25x brighter.
+            vec3 refract_weight = mat.transmission.rgb * (1.0 - fresnel) * (eta * eta);
             if (fresnel < 1.0 && top < MAX_STACK) {
                 vec3 d = refract_direction(b.direction, n, eta, cos_t);
                 stack[top++] = Branch(offset_ray_origin(x, -n), d, b.weight * refract_weight, b.depth + 1u);

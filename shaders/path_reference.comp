@@ -141,6 +141,8 @@ vec3 trace_path(vec3 origin, vec3 direction, inout uint rng, inout uint rays) {
             } else {
                 direction = refract_direction(direction, n, eta, cos_t);
                 origin = offset_ray_origin(x, -n);
+                // Radiance scales by eta^2 across the boundary (see pass2_whitted.comp).
+                throughput *= eta * eta;
             }
             throughput *= kt * (total / pt);
             specular = true;

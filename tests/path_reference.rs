@@ -168,3 +168,45 @@ fn diffuse_plane_under_a_point_light() {
     eprintln!("plane under a point light: worst pixel error {worst:.2} of its tolerance");
     assert!(worst < 1.0, "a pixel is {worst:.2} tolerances off the box-filtered I cos / r²");
 }
+
+#[test]
+fn radiance_scales_by_eta_squared_inside_glass() {
+    // The camera sits at the centre of a glass ball (n = 1.5) and looks, through its wall at
+    // normal incidence, at an emitter. Radiance entering a denser medium is compressed into
+    // a smaller solid angle: inside the glass it is n² (1 − F) L_e, F = ((n − 1)/(n + 1))²
+    // the Fresnel reflectance, plus what the wall reflects twice inside the ball (back to
+    // the far wall, where 1 − F leaves for the black background): n² (1 − F) L_e / (1 − F²).
+    // Both pass 2 and the path tracer must give it; without the n² they give 0.44× of it.
+    let glass = Material { name: "glass".into(), transmission: Vec3::ONE, ior: 1.5, ..Default::default() };
+    let lamp = Material { name: "lamp".into(), emission: Vec3::splat(10.0), ior: 1.5, ..Default::default() };
+    let scene = Scene {
+        origin: "camera inside glass".into(),
+        camera: Camera { eye: Vec3::ZERO, target: Vec3::Z, up: Vec3::Y, fov_y_deg: 4.0, width: 8, height: 8 },
+        materials: vec![glass, lamp],
+        objects: vec![
+            Object { name: "ball".into(), material: 0, shape: Shape::Sphere { center: Vec3::ZERO, radius: 1.0 }, source: None },
+            // Faces −z, towards the camera: (0,2,0) × (2,0,0) = (0,0,−4).
+            Object {
+                name: "lamp".into(),
+                material: 1,
+                shape: Shape::Quad { origin: Vec3::new(-1.0, -1.0, 3.0), edge_u: Vec3::new(0.0, 2.0, 0.0), edge_v: Vec3::new(2.0, 0.0, 0.0) },
+                source: None,
+            },
+        ],
+        point_lights: vec![],
+        textures: vec![],
+        settings: RenderSettings { spp: 64, ..Default::default() },
+    };
+    validate(&scene).expect("valid");
+    let Some(mut renderer) = common::renderer() else { return };
+    let f0 = ((1.5f64 - 1.0) / 2.5).powi(2);
+    // The pixels are within 2.9° of the axis, where F differs from F0 by < 1e-4.
+    let want = 1.5f64 * 1.5 * (1.0 - f0) * 10.0 / (1.0 - f0 * f0);
+    for method in [Method::Radioray, Method::Path] {
+        let out = render(&mut renderer, &scene, &FrameOptions { method, ..Default::default() }).expect("render");
+        common::assert_no_validation_messages();
+        let mean = mean_green(&out.pixels);
+        eprintln!("camera inside glass, {method:?}: mean radiance {mean:.4} (want {want:.4})");
+        assert!((mean - want).abs() / want < 1e-3, "{method:?}: {mean} vs {want}");
+    }
+}
