@@ -1,10 +1,12 @@
 #version 460
 // Pass 1 of RadioRay, "progressive solution with a fixed number of steps": one source
-// (a source surface, or a point light) shoots per step. SHOOT writes the irradiance
-// H(p) = B_s F(p -> s) at every sample point, with the same form-factor estimators and
-// BVH visibility as pass 2, and traces the shooter's landing rays (the fraction of its
-// power that reaches a surface, for the energy normalisation). ACCUMULATE then adds
-// dB(p) = scale * rho(p) * H(p) to the sample points' radiosity. Camera-independent.
+// (a source surface, or a point light) shoots per step, and every sample point adds the
+// radiosity it reflects of it, dB(p) = rho(p) B_s F(p -> s), with the same form-factor
+// estimators and BVH visibility as pass 2. Per side: a point receives on its front and
+// on its back separately (index 2 p + side), so light on one side of a wall never shows
+// on the other. Camera-independent. The energy of the indirect term is the photons'
+// business (pass1_photons.comp); these values give the shooting order, what a
+// non-emitting source shoots, and the first bounce that `gather` and `vertex` trace.
 layout(local_size_x = 64) in;
 
 #include "common/features.glsl"
@@ -14,9 +16,6 @@ layout(local_size_x = 64) in;
 
 layout(std430, set = 0, binding = BINDING_SAMPLES) readonly buffer SampleBuffer { SamplePoint samples[]; };
 layout(std430, set = 0, binding = BINDING_SAMPLE_RADIOSITY) buffer SampleRadiosity { vec4 sample_radiosity[]; };
-layout(std430, set = 0, binding = BINDING_STEP_IRRADIANCE) buffer StepIrradiance { vec4 step_irradiance[]; };
-// Per landing ray: x = 1 if it hit a surface, yzw = that surface's diffuse reflectance.
-layout(std430, set = 0, binding = BINDING_ESCAPE) buffer EscapeBuffer { vec4 landing[]; };
 layout(push_constant) uniform Pass1Constants { Pass1Params params; };
 
 vec3 point_light_irradiance_at(PointLight light, vec3 x, vec3 n) {
@@ -45,54 +44,14 @@ vec3 side_irradiance(uint i, vec3 x, vec3 n, uint side) {
     return s.radiosity.rgb * f.x;
 }
 
-// Surfaces reflect on both sides, so a sample point receives on both: the inside of a
-// closed sphere and the outside of a ball are the same face.
-vec3 sample_irradiance(uint i) {
-    vec3 x = samples[i].position.xyz;
-    vec3 n = samples[i].normal.xyz;
-    return side_irradiance(i, x, n, 0u) + side_irradiance(i, x, -n, 1u);
-}
-
-// Landing ray k: from a stratified point of the source in a cosine-weighted direction
-// (from a point light: a uniform direction). Escape rays are counted, never guessed.
-vec4 landing_ray(uint k) {
-    uint side = uint(sqrt(float(params.escape_rays)) + 0.5);
-    uint base = hash_combine(params.seed ^ 0x3c6ef372u, params.step + 1u);
-    vec2 u_dir = cmj_sample(k, side, side, hash_combine(base, 2u));
-    vec3 origin;
-    vec3 direction;
-    if ((params.shooter & POINT_LIGHT_BIT) != 0u) {
-        origin = point_lights[params.shooter & ~POINT_LIGHT_BIT].position.xyz;
-        direction = sample_sphere(u_dir);
-    } else {
-        Source s = sources[params.shooter];
-        vec3 n_s = s.normal_area.xyz;
-        // The position pattern is walked in another order than the direction pattern, so
-        // position and direction strata are not paired.
-        uint k_pos = cmj_permute(k, params.escape_rays, hash_combine(base, 3u));
-        vec3 y = sample_source(s, cmj_sample(k_pos, side, side, hash_combine(base, 1u)));
-        origin = offset_ray_origin(y, n_s);
-        direction = sample_cosine_hemisphere(n_s, u_dir);
-    }
-    Hit hit;
-    if (!trace_closest(origin, direction, 3.0e38, hit)) {
-        return vec4(0.0);
-    }
-    return vec4(1.0, materials[primitives[hit.prim].material].albedo.rgb);
-}
-
 void main() {
     uint i = gl_GlobalInvocationID.x;
-    if (params.mode == PASS1_ACCUMULATE) {
-        if (i < params.sample_count) {
-            vec3 rho = materials[samples[i].material].albedo.rgb;
-            sample_radiosity[i] += vec4(params.scale.rgb * rho * step_irradiance[i].rgb, 0.0);
-        }
+    if (i >= params.sample_count) {
         return;
     }
-    if (i < params.sample_count) {
-        step_irradiance[i] = vec4(sample_irradiance(i), 0.0);
-    } else if (i < params.sample_count + params.escape_rays) {
-        landing[i - params.sample_count] = landing_ray(i - params.sample_count);
-    }
+    vec3 x = samples[i].position.xyz;
+    vec3 n = samples[i].normal.xyz;
+    vec3 rho = materials[samples[i].material].albedo.rgb;
+    sample_radiosity[2u * i] += vec4(rho * side_irradiance(i, x, n, 0u), 0.0);
+    sample_radiosity[2u * i + 1u] += vec4(rho * side_irradiance(i, x, -n, 1u), 0.0);
 }

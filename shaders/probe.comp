@@ -45,13 +45,15 @@ void main() {
     } else if (params.mode == PROBE_POINT_LIGHTS) {
         result = vec4(point_light_irradiance(q.a.xyz, normalize(q.b.xyz), rays), float(rays));
     } else if (params.mode == PROBE_RADIOSITY) {
-        // The diffuse radiosity pass 2 computes at a visible point: rho * H + I.
-        uint face = uint(q.a.w);
+        // The diffuse radiosity pass 2 computes at a visible point of face (a.w / 2) on
+        // side (a.w mod 2): rho * (H + the face side's indirect irradiance).
+        uint face = uint(q.a.w) / 2u;
+        uint side = uint(q.a.w) % 2u;
         vec3 n = normalize(q.b.xyz);
         vec3 rho = materials[uint(q.b.w)].diffuse.rgb;
         vec3 h = source_irradiance(q.a.xyz, n, face, hash_combine(params.seed, i), rays)
                + point_light_irradiance(q.a.xyz, n, rays);
-        result = vec4(rho * h + indirect_component[face].rgb, float(rays));
+        result = vec4(rho * (h + face_indirect[face].total[side].rgb), float(rays));
     } else if (params.mode == PROBE_FRESNEL) {
         float cos_t;
         float f = fresnel_dielectric(q.a.x, q.a.y, cos_t);

@@ -1,7 +1,7 @@
 #version 460
-// The `vertex` indirect variant's camera-independent part: at every pass-1 sample point,
-// the first-bounce irradiance G(p) from the other surfaces' unshot radiosity, gathered
-// with frame.gather_rays cosine rays on each side (sample points receive on both sides).
+// The `vertex` indirect variant's camera-independent part: at every pass-1 sample point
+// and side, the first-bounce irradiance G(p) from the other surfaces' unshot radiosity,
+// gathered with frame.gather_rays cosine rays (index 2 point + side, side 0 the front).
 layout(local_size_x = 64) in;
 
 #define INDIRECT_GATHERS_VERTICES
@@ -21,7 +21,6 @@ void main() {
     uint count = max(frame.gather_rays, 1u);
     uint pattern = hash_combine(frame.seed ^ 0x27d4eb2fu, i);
     uint rays = 0u;
-    vec3 g = gather_unshot(x, n, count, hash_combine(pattern, 1u), rays)
-           + gather_unshot(x, -n, count, hash_combine(pattern, 2u), rays);
-    gathered[i] = vec4(g, 0.0);
+    gathered[2u * i] = vec4(gather_unshot(x, n, count, hash_combine(pattern, 1u), rays), 0.0);
+    gathered[2u * i + 1u] = vec4(gather_unshot(x, -n, count, hash_combine(pattern, 2u), rays), 0.0);
 }

@@ -73,13 +73,18 @@ struct RenderArgs {
     /// With --sources auto: stop when the unshot power is below this fraction of the emitted.
     #[arg(long, default_value_t = 0.05)]
     unshot_target: f32,
-    /// The indirect term of pass 2: `face` (the paper's, constant per face), `vertex`
-    /// (interpolated from pass 1's sample points), `gather` (one traced bounce) or `none`.
+    /// The indirect term of pass 2: `face` (constant per face and side, from pass 1's
+    /// photons), `paper` (the paper's global ambient), `vertex` (first bounce at pass 1's
+    /// sample points, interpolated), `gather` (first bounce traced per pixel) or `none`.
     #[arg(long, value_enum, default_value_t = IndirectMode::Face)]
     indirect: IndirectMode,
-    /// Final-gathering rays per visible diffuse point, for --indirect gather.
+    /// Final-gathering rays per visible diffuse point (--indirect gather) or per pass-1
+    /// sample point and side (--indirect vertex).
     #[arg(long, default_value_t = 16)]
     gather_rays: u32,
+    /// Pass-1 photons per source (the energy of the indirect component).
+    #[arg(long, default_value_t = RadiositySettings::default().photons)]
+    photons: u32,
     /// Pass-1 cache file (default: SCENE's stem + .rrcache beside the scene; none for the built-in box).
     #[arg(long)]
     cache: Option<PathBuf>,
@@ -99,6 +104,11 @@ struct RenderArgs {
     #[arg(short, long)]
     quiet: bool,
 }
+
+/// `--photons` bounds: fewer than 64 photons cannot cover a source's directions; more
+/// than 2^24 per source is far past where the bins' noise stops mattering.
+const MIN_PHOTONS: u32 = 64;
+const MAX_PHOTONS: u32 = 1 << 24;
 
 /// The most shadow rays `--shadow-rays auto` spends on one source at one point.
 const AUTO_MAX_SHADOW_RAYS: u32 = 64;
@@ -194,6 +204,9 @@ fn render(args: RenderArgs) -> Result<()> {
             scene::limits::MAX_SHADOW_RAYS
         )));
     }
+    if !(MIN_PHOTONS..=MAX_PHOTONS).contains(&args.photons) {
+        return Err(Error::Input(format!("--photons {}: must be {MIN_PHOTONS} to {MAX_PHOTONS}", args.photons)));
+    }
     if !(args.unshot_target > 0.0 && args.unshot_target < 1.0) {
         return Err(Error::Input(format!("--unshot-target {}: must be a fraction in (0, 1)", args.unshot_target)));
     }
@@ -211,6 +224,7 @@ fn render(args: RenderArgs) -> Result<()> {
             unshot_target: args.unshot_target,
             indirect: args.indirect,
             gather_rays: args.gather_rays,
+            photons: args.photons,
             ..Default::default()
         },
         cache,

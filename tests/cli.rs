@@ -131,7 +131,7 @@ fn stats_print_the_shooting_order_and_the_energy_balance() {
     let out = radioray(&["render", "-o", png.to_str().unwrap(), "--width", "16", "--height", "16", "--spp", "1", "--stats", "-q"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for expected in ["pass 1: 1 steps", "light", "emitted", "absorbed in pass 1", "unshot", "imbalance"] {
+    for expected in ["pass 1: 1 steps", "light", "emitted", "absorbed", "escaped the scene", "in flight", "imbalance", "rho_avg"] {
         assert!(stdout.contains(expected), "--stats output lacks {expected:?}: {stdout}");
     }
 }

@@ -206,9 +206,12 @@ fn adaptive_shadow_rays_spend_four_where_unoccluded_and_more_in_a_penumbra() {
     });
     let lit = (DVec3::new(2.5, 0.0, 0.0), DVec3::Y); // far right: the blocker hides nothing
     let penumbra = (DVec3::new(0.0, 0.0, 0.0), DVec3::Y); // under the blocker's edge
+    // 256 queries at each point: each query has its own sample pattern (its index).
     let queries: Vec<GpuProbeQuery> = [lit, penumbra]
         .iter()
-        .map(|(x, n)| GpuProbeQuery { a: [x.x as f32, x.y as f32, x.z as f32, 0.0], b: [n.x as f32, n.y as f32, n.z as f32, 0.0] })
+        .flat_map(|(x, n)| {
+            std::iter::repeat_n(GpuProbeQuery { a: [x.x as f32, x.y as f32, x.z as f32, 0.0], b: [n.x as f32, n.y as f32, n.z as f32, 0.0] }, 256)
+        })
         .collect();
     let Some(mut renderer) = common::renderer() else { return };
     let request = ProbeRequest {
@@ -216,15 +219,90 @@ fn adaptive_shadow_rays_spend_four_where_unoccluded_and_more_in_a_penumbra() {
         source: 0,
         seed: 5,
         shadow_rays: 64,
-        form_factor: FormFactorEstimator::Analytic,
+        form_factor: FormFactorEstimator::Area,
         adaptive_shadow_rays: true,
         queries: &queries,
     };
     let out = run_probe(&mut renderer, &scene_arrays(&scene), &request).expect("probe");
     common::assert_no_validation_messages();
     let want = lambert(lit.0, lit.1);
-    assert_eq!(out[0][2], 4.0, "an unoccluded point spends the first 4 rays only: {:?}", out[0]);
-    assert!((out[0][0] as f64 - want).abs() < 1e-5 * want + 2e-6, "and is exact with the analytic estimator: {} vs {want}", out[0][0]);
-    assert!(out[1][2] > 4.0, "a penumbra point spends more: {:?}", out[1]);
-    assert!(out[1][1] > 0.0 && out[1][1] < 1.0, "the penumbra point is partly visible: {:?}", out[1]);
+    let (lit_out, penumbra_out) = out.split_at(256);
+    // The unoccluded point: 4 rays, except the 1 in 8 random checks (4 + 64); and every
+    // answer exact, checked or not (the check's control variate is exact there).
+    let four = lit_out.iter().filter(|r| r[2] == 4.0).count();
+    eprintln!("adaptive: unoccluded point, {four} of 256 queries spent 4 rays, the others {:?}", lit_out.iter().find(|r| r[2] != 4.0));
+    assert!(lit_out.iter().all(|r| r[2] == 4.0 || r[2] == 68.0), "rays spent at an unoccluded point: 4, or 4 + 64");
+    assert!((192..=250).contains(&four), "{four} of 256 unoccluded queries unchecked (expected about 7/8)");
+    for r in lit_out {
+        assert!((r[0] as f64 - want).abs() < 1e-5 * want + 2e-6, "an unoccluded point is exact: {} vs {want}", r[0]);
+    }
+    assert!(penumbra_out.iter().all(|r| r[2] > 4.0), "a penumbra point always spends more");
+    assert!(penumbra_out.iter().all(|r| r[1] > 0.0 && r[1] < 1.0), "the penumbra point is partly visible");
+}
+
+/// Lambert's formula (f64) for the part x ≥ x0 of the square source, seen from x.
+fn lambert_visible(x: DVec3, n: DVec3, x0: f64) -> f64 {
+    let (s, h) = (SIDE / 2.0, HEIGHT);
+    let c = [DVec3::new(x0, h, -s), DVec3::new(x0, h, s), DVec3::new(s, h, s), DVec3::new(s, h, -s)];
+    let mut sum = 0.0;
+    for i in 0..4 {
+        let (a, b) = ((c[i] - x).normalize(), (c[(i + 1) % 4] - x).normalize());
+        let cr = a.cross(b);
+        sum += cr.length().atan2(a.dot(b)) * n.dot(cr.normalize());
+    }
+    sum.abs() / (2.0 * std::f64::consts::PI)
+}
+
+#[test]
+fn adaptive_shadow_rays_are_unbiased_at_10_50_and_90_percent_visibility() {
+    // A blocker at height 0.5 whose edge at x = b hides, from the origin, the part of the
+    // source with x < 2b: 10 %, 50 % and 90 % of it stay visible for b = 0.2, 0, −0.2.
+    // The exact form factor is Lambert's of the visible rectangle. The probes often all
+    // miss a thin visible sliver (at 10 %, about 2/3 of the time), which the old rule
+    // answered with 0 (0.41× the truth); the random check must make the mean right. Each
+    // of 2^18 queries has its own pattern; the tolerance is the 2 % where the
+    // mean's own noise (4 σ/√N, measured, printed) is below it.
+    let x = DVec3::ZERO;
+    let n = DVec3::Y;
+    let Some(mut renderer) = common::renderer() else { return };
+    for visible in [0.1f64, 0.5, 0.9] {
+        let b = (0.5 - visible) / 2.0;
+        let mut scene = square_scene();
+        scene.materials.push(Material { name: "grey".into(), diffuse: Vec3::splat(0.5), ior: 1.5, ..Default::default() });
+        scene.objects.push(Object {
+            name: "blocker".into(),
+            material: 1,
+            shape: Shape::Quad {
+                origin: Vec3::new(-3.0, 0.5, -3.0),
+                edge_u: Vec3::new(3.0 + b as f32, 0.0, 0.0),
+                edge_v: Vec3::new(0.0, 0.0, 6.0),
+            },
+            source: None,
+        });
+        let queries = vec![GpuProbeQuery { a: [0.0; 4], b: [0.0, 1.0, 0.0, 0.0] }; 1 << 18];
+        let request = ProbeRequest {
+            mode: probe_mode::FORM_FACTOR,
+            source: 0,
+            seed: 11,
+            shadow_rays: 64,
+            form_factor: FormFactorEstimator::Area,
+            adaptive_shadow_rays: true,
+            queries: &queries,
+        };
+        let out = run_probe(&mut renderer, &scene_arrays(&scene), &request).expect("probe");
+        common::assert_no_validation_messages();
+        let count = out.len() as f64;
+        let mean = out.iter().map(|r| r[0] as f64).sum::<f64>() / count;
+        let var = out.iter().map(|r| (r[0] as f64 - mean).powi(2)).sum::<f64>() / (count - 1.0);
+        let rays = out.iter().map(|r| r[2] as f64).sum::<f64>() / count;
+        let exact = lambert_visible(x, n, 2.0 * b);
+        let noise = 4.0 * (var / count).sqrt() / exact;
+        let error = (mean - exact) / exact;
+        eprintln!(
+            "adaptive, {:.0} % visible: mean F {mean:.6}, exact {exact:.6} ({error:+.4}), 4σ/√N = {noise:.4}, {rays:.1} rays a query",
+            visible * 100.0
+        );
+        assert!(noise < 0.02, "the test cannot resolve 2 %: 4σ/√N = {noise:.4}");
+        assert!(error.abs() < 0.02, "{:.0} % visible: the mean is {error:+.4} from the exact form factor", visible * 100.0);
+    }
 }

@@ -1,6 +1,6 @@
-//! The smoother indirect variants (`vertex`, `gather`) beside the paper's `face`: all three
-//! give the closed sphere's analytic radiosity (where the unshot radiosity is uniform, so
-//! the traced first bounce must equal the ambient's), and each is deterministic.
+//! The indirect variants (`face`, `paper`, `vertex`, `gather`): all give the closed
+//! sphere's analytic radiosity (inside a sphere every point sees every area alike, so the
+//! traced first bounce and the photons' per-face mean agree), and each is deterministic.
 
 mod common;
 
@@ -43,7 +43,7 @@ fn every_variant_gives_the_closed_sphere_and_is_deterministic() {
     let (rho, a_e, a_total) = (0.5f64, 0.01f64, 4.0 * std::f64::consts::PI);
     let e = std::f64::consts::PI * 100.0;
     let want = rho * e * a_e / (a_total * (1.0 - rho)) / std::f64::consts::PI;
-    for mode in [IndirectMode::Face, IndirectMode::Vertex, IndirectMode::Gather] {
+    for mode in [IndirectMode::Face, IndirectMode::Paper, IndirectMode::Vertex, IndirectMode::Gather] {
         let a = render(&mut renderer, &scene, &options(mode)).expect("render");
         let b = render(&mut renderer, &scene, &options(mode)).expect("render");
         let bits = |p: &[[f32; 3]]| p.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();

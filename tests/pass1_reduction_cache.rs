@@ -11,12 +11,15 @@ use radioray::radiosity::reduce::reduce_cpu;
 use radioray::render::frame::{render, solve, CachePolicy, FrameOptions, RenderStats};
 use radioray::scene::*;
 
-/// A floor of `n × n × 2` triangles under a square light, with a box on it.
+/// A floor of `n × n × 2` triangles under a square light, with a box on it. The vertices
+/// are lifted by up to 4 mm in a fixed pattern, so no two triangles lie in one plane and
+/// every triangle is a face of its own.
 fn big_floor(n: usize) -> Scene {
     let mut vertices = Vec::new();
     for j in 0..=n {
         for i in 0..=n {
-            vertices.push(Vec3::new(i as f32 / n as f32 * 10.0 - 5.0, 0.0, j as f32 / n as f32 * 10.0 - 5.0));
+            let bump = ((i as f32 * 12.9898 + j as f32 * 78.233).sin() * 43758.547).fract().abs() * 4e-3;
+            vertices.push(Vec3::new(i as f32 / n as f32 * 10.0 - 5.0, bump, j as f32 / n as f32 * 10.0 - 5.0));
         }
     }
     let mut triangles = Vec::new();
@@ -77,18 +80,16 @@ fn gpu_reduction_matches_cpu_f64_on_100k_faces_and_is_bit_identical() {
     let first = &runs[0];
     let faces_count = first.prepared.arrays.faces.len();
     assert!(faces_count >= 100_000, "{faces_count} faces");
-    // The CPU reference: the same sums in f64 over the same pass-1 result.
-    let mut faces = gpu_faces(&first.prepared.arrays);
-    for s in &first.pass1.sources {
-        // The light shot everything it had received (nothing); the box and floor never shot.
-        faces[s.face as usize].shot = [0.0; 4];
-    }
-    let cpu = reduce_cpu(&faces, &first.pass1.sample_radiosity, true);
+    // The CPU reference: the paper's sums in f64 over the same pass-1 result (the light
+    // shot everything it had received, nothing; the box and floor never shot).
+    let faces = gpu_faces(&first.prepared.arrays);
+    let cpu = reduce_cpu(&faces, &first.pass1.sample_radiosity);
     let r = &first.pass1.report;
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-30);
     assert!(rel(r.area, cpu.area) < 1e-5, "sum A: GPU {} CPU {}", r.area, cpu.area);
     for c in 0..3 {
-        assert!(rel(r.rho_area[c], cpu.rho_area[c]) < 1e-5, "sum rho A: GPU {} CPU {}", r.rho_area[c], cpu.rho_area[c]);
+        let rho_area = r.rho_avg[c] * r.area;
+        assert!(rel(rho_area, cpu.rho_area[c]) < 1e-5, "sum rho A: GPU {rho_area} CPU {}", cpu.rho_area[c]);
         assert!(rel(r.unshot_area[c], cpu.value_area[c]) < 1e-5, "sum U A: GPU {} CPU {}", r.unshot_area[c], cpu.value_area[c]);
     }
     assert!(cpu.value_area.x > 0.0, "nothing unshot: the test would prove nothing");

@@ -5,7 +5,7 @@ mod common;
 
 use glam::Vec3;
 use radioray::gpu::layout::{probe_mode, GpuProbeQuery};
-use radioray::radiosity::{RadiositySettings, SourceLimit};
+use radioray::radiosity::{IndirectMode, RadiositySettings, SourceLimit};
 use radioray::render::frame::{render, solve, FrameOptions, RenderStats};
 use radioray::render::probe::{run_probe_on, ProbeRequest};
 use radioray::scene::*;
@@ -71,7 +71,8 @@ fn sphere_interior_matches_the_closed_form() {
             let phi = i as f32 * 2.399;
             let d = Vec3::new(theta.sin() * phi.cos(), -theta.cos(), theta.sin() * phi.sin());
             let x = d * (1.0 - 1e-4);
-            queries.push(GpuProbeQuery { a: [x.x, x.y, x.z, 0.0], b: [-d.x, -d.y, -d.z, 0.0] });
+            // Face 0 (the sphere), its back side (the inside): a.w = 2·0 + 1.
+            queries.push(GpuProbeQuery { a: [x.x, x.y, x.z, 1.0], b: [-d.x, -d.y, -d.z, 0.0] });
         }
         let request = ProbeRequest {
             mode: probe_mode::RADIOSITY,
@@ -154,10 +155,14 @@ fn closed_cornell() -> Scene {
 
 #[test]
 fn energy_is_conserved_at_every_step_in_a_closed_box() {
+    // Every material of the closed Cornell box has one lobe (diffuse), so each photon's
+    // deposits add up to its power exactly: the measured balance must be zero to rounding
+    // at every step, automatic sources (which pass light on) included, and next to nothing
+    // may escape. Measured: imbalance below 1e-7 per channel.
     let scene = closed_cornell();
     let Some(mut renderer) = common::renderer() else { return };
     let options = FrameOptions {
-        radiosity: RadiositySettings { sources: SourceLimit::Auto, unshot_target: 0.2, ..Default::default() },
+        radiosity: RadiositySettings { sources: SourceLimit::Auto, unshot_target: 0.1, ..Default::default() },
         ..Default::default()
     };
     let out = render(&mut renderer, &scene, &options).expect("render");
@@ -165,14 +170,45 @@ fn energy_is_conserved_at_every_step_in_a_closed_box() {
     let report = out.stats.energy.expect("pass 1 ran");
     assert!(report.steps.len() > 2, "auto sources must take several steps: {}", report.steps.len());
     for (i, step) in report.steps.iter().enumerate() {
-        assert_eq!(step.landed, 1.0, "step {i} ({}): light escaped a closed box", step.shooter);
-        assert!(step.imbalance.abs() < 1e-4, "step {i} ({}): imbalance {:.2e}", step.shooter, step.imbalance);
+        for c in 0..3 {
+            // The walls are separate meshes meeting at edges, which the f32 ray-triangle
+            // test does not make watertight: a few photons in a million slip through an
+            // edge (measured: 0.35 W of 1.0e5 W shot, 3.5e-6, at one step of five).
+            let escaped = step.photons.escaped[c] / step.photons.shot[c];
+            assert!(escaped < 1e-5, "step {i} ({}): {escaped:.2e} of the light escaped a closed box", step.shooter);
+            let im = step.photons.imbalance()[c];
+            assert!(im.abs() < 1e-6, "step {i} ({}): channel {c} imbalance {im:.2e}", step.shooter);
+        }
     }
     for (c, im) in report.imbalance().iter().enumerate() {
-        assert!(im.abs() < 1e-4, "channel {c}: final imbalance {im:.2e}");
-        assert_eq!(report.escaped[c], 0.0);
+        assert!(im.abs() < 1e-6, "channel {c}: final imbalance {im:.2e}");
     }
-    eprintln!("closed box: {} steps, final imbalance {:?}", report.steps.len(), report.imbalance());
+    // What the automatic sources were passed is what they shot beyond their emission.
+    let (passed, reshot) = (report.photons.passed[1], report.reshot[1]);
+    assert!(passed > 0.0 && (reshot - passed).abs() / passed < 1e-5, "passed {passed:.4e} W, reshot {reshot:.4e} W");
+    eprintln!(
+        "closed box: {} steps, final imbalance {:?}, passed {passed:.4e} W, reshot {reshot:.4e} W",
+        report.steps.len(),
+        report.imbalance()
+    );
+}
+
+#[test]
+fn the_balance_fails_when_a_photon_is_lost() {
+    // Fault injection: photon 0 of every shooter vanishes after its power was counted as
+    // shot. Its share, 1/65536 of the step, must show as an imbalance (far above the
+    // rounding the test above allows), so the check can fail on physics.
+    let scene = closed_cornell();
+    let Some(mut renderer) = common::renderer() else { return };
+    let options =
+        FrameOptions { radiosity: RadiositySettings { inject_photon_loss: true, ..Default::default() }, ..Default::default() };
+    let report = render(&mut renderer, &scene, &options).expect("render").stats.energy.expect("pass 1");
+    common::assert_no_validation_messages();
+    let share = 1.0 / RadiositySettings::default().photons as f64;
+    for (c, im) in report.imbalance().iter().enumerate() {
+        eprintln!("lost photon: channel {c} imbalance {im:.3e} (one photon's share {share:.3e})");
+        assert!(*im > 0.5 * share && *im < 2.0 * share, "channel {c}: imbalance {im:.3e}, one photon is {share:.3e}");
+    }
 }
 
 #[test]
@@ -210,14 +246,21 @@ fn fixed_steps_shoot_the_strongest_first_and_approach_all_sources() {
     for k in 1..=steps {
         let out = render(&mut renderer, &scene, &with(SourceLimit::Count(k))).expect("render");
         let report = out.stats.energy.expect("pass 1");
-        assert_eq!(report.steps.len() as u32, k);
+        // k vertex-radiosity steps; the emitters past k still light the room (pass 2 and
+        // photons), as photon-only steps after them.
+        let vertex_steps = report.steps.iter().filter(|s| s.vertex_step).count() as u32;
+        assert_eq!(vertex_steps, k);
+        assert!(report.steps.iter().skip(k as usize).all(|s| !s.vertex_step && s.shooter.starts_with("bulb")));
         if k == 1 {
             // The bulbs tie in power; the tie goes to the one declared first.
             assert_eq!(report.steps[0].shooter, "bulb down");
         }
         let d = image_distance(&out.pixels, &all.pixels);
         distances.push(d);
-        assert!(d <= previous, "{k} sources moved away from the all-sources image: {distances:?}");
+        // Step 2 (the other bulb) changes nothing but float rounding: a bulb past
+        // --sources N lights pass 2 and shoots photons all the same (measured: distances
+        // 0.0650177 at k = 1 and 2, 6e-9 apart).
+        assert!(d <= previous * (1.0 + 1e-6), "{k} sources moved away from the all-sources image: {distances:?}");
         previous = d;
     }
     assert_eq!(*distances.last().unwrap(), 0.0, "all steps must give the all-sources image exactly");
@@ -226,16 +269,22 @@ fn fixed_steps_shoot_the_strongest_first_and_approach_all_sources() {
 
 #[test]
 fn a_scene_that_reflects_all_light_is_an_input_error() {
+    // A closed sphere that absorbs nothing: the indirect light grows without bound. The
+    // photons measure each bounce keeping all the power; the paper's R = 1/(1 − ρ_avg) is
+    // undefined. Both are bad input, named.
     let mut scene = sphere_scene(1.0, 0.1, 10.0);
     scene.materials[1].diffuse = Vec3::ONE;
     let Some(mut renderer) = common::renderer() else { return };
-    let err = match render(&mut renderer, &scene, &FrameOptions::default()) {
-        Ok(_) => panic!("rho_avg = 1 must be refused"),
-        Err(e) => e,
-    };
-    assert_eq!(err.exit_code(), 1);
-    let msg = err.to_string();
-    assert!(msg.contains("sphere test") && msg.contains("reflects all light") && msg.contains("undefined"), "{msg}");
+    for indirect in [IndirectMode::Face, IndirectMode::Paper] {
+        let options = FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
+        let err = match render(&mut renderer, &scene, &options) {
+            Ok(_) => panic!("{indirect:?}: rho = 1 in a closed sphere must be refused"),
+            Err(e) => e,
+        };
+        assert_eq!(err.exit_code(), 1);
+        let msg = err.to_string();
+        assert!(msg.contains("sphere test") && msg.contains("reflects all light"), "{indirect:?}: {msg}");
+    }
 }
 
 #[test]

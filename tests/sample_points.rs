@@ -69,7 +69,8 @@ fn a_box_standing_on_a_floor_leaks_neither_light_nor_shadow() {
     common::assert_no_validation_messages();
     let arrays = &solved.prepared.arrays;
     let radiosity = &solved.pass1.sample_radiosity;
-    let lum = |i: usize| radiosity[i][1];
+    // Green, both sides together: what the point received from anywhere.
+    let lum = |i: usize| radiosity[2 * i][1] + radiosity[2 * i + 1][1];
     let mut box_bottom = 0;
     let mut under_box = 0;
     let mut lower_lit_corners = 0;
@@ -95,7 +96,7 @@ fn a_box_standing_on_a_floor_leaks_neither_light_nor_shadow() {
             }
         }
     }
-    assert_eq!(box_bottom, 4, "the box bottom's four sample points");
+    assert_eq!(box_bottom, 9, "the box bottom's 9 sample points (4 corners, the centroid, 4 half-way to it)");
     assert!(under_box >= 1, "no floor sample under the box: the test would check nothing");
     assert!(lower_lit_corners >= 2, "{lower_lit_corners} lower corners of lit sides found");
 }

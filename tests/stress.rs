@@ -554,7 +554,7 @@ fn count(checked: &[Checked], f: impl Fn(&Checked) -> bool) -> usize {
     checked.iter().filter(|c| f(c)).count()
 }
 
-/// Pass 1's received radiosity (luminance) at every sample point: (object, position, normal, B).
+/// Pass 1's received radiosity (mean of r, g, b; both sides) at every sample point: (object, position, normal, B).
 fn pass1_samples(scene: &Scene) -> Option<Vec<(usize, Vec3, Vec3, f32)>> {
     let mut renderer = common::renderer()?;
     let mut stats = RenderStats::default();
@@ -566,7 +566,9 @@ fn pass1_samples(scene: &Scene) -> Option<Vec<(usize, Vec3, Vec3, f32)>> {
     for face in &arrays.faces {
         for k in face.first_sample..face.first_sample + face.sample_count {
             let s = &arrays.samples[k as usize];
-            let b = solved.pass1.sample_radiosity[k as usize];
+            // Both sides together: what the point received from anywhere.
+            let (f, b) = (solved.pass1.sample_radiosity[2 * k as usize], solved.pass1.sample_radiosity[2 * k as usize + 1]);
+            let b = [f[0] + b[0], f[1] + b[1], f[2] + b[2]];
             out.push((
                 face.object as usize,
                 Vec3::new(s.position[0], s.position[1], s.position[2]),
@@ -605,7 +607,8 @@ fn box_on_floor() {
             assert!(b > 0.0, "lit box face's lower corner {p} is in a false shadow");
         }
     }
-    assert_eq!((under, bottom, corners), (4, 4, 4), "(floor samples under the box, box-bottom samples, lit lower corners)");
+    // A quad face has 9 points: its 4 corners, its centroid and 4 points half-way to it.
+    assert_eq!((under, bottom, corners), (4, 9, 4), "(floor samples under the box, box-bottom samples, lit lower corners)");
 
     // Pass 2 against the oracle: the floor next to the box on the lit side and the lit
     // faces down to their lower edge.
@@ -788,30 +791,33 @@ fn rho_098_is_finite_with_an_energy_factor_of_50() {
     let scene = small(load("rho_098"));
     let Some(out) = run("rho_098", &scene, IndirectMode::Face) else { return };
     let e = out.stats.energy.as_ref().expect("pass 1 ran");
+    let paper = e.paper.expect("rho_avg < 1: the paper's R exists");
     eprintln!(
-        "rho_098: rho_avg {:?}, energy factor {:?}, ambient {:?}, imbalance {:?}, landed {:?}",
+        "rho_098: rho_avg {:?}, the paper's R {:?}, tail q {:?}, imbalance {:?}, escaped {:?}, indirect landed {:?}",
         e.rho_avg,
-        e.energy_factor,
-        e.ambient,
+        paper.energy_factor,
+        e.tail_q,
         e.imbalance(),
-        e.steps.iter().map(|s| s.landed).collect::<Vec<_>>()
+        e.photons.escaped,
+        e.indirect_landed
     );
+    // In a closed room of uniform ρ every flight lands ρ times the one before: the
+    // photons' q is ρ, and the indirect light lands Φ (ρ + ρ² + ρ³ + ρ³ q/(1 − q)) =
+    // Φ ρ / (1 − ρ) = 49 Φ (Φ = π L_e A_lamp = π W), the tail being exact here.
+    let phi = PI;
     for c in 0..3 {
-        assert!((e.energy_factor[c] - 50.0).abs() < 0.05, "energy factor {} (expected 50)", e.energy_factor[c]);
-        assert!(e.imbalance()[c].abs() < 1e-3, "energy imbalance {}", e.imbalance()[c]);
+        assert!((paper.energy_factor[c] - 50.0).abs() < 0.05, "the paper's energy factor {} (expected 50)", paper.energy_factor[c]);
+        assert!(e.imbalance()[c].abs() < 1e-6, "energy imbalance {}", e.imbalance()[c]);
+        assert_eq!(e.photons.escaped[c], 0.0, "a photon escaped the closed room");
+        assert!((e.tail_q[c] - 0.98).abs() < 1e-4, "tail q {} (expected rho = 0.98)", e.tail_q[c]);
+        let landed = e.indirect_landed[c] / (49.0 * phi);
+        assert!((landed - 1.0).abs() < 1e-3, "indirect landed {} of 49 Φ", landed);
     }
-    assert!(e.steps.iter().all(|s| s.landed == 1.0), "a landing ray escaped the closed room");
-    // The closed-room estimate: ambient ≈ ρ Φ / (A (1 − ρ)) with Φ = π L_e A_lamp shot once
-    // (ρ of it reflected into the unshot radiosity), within 10 %.
-    // Faces: floor and ceiling 16 m² each, four walls 12 m², the lamp 1 m².
-    let (rho, area) = (0.98, 16.0 + 16.0 + 4.0 * 12.0 + 1.0);
-    let estimate = rho * PI * 1.0 * 1.0 / (area * (1.0 - rho));
-    assert!((e.ambient[1] / estimate - 1.0).abs() < 0.1, "ambient {} vs the closed-room estimate {estimate}", e.ambient[1]);
-    // Every pixel at least shows the indirect component, none is absurdly bright.
-    let floor_value = rho * e.ambient[1] / PI;
+    // Every pixel at least shows its face's indirect component, none is absurdly bright.
     let (min, max) = out.pixels.iter().map(|&p| lum(p)).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-    eprintln!("rho_098: pixels in [{min:.4}, {max:.4}], indirect alone {floor_value:.4}");
-    assert!(min >= floor_value * 0.999, "a pixel below the indirect component");
+    let mean_indirect = 0.98 * 49.0 * phi / (16.0 + 16.0 + 4.0 * 12.0 + 1.0) / PI;
+    eprintln!("rho_098: pixels in [{min:.4}, {max:.4}], the mean indirect radiance {mean_indirect:.4}");
+    assert!(min >= 0.8 * mean_indirect, "a pixel far below the indirect component");
     assert!(max < 2.0, "a pixel far brighter than the lamp (L_e = 1) plus the indirect term");
 }
 
@@ -996,15 +1002,21 @@ fn camera_inside_a_closed_box_sees_no_direct_light() {
         .collect();
     eprintln!("camera_inside: zoomed on the inner edge, {} pixels lit by direct light: {:?}", lit.len(), &lit[..lit.len().min(8)]);
     assert!(lit.is_empty(), "camera_inside: light leaks into the closed box along its inner edge at {} pixels", lit.len());
-    // With the indirect term: the method's per-face constant, the same for every face of
-    // the box (one material), so a uniform ρ · ambient / π.
+    // With the indirect term: no photon reaches the inside of the closed box, so every
+    // face's inner side gets nothing: exactly black, as a path tracer sees it.
     let Some(full) = run("camera_inside", &scene, IndirectMode::Face) else { return };
-    let ambient = full.stats.energy.as_ref().expect("pass 1 ran").ambient;
+    let lit = full.pixels.iter().filter(|&&p| lum(p) != 0.0).count();
+    eprintln!("camera_inside: with the indirect term, {lit} pixels not black");
+    assert_eq!(lit, 0, "the indirect component lights the inside of a closed unlit box");
+    // The paper's global ambient does light it (its known weakness, kept as `paper`): a
+    // uniform ρ · ambient / π.
+    let Some(paper) = run("camera_inside (paper)", &scene, IndirectMode::Paper) else { return };
+    let ambient = paper.stats.energy.as_ref().expect("pass 1 ran").paper.expect("R exists").ambient;
     let rho = scene.materials[scene.objects[object_index(&scene, "box")].material].diffuse.as_dvec3();
     let expected = (rho * DVec3::from_array(ambient)).dot(DVec3::ONE) / 3.0 / PI;
-    let (min, max) = full.pixels.iter().map(|&p| lum(p)).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-    eprintln!("camera_inside: with the indirect term, pixels in [{min:.6}, {max:.6}], rho * ambient / pi = {expected:.6}");
-    assert!(expected > 0.0 && min >= expected * (1.0 - 1e-4) && max <= expected * (1.0 + 1e-4), "the inside is not the uniform indirect component");
+    let (min, max) = paper.pixels.iter().map(|&p| lum(p)).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    eprintln!("camera_inside: the paper's ambient, pixels in [{min:.6}, {max:.6}], rho * ambient / pi = {expected:.6}");
+    assert!(expected > 0.0 && min >= expected * (1.0 - 1e-4) && max <= expected * (1.0 + 1e-4), "the paper's inside is not its uniform ambient");
 }
 
 // ---------------------------------------------------------------------------------------

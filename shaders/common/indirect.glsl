@@ -1,11 +1,14 @@
-// The indirect component of pass 2 in its three variants (INDIRECT_MODE):
-// face   - the paper's I_i = rho_i * R * sum U_j A_j / sum A_j, constant per face;
-// gather - rho(x) * (G(x) + (R - 1) * sum U_j A_j / sum A_j), G(x) the irradiance from the
-//          other surfaces' unshot radiosity, gathered with N cosine rays from x into pass 1's
-//          interpolated U: the first indirect bounce traced, the rest from the energy factor;
-// vertex - the same with G gathered once at every pass-1 sample point (camera-independent)
-//          and interpolated over each face from its sample points.
-// The face's own unshot radiosity is never added at x: it is the light the face reflects
+// The indirect component of pass 2 in its variants (INDIRECT_MODE), all per side: the
+// side of a face a ray sees is its own surface (a wall lit on one side is dark on the other).
+// face   - constant per face and side (the paper's idea), from pass 1's photons: the
+//          irradiance that lands after the direct light, tail included (`paper` and
+//          `none` are this code with another buffer: the global ambient, or zero);
+// gather - rho(x) * (G(x) + beyond_first), G(x) the first bounce traced from x with N
+//          cosine rays into pass 1's interpolated unshot radiosity of the side each ray
+//          hits, beyond_first the photons' later bounces of x's face and side;
+// vertex - the same with G gathered once at every pass-1 sample point and side
+//          (camera-independent) and interpolated over each face from its sample points.
+// A face's own unshot radiosity is never added at x: it is the light the face reflects
 // directly, which pass 2 computes exactly through the form factors.
 #ifndef RADIORAY_INDIRECT_GLSL
 #define RADIORAY_INDIRECT_GLSL
@@ -16,26 +19,26 @@
 
 // Pass 1's results, bound for the vertex and gather variants.
 layout(std430, set = 0, binding = BINDING_SAMPLES) readonly buffer SampleBuffer { SamplePoint samples[]; };
-// The unshot radiosity of each sample point (what it received, less what its face shot).
+// The unshot radiosity of each sample point and side (index 2 point + side).
 layout(std430, set = 0, binding = BINDING_SAMPLE_RADIOSITY) readonly buffer SampleUnshot { vec4 sample_unshot[]; };
 #ifndef INDIRECT_GATHERS_VERTICES
-// The first-bounce irradiance G gathered at each sample point (the vertex variant).
-layout(std430, set = 0, binding = BINDING_STEP_IRRADIANCE) readonly buffer SampleGathered { vec4 sample_gathered[]; };
+// The first-bounce irradiance G gathered at each sample point and side (the vertex variant).
+layout(std430, set = 0, binding = BINDING_SAMPLE_GATHERED) readonly buffer SampleGathered { vec4 sample_gathered[]; };
 #endif
 layout(std430, set = 0, binding = BINDING_FACES) readonly buffer FaceBuffer { Face faces[]; };
 
-vec3 sample_value(uint s, bool gathered) {
+vec3 sample_value(uint s, uint side, bool gathered) {
 #ifdef INDIRECT_GATHERS_VERTICES
-    return sample_unshot[s].rgb;
+    return sample_unshot[2u * s + side].rgb;
 #else
-    return gathered ? sample_gathered[s].rgb : sample_unshot[s].rgb;
+    return gathered ? sample_gathered[2u * s + side].rgb : sample_unshot[2u * s + side].rgb;
 #endif
 }
 
-// Shepard (inverse squared distance) interpolation of a face's sample points at x: smooth,
-// equal to a sample's value at the sample, and the same rule for polygons, triangles and
-// the 8 points of a sphere.
-vec3 interpolate_samples(uint face, vec3 x, bool gathered) {
+// Shepard (inverse squared distance) interpolation of one side of a face's sample points
+// at x: smooth, equal to a sample's value at the sample, and the same rule for polygons,
+// triangles and the 8 points of a sphere.
+vec3 interpolate_samples(uint face, uint side, vec3 x, bool gathered) {
     Face f = faces[face];
     vec3 sum = vec3(0.0);
     float weight = 0.0;
@@ -44,25 +47,18 @@ vec3 interpolate_samples(uint face, vec3 x, bool gathered) {
         vec3 d = samples[s].position.xyz - x;
         float d2 = dot(d, d);
         if (d2 == 0.0) {
-            return sample_value(s, gathered);
+            return sample_value(s, side, gathered);
         }
-        sum += sample_value(s, gathered) / d2;
+        sum += sample_value(s, side, gathered) / d2;
         weight += 1.0 / d2;
     }
     return weight > 0.0 ? sum / weight : vec3(0.0);
 }
 
-vec3 interpolated_unshot(uint face, vec3 x) {
-    return interpolate_samples(face, x, false);
-}
-
 // G(x): the irradiance at x (normal n) from the unshot radiosity of what its cosine rays
-// hit. Cosine-weighted rays make it the mean of the U they find.
+// hit, on the side they hit. Cosine-weighted rays make it the mean of the U they find.
 vec3 gather_unshot(vec3 x, vec3 n, uint count, uint pattern, inout uint rays) {
-    uint m = uint(sqrt(float(count)));
-    while (m > 1u && count % m != 0u) {
-        m--;
-    }
+    uint m = grid_columns(count);
     vec3 origin = offset_ray_origin(x, n);
     vec3 gathered = vec3(0.0);
     for (uint k = 0u; k < count; ++k) {
@@ -70,24 +66,26 @@ vec3 gather_unshot(vec3 x, vec3 n, uint count, uint pattern, inout uint rays) {
         rays++;
         Hit hit;
         if (trace_closest(origin, d, 3.0e38, hit)) {
-            gathered += interpolated_unshot(primitives[hit.prim].face, origin + hit.t * d);
+            Primitive prim = primitives[hit.prim];
+            vec3 y = origin + hit.t * d;
+            uint side = dot(primitive_normal(prim, y), d) < 0.0 ? 0u : 1u;
+            gathered += interpolate_samples(prim.face, side, y, false);
         }
     }
     return gathered / float(count);
 }
 
 #ifndef INDIRECT_GATHERS_VERTICES
-// The indirect component at diffuse point x (normal n) of face `face`, for reflectance rho
-// (the texel's) on a face of mean reflectance albedo.
-vec3 indirect_at(uint face, vec3 x, vec3 n, vec3 rho, vec3 albedo, uint pattern, inout uint rays) {
+// The indirect radiosity at diffuse point x (normal n, facing the viewer) on `side` of
+// face `face`, for reflectance rho (the texel's).
+vec3 indirect_at(uint face, uint side, vec3 x, vec3 n, vec3 rho, uint pattern, inout uint rays) {
     if (indirect_mode() == INDIRECT_VERTEX) {
-        return rho * (interpolate_samples(face, x, true) + frame.indirect_scale.rgb);
+        return rho * (interpolate_samples(face, side, x, true) + face_indirect[face].beyond_first[side].rgb);
     }
     if (indirect_mode() == INDIRECT_GATHER) {
-        return rho * (gather_unshot(x, n, max(frame.gather_rays, 1u), pattern, rays) + frame.indirect_scale.rgb);
+        return rho * (gather_unshot(x, n, max(frame.gather_rays, 1u), pattern, rays) + face_indirect[face].beyond_first[side].rgb);
     }
-    // The per-face component was computed with the face's mean reflectance.
-    return indirect_component[face].rgb * rho / max(albedo, vec3(1e-6));
+    return rho * face_indirect[face].total[side].rgb;
 }
 #endif
 

@@ -87,7 +87,6 @@ struct Frame {
     uint pixel_grid_n;
     uint source_count;
     uint point_light_count;
-    vec4 indirect_scale;  // vertex: energy scale k; gather: (R - 1) * ambient unshot
     uint gather_rays;
     uint _pad0;
     uint _pad1;
@@ -142,9 +141,10 @@ struct ProbeParams {
 
 #ifndef RADIORAY_LAYOUT_PASS1_GLSL
 #define RADIORAY_LAYOUT_PASS1_GLSL
+// Received radiosity is per side: index 2 * point + side, side 0 the front.
 struct SamplePoint {
     vec4 position;
-    vec4 normal;  // front normal; the point receives on both sides
+    vec4 normal;  // front normal
     uint face;
     uint material;
     uint _pad0;
@@ -153,59 +153,88 @@ struct SamplePoint {
 
 struct Face {
     vec4 rho_area;  // rgb = rho_i, w = A_i
-    vec4 shot;      // radiosity already shot as a source
+    vec4 shot;      // front radiosity already shot as a source
     uint first_sample;
     uint sample_count;
-    uint _pad0;
-    uint _pad1;
+    uint shoot_step;  // the step it shot at, NEVER_SHOT if none
+    uint shoot_side;  // the side it shot from (0 front, 1 back)
+};
+#define NEVER_SHOT 0xffffffffu
+
+// Per side (0 front, 1 back): indirect irradiance, W/m^2.
+struct FaceIndirect {
+    vec4 total[2];         // every bounce after the direct light
+    vec4 beyond_first[2];  // less the first bounce off directly lit diffuse surfaces
 };
 
 struct EnergySums {
     vec4 rho_area;        // rgb = sum rho_i A_i, w = sum A_i
-    vec4 value_area;      // rgb = sum X_i A_i
-    vec4 rho_value_area;  // rgb = sum rho_i X_i A_i
+    vec4 value_area;      // rgb = sum U_i A_i
+    vec4 rho_value_area;  // rgb = sum rho_i U_i A_i
 };
 
 struct Pass1Params {
-    vec4 scale;
-    uint mode;
     uint shooter;
     uint sample_count;
-    uint escape_rays;
     uint step;
     uint seed;
-    uint _pad0;
-    uint _pad1;
 };
 
-struct ReduceParams {
-    vec4 ambient;
-    uint mode;
-    uint count;
-    uint field;
-    uint in_offset;
-    uint out_offset;
+struct PhotonParams {
+    vec4 fixed_scale;  // rgb: 2^48 / total shot power
+    uint shooter;
+    uint step;
+    uint seed;
+    uint photon_count;
+    uint flags;
     uint _pad0;
     uint _pad1;
     uint _pad2;
 };
 
-#define PASS1_SHOOT 0u
-#define PASS1_ACCUMULATE 1u
+struct ReduceParams {
+    vec4 ambient;      // INDIRECT: ambient radiosity; PHOTON_INDIRECT: tail factor q/(1-q)
+    vec4 photon_unit;  // PHOTON_INDIRECT: W per fixed-point unit
+    uint mode;
+    uint count;
+    uint in_offset;
+    uint out_offset;
+};
+
 #define POINT_LIGHT_BIT 0x80000000u
+
+// The photons' bins (src/gpu/layout.rs, mod photon): per face and side PHOTON_CLASSES
+// classes, then PHOTON_SPECIALS totals, each 3 channels of (low, high) u32 words.
+#define PHOTON_DIRECT 0u
+#define PHOTON_FIRST_BOUNCE 1u
+#define PHOTON_LATER 2u
+#define PHOTON_LAST_FLIGHT 3u
+#define PHOTON_CLASSES 4u
+#define PHOTON_EMITTED 0u
+#define PHOTON_ESCAPED 1u
+#define PHOTON_ABSORBED 2u
+#define PHOTON_PASSED 3u
+#define PHOTON_IN_FLIGHT 4u
+#define PHOTON_CAPPED 5u
+#define PHOTON_FLIGHT_BEFORE_LAST 6u
+#define PHOTON_FLIGHT_LAST 7u
+#define PHOTON_SPECIALS 8u
+#define PHOTON_FLIGHTS 4u
+#define PHOTON_MAX_SEGMENTS 16u
+#define PHOTON_FLAG_VERTEX_STEP 1u
+#define PHOTON_FLAG_DROP_ONE 2u
 
 #define REDUCE_FACES 0u
 #define REDUCE_PARTIALS 1u
 #define REDUCE_INDIRECT 2u
-#define FIELD_UNSHOT 0u
-#define FIELD_STEP 1u
+#define REDUCE_PHOTON_INDIRECT 3u
 #define REDUCE_WORKGROUP 256
 
 // Bindings of pass 1 and the reduction (after the scene's 0..8).
 #define BINDING_SAMPLES          9
 #define BINDING_SAMPLE_RADIOSITY 10
-#define BINDING_STEP_IRRADIANCE  11
-#define BINDING_ESCAPE           12
+#define BINDING_SAMPLE_GATHERED  11
 #define BINDING_FACES            13
 #define BINDING_PARTIALS         14
+#define BINDING_PHOTON_BINS      15
 #endif

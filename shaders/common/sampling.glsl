@@ -58,6 +58,15 @@ vec2 cmj_sample(uint s, uint m, uint n, uint p) {
                 (float(s / m) + (float(sx) + jy) / float(m)) / float(n));
 }
 
+// The largest m <= sqrt(n) dividing n: an m x (n / m) stratification grid.
+uint grid_columns(uint n) {
+    uint m = uint(sqrt(float(n)));
+    while (m > 1u && n % m != 0u) {
+        m--;
+    }
+    return max(m, 1u);
+}
+
 // Uniform point of triangle (a, b, c) from u in [0,1)^2; area-preserving and continuous,
 // so a stratified u stays stratified on the triangle.
 vec3 sample_triangle(vec3 a, vec3 b, vec3 c, vec2 u) {

@@ -9,8 +9,8 @@ layout(std430, set = 0, binding = BINDING_PRIMITIVES) readonly buffer PrimitiveB
 layout(std430, set = 0, binding = BINDING_MATERIALS) readonly buffer MaterialBuffer { Material materials[]; };
 layout(std430, set = 0, binding = BINDING_SOURCES) readonly buffer SourceBuffer { Source sources[]; };
 layout(std430, set = 0, binding = BINDING_POINT_LIGHTS) readonly buffer PointLightBuffer { PointLight point_lights[]; };
-// Indirect component I_i per face (rgb); zero until pass 1 fills it.
-layout(std430, set = 0, binding = BINDING_INDIRECT) readonly buffer IndirectBuffer { vec4 indirect_component[]; };
+// The indirect component of every face per side (an irradiance); zero until pass 1 fills it.
+layout(std430, set = 0, binding = BINDING_INDIRECT) readonly buffer IndirectBuffer { FaceIndirect face_indirect[]; };
 
 // Base-colour textures: RGBA8 sRGB texels packed in uints, and each texture's place.
 layout(std430, set = 0, binding = BINDING_TEXELS) readonly buffer TexelBuffer { uint texels[]; };

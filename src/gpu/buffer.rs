@@ -126,16 +126,24 @@ impl Buffer {
 
     /// Copies the whole buffer back to the host.
     pub fn read_back(&self, ctx: &GpuContext) -> Result<Vec<u8>> {
+        self.read_range(ctx, 0, self.size)
+    }
+
+    /// Copies `size` bytes from byte `offset` back to the host.
+    pub fn read_range(&self, ctx: &GpuContext, offset: u64, size: u64) -> Result<Vec<u8>> {
+        if offset + size > self.size || size == 0 {
+            return Err(Error::Gpu(format!("read of {size} bytes at {offset} outside buffer '{}'", self.name)));
+        }
         let staging = Self::new(
             ctx,
             &format!("{} readback", self.name),
-            self.size,
+            size,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
         )?;
-        let (src, dst, size) = (self.raw, staging.raw, self.size);
+        let (src, dst) = (self.raw, staging.raw);
         ctx.submit(&format!("read back {}", self.name), |device, cmd| unsafe {
-            device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: 0, dst_offset: 0, size }]);
+            device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: offset, dst_offset: 0, size }]);
         })?;
         let slice = staging
             .allocation

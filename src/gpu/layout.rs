@@ -140,10 +140,7 @@ pub struct GpuFrame {
     pub pixel_grid_n: u32,
     pub source_count: u32,
     pub point_light_count: u32,
-    /// rgb: `vertex` mode: the energy scale k of the interpolated unshot radiosity;
-    /// `gather` mode: the ambient beyond the first bounce, (R − 1)·Σ U_i A_i / Σ A_i.
-    pub indirect_scale: [f32; 4],
-    /// Final-gathering rays per visible diffuse point (`gather` mode).
+    /// Final-gathering rays per visible diffuse point (`gather` and `vertex` modes).
     pub gather_rays: u32,
     pub _pad: [u32; 3],
 }
@@ -202,38 +199,62 @@ pub mod probe_mode {
     pub const POINT_LIGHTS: u32 = 3;
     /// a = (cos θ_i, η = n_i / n_t, –, –) → (Fresnel reflectance, TIR ? 1 : 0, cos θ_t, –).
     pub const FRESNEL: u32 = 4;
-    /// a = (x, face index), b = (n_x, material index) → the diffuse radiosity
-    /// ρ·Σ B_s F̂(x → s) + point lights + I_face (rgb) of a solved scene.
+    /// a = (x, 2·face + side), b = (n_x, material index) → the diffuse radiosity
+    /// ρ·(Σ B_s F̂(x → s) + point lights + the face side's indirect irradiance) (rgb) of a
+    /// solved scene.
     pub const RADIOSITY: u32 = 5;
 }
 
 /// A sample point of pass 1: a face vertex (moved slightly into its face) or, for a
-/// sphere or cylinder, the surface point standing for a bounding-box corner.
+/// sphere or cylinder, the surface point standing for a bounding-box corner. Its received
+/// radiosity is kept per side (index 2·point + side, side 0 the front): a wall lit on one
+/// side is dark on the other.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuSamplePoint {
     /// xyz = position (w unused).
     pub position: [f32; 4],
-    /// xyz = unit front normal (w unused); the point receives on both sides.
+    /// xyz = unit front normal (w unused).
     pub normal: [f32; 4],
     pub face: u32,
     pub material: u32,
     pub _pad: [u32; 2],
 }
 
-/// A face as the energy reduction sees it.
+/// A face as pass 1 and the energy reduction see it.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuFace {
-    /// rgb = diffuse reflectance ρ_i, w = area A_i.
+    /// rgb = diffuse reflectance ρ_i (texture mean included), w = area A_i.
     pub rho_area: [f32; 4],
-    /// Radiosity the face already shot as a source (subtracted from its received radiosity
-    /// to give the unshot U_i); zero for faces that never shot.
+    /// Front-side radiosity the face already shot as a source (subtracted from what its
+    /// front received to give the unshot U_i); zero for faces that never shot.
     pub shot: [f32; 4],
     /// The face's sample points: `first_sample .. first_sample + sample_count`.
     pub first_sample: u32,
     pub sample_count: u32,
-    pub _pad: [u32; 2],
+    /// The pass-1 step at which the face shot as a source, `NEVER_SHOT` if it did not: a
+    /// photon of an earlier step that lands directly on its front does not go on
+    /// diffusely, since the face shoots that light itself (the photons' kill rule).
+    pub shoot_step: u32,
+    /// The side it shot from (0 front, 1 back: `--sources auto` shoots from the side that
+    /// received more).
+    pub shoot_side: u32,
+}
+
+/// `GpuFace::shoot_step` of a face that never shoots.
+pub const NEVER_SHOT: u32 = u32::MAX;
+
+/// The indirect component of one face, per side (index 0 the front, 1 the back), as an
+/// irradiance (W/m²): pass 2 multiplies it by the reflectance at the point it shades.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuFaceIndirect {
+    /// Every bounce after the direct light (`face`, `paper`).
+    pub total: [[f32; 4]; 2],
+    /// Every bounce but the first one off diffuse surfaces lit directly, which `gather`
+    /// and `vertex` trace themselves.
+    pub beyond_first: [[f32; 4]; 2],
 }
 
 /// One partial (or the final) result of the energy reduction, per channel.
@@ -242,67 +263,137 @@ pub struct GpuFace {
 pub struct GpuEnergySums {
     /// rgb = Σ ρ_i A_i, w = Σ A_i.
     pub rho_area: [f32; 4],
-    /// rgb = Σ X_i A_i (X = unshot radiosity U, or a step's irradiance H).
+    /// rgb = Σ U_i A_i (U = unshot radiosity, both sides).
     pub value_area: [f32; 4],
-    /// rgb = Σ ρ_i X_i A_i.
+    /// rgb = Σ ρ_i U_i A_i.
     pub rho_value_area: [f32; 4],
 }
 
-/// Push constants of pass 1 (shaders/pass1_vertex_radiosity.comp).
+/// Push constants of the vertex-radiosity steps (shaders/pass1_vertex_radiosity.comp).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuPass1Params {
-    /// rgb = the scale of the accumulate mode (the step's energy normalisation).
-    pub scale: [f32; 4],
-    pub mode: u32,
     /// Source surface that shoots, or (point_light | POINT_LIGHT_BIT).
     pub shooter: u32,
     pub sample_count: u32,
-    /// Rays from the shooter that measure the fraction of its power landing on a surface.
-    pub escape_rays: u32,
     pub step: u32,
     pub seed: u32,
-    pub _pad: [u32; 2],
 }
 
-/// Pass 1 modes (same values in pass1_vertex_radiosity.comp).
 pub mod pass1_mode {
-    /// Irradiance H(p) = B_s F(p → s) at every sample point into the step buffer, and the
-    /// landing rays' results into the escape buffer.
-    pub const SHOOT: u32 = 0;
-    /// sample_radiosity[p] += scale · ρ(p) · H(p).
-    pub const ACCUMULATE: u32 = 1;
     pub const POINT_LIGHT_BIT: u32 = 0x8000_0000;
+}
+
+/// Push constants of one photon dispatch (shaders/pass1_photons.comp).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPhotonParams {
+    /// rgb: photon power (W) to fixed-point units, 2^48 / Φ_total per channel (0 for a
+    /// channel nothing emits in).
+    pub fixed_scale: [f32; 4],
+    /// Source record that shoots, or (point_light | POINT_LIGHT_BIT).
+    pub shooter: u32,
+    /// The shooter's pass-1 step (the kill rule compares faces' shoot steps with it).
+    pub step: u32,
+    pub seed: u32,
+    pub photon_count: u32,
+    /// `photon_flag` bits.
+    pub flags: u32,
+    pub _pad: [u32; 3],
+}
+
+/// The photons' bins (a u32 buffer): for every face and side `photon::CLASSES` classes of
+/// arrival, then `photon::SPECIALS` totals; each per channel a 64-bit fixed-point sum as
+/// (low, high) u32 words, added with integer atomics, so the sums are exact and do not
+/// depend on the order the photons arrive in (bit-identical run to run).
+pub mod photon {
+    /// Arrivals straight from the shooter (pass 2 computes this light itself).
+    pub const DIRECT: u32 = 0;
+    /// Arrivals after one diffuse bounce off a surface lit straight from a shooter of a
+    /// vertex-radiosity step (what `gather` and `vertex` trace themselves).
+    pub const FIRST_BOUNCE: u32 = 1;
+    /// Every other arrival after a bounce (specular chains, later diffuse flights).
+    pub const LATER: u32 = 2;
+    /// Arrivals of the last flight traced (also in LATER): the power-iteration tail's basis.
+    pub const LAST_FLIGHT: u32 = 3;
+    pub const CLASSES: u32 = 4;
+    /// Power the photons started with (the shooters' power, as the bins quantise it).
+    pub const EMITTED: u32 = 0;
+    /// Power that left the scene.
+    pub const ESCAPED: u32 = 1;
+    /// Power the surfaces absorbed: (1 − k_d − k_s − k_t) of every arrival.
+    pub const ABSORBED: u32 = 2;
+    /// Power a source surface shoots itself later (the kill rule).
+    pub const PASSED: u32 = 3;
+    /// Power still travelling after the last flight: what the tail stands for.
+    pub const IN_FLIGHT: u32 = 4;
+    /// Power of photons stopped by the segment cap (specular loops).
+    pub const CAPPED: u32 = 5;
+    /// All arrivals of the last flight but one, and of the last: their ratio is the tail's q.
+    pub const FLIGHT_BEFORE_LAST: u32 = 6;
+    pub const FLIGHT_LAST: u32 = 7;
+    pub const SPECIALS: u32 = 8;
+    /// Diffuse flights traced (flight 1 is the light's own); the rest is the tail.
+    pub const FLIGHTS: u32 = 4;
+    /// Segments a photon may travel (specular bounces do not start a new flight).
+    pub const MAX_SEGMENTS: u32 = 16;
+    /// 2^48: one photon's share of Φ_total is ~2^-16, so a deposit keeps ~2^32 levels and
+    /// every sum stays below 2^52.
+    pub const FIXED_ONE: f64 = 281_474_976_710_656.0;
+
+    /// u32 words of the bins of `faces` faces.
+    pub fn bin_words(faces: u32) -> u64 {
+        (faces as u64 * 2 * CLASSES as u64 + SPECIALS as u64) * 6
+    }
+
+    /// First word of (face, side, class)'s three (low, high) pairs.
+    pub fn bin_index(face: u32, side: u32, class: u32) -> usize {
+        (((face as usize * 2 + side as usize) * CLASSES as usize) + class as usize) * 6
+    }
+
+    /// First word of a special total's three (low, high) pairs.
+    pub fn special_index(faces: u32, special: u32) -> usize {
+        (faces as usize * 2 * CLASSES as usize + special as usize) * 6
+    }
+}
+
+/// `GpuPhotonParams::flags`.
+pub mod photon_flag {
+    /// The shooter had a vertex-radiosity step (its first bounce is in the sample points'
+    /// unshot radiosity, so it is FIRST_BOUNCE, not LATER).
+    pub const VERTEX_STEP: u32 = 1;
+    /// Test builds only (fault injection): photon 0 vanishes without a trace.
+    pub const DROP_ONE: u32 = 2;
 }
 
 /// Push constants of the energy reduction (shaders/reduce_energy.comp).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuReduceParams {
-    /// rgb = R · Σ U_i A_i / Σ A_i, the ambient radiosity (INDIRECT mode).
+    /// INDIRECT (`paper`): rgb = R · Σ U_i A_i / Σ A_i, the ambient radiosity.
+    /// PHOTON_INDIRECT: rgb = the tail factor q / (1 − q).
     pub ambient: [f32; 4],
+    /// PHOTON_INDIRECT: rgb = W per fixed-point unit (Φ_total / 2^48).
+    pub photon_unit: [f32; 4],
     pub mode: u32,
-    /// Faces (FACES, INDIRECT) or partials (PARTIALS) to reduce.
+    /// Faces (FACES, INDIRECT, PHOTON_INDIRECT) or partials (PARTIALS) to reduce.
     pub count: u32,
-    /// FACES mode: 0 = reduce the unshot radiosity U, 1 = reduce the step irradiance H.
-    pub field: u32,
     /// Where this level reads its partials in the partials buffer (PARTIALS mode).
     pub in_offset: u32,
     /// Where this level writes its partials.
     pub out_offset: u32,
-    pub _pad: [u32; 3],
 }
 
 /// Energy-reduction modes (same values in reduce_energy.comp).
 pub mod reduce_mode {
-    /// One partial sum per workgroup of faces.
+    /// One partial sum per workgroup of faces (of ρA, A, UA, ρUA).
     pub const FACES: u32 = 0;
     /// One partial sum per workgroup of partials, until one is left.
     pub const PARTIALS: u32 = 1;
-    /// indirect_component[i] = ρ_i · ambient.
+    /// The paper's indirect component: ambient on both sides of every face.
     pub const INDIRECT: u32 = 2;
-    pub const FIELD_UNSHOT: u32 = 0;
-    pub const FIELD_STEP: u32 = 1;
+    /// The photons' bins to every face's indirect irradiance per side, tail included.
+    pub const PHOTON_INDIRECT: u32 = 3;
     /// Workgroup size: the fixed shape of the tree.
     pub const WORKGROUP: u32 = 256;
 }

@@ -12,10 +12,12 @@ pub const PATH_REFERENCE: &[u8] = spirv!("path_reference");
 pub const VERTEX_GATHER: &[u8] = spirv!("vertex_gather");
 pub const PASS1_VERTEX_RADIOSITY: &[u8] = spirv!("pass1_vertex_radiosity");
 pub const REDUCE_ENERGY: &[u8] = spirv!("reduce_energy");
+pub const PASS1_PHOTONS: &[u8] = spirv!("pass1_photons");
 
 /// Every module, by name, for the layout test.
 pub const ALL: &[(&str, &[u8])] = &[
     ("pass1_vertex_radiosity", PASS1_VERTEX_RADIOSITY),
+    ("pass1_photons", PASS1_PHOTONS),
     ("reduce_energy", REDUCE_ENERGY),
     ("pass2_whitted", PASS2_WHITTED),
     ("probe", PROBE),

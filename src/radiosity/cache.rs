@@ -9,15 +9,16 @@
 
 use std::path::Path;
 
-use super::pass1::{EnergyReport, Pass1Result};
+use super::energy::EnergyReport;
+use super::pass1::Pass1Result;
 use super::RadiositySettings;
-use crate::gpu::layout::GpuSource;
+use crate::gpu::layout::{GpuFaceIndirect, GpuSource};
 use crate::render::scene_arrays::SceneArrays;
 use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";
 /// Bump when the payload layout or anything pass 1 computes changes meaning.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// 64-bit FNV-1a: a stable hash (std's hasher may change between Rust releases, which
@@ -68,15 +69,16 @@ pub fn cache_key(arrays: &SceneArrays, render: &RenderSettings, settings: &Radio
     }
     // The indirect mode is pass 2's business: both modes share one pass-1 result.
     let pass1 = format!(
-        "{:?}|{}|{}|{}|{:?}|{}|{}|{}",
+        "{:?}|{}|{}|{}|{:?}|{}|{}|{}|{}",
         render.form_factor,
         render.shadow_rays,
         render.adaptive_shadow_rays,
         render.seed,
         settings.sources,
         settings.unshot_target,
-        settings.landing_rays,
-        settings.max_auto_steps
+        settings.photons,
+        settings.max_auto_steps,
+        settings.inject_photon_loss
     );
     h.write(pass1.as_bytes());
     h.finish()
@@ -93,6 +95,7 @@ fn encode(result: &Pass1Result) -> Vec<u8> {
     push_section(&mut payload, bytemuck::cast_slice(&result.indirect));
     push_section(&mut payload, bytemuck::cast_slice(&result.sample_radiosity));
     push_section(&mut payload, bytemuck::cast_slice(&result.face_shot));
+    push_section(&mut payload, bytemuck::cast_slice(&result.face_unshot));
     // The report is small and for people: TOML keeps it readable in a hex dump too.
     let report = toml::to_string(&result.report).unwrap_or_default();
     push_section(&mut payload, report.as_bytes());
@@ -128,15 +131,16 @@ impl<'a> Reader<'a> {
 fn decode(payload: &[u8]) -> Option<Pass1Result> {
     let mut r = Reader(payload);
     let sources: Vec<GpuSource> = r.section()?;
-    let indirect: Vec<[f32; 4]> = r.section()?;
+    let indirect: Vec<GpuFaceIndirect> = r.section()?;
     let sample_radiosity: Vec<[f32; 4]> = r.section()?;
     let face_shot: Vec<[f32; 4]> = r.section()?;
+    let face_unshot: Vec<[[f32; 4]; 2]> = r.section()?;
     let report_bytes: Vec<u8> = r.section()?;
     let report: EnergyReport = toml::from_str(std::str::from_utf8(&report_bytes).ok()?).ok()?;
     if !r.0.is_empty() {
         return None;
     }
-    Some(Pass1Result { sources, indirect, sample_radiosity, face_shot, report })
+    Some(Pass1Result { sources, indirect, sample_radiosity, face_shot, face_unshot, report })
 }
 
 /// Writes the cache (through a temporary file and a rename, so a reader never sees half).

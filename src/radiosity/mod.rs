@@ -3,7 +3,9 @@
 //! Camera-independent, so the result is cached and reused for other viewpoints.
 
 pub mod cache;
+pub mod energy;
 pub mod pass1;
+pub mod photons;
 pub mod reduce;
 pub mod report;
 pub mod sources;
@@ -40,22 +42,27 @@ impl std::str::FromStr for SourceLimit {
 pub enum IndirectMode {
     /// No indirect component (direct light from the sources only).
     None,
-    /// The paper's: constant per face, I_i = ρ_i · R · Σ U_j A_j / Σ A_j.
+    /// Constant per face as the paper says, per side, from pass 1's photons: what lands on
+    /// the side after the direct light, closed with a power-iteration tail.
     #[default]
     Face,
-    /// Pass 1's unshot radiosity interpolated over each face from its sample points,
-    /// scaled so the total indirect power equals `face`'s.
+    /// The paper's literal global ambient: I_i = ρ_i · R · Σ U_j A_j / Σ A_j with
+    /// R = 1 / (1 − ρ_avg), on both sides of every face (assumes a closed room).
+    Paper,
+    /// The first bounce gathered at pass 1's sample points (per side) and interpolated over
+    /// each face, plus the photons' further bounces.
     Vertex,
-    /// One bounce of final gathering (`--gather-rays` cosine rays) into pass 1's
-    /// interpolated unshot radiosity, plus the energy factor's further bounces.
+    /// The first bounce traced per visible point (`--gather-rays` cosine rays into pass 1's
+    /// unshot radiosity, the side each ray sees), plus the photons' further bounces.
     Gather,
 }
 
 impl IndirectMode {
-    /// The INDIRECT_MODE specialization constant (`none` is `face` with a zero buffer).
+    /// The INDIRECT_MODE specialization constant (`none` and `paper` are `face`'s code with
+    /// another buffer).
     pub fn shader_id(self) -> u32 {
         match self {
-            IndirectMode::None | IndirectMode::Face => 0,
+            IndirectMode::None | IndirectMode::Face | IndirectMode::Paper => 0,
             IndirectMode::Vertex => 1,
             IndirectMode::Gather => 2,
         }
@@ -68,12 +75,16 @@ pub struct RadiositySettings {
     /// `--unshot-target`: the unshot fraction at which `--sources auto` stops.
     pub unshot_target: f32,
     pub indirect: IndirectMode,
-    /// Final-gathering rays per visible diffuse point (`--indirect gather`).
+    /// Final-gathering rays per visible diffuse point (`--indirect gather`) and per sample
+    /// point and side (`vertex`).
     pub gather_rays: u32,
-    /// Rays per step that measure the fraction of the shot power landing on a surface.
-    pub landing_rays: u32,
+    /// Photons per shooter (the energy of the indirect component).
+    pub photons: u32,
     /// Most steps `auto` may take, so a scene that cannot reach the target still ends.
     pub max_auto_steps: u32,
+    /// Fault injection for the energy-balance test only: one photon per shooter vanishes.
+    #[doc(hidden)]
+    pub inject_photon_loss: bool,
 }
 
 impl Default for RadiositySettings {
@@ -83,8 +94,9 @@ impl Default for RadiositySettings {
             unshot_target: 0.05,
             indirect: IndirectMode::Face,
             gather_rays: 16,
-            landing_rays: 64 * 64,
+            photons: 1 << 16,
             max_auto_steps: 256,
+            inject_photon_loss: false,
         }
     }
 }

@@ -1,23 +1,26 @@
-//! Pass 1, the vertex-radiosity pass (shaders/pass1_vertex_radiosity.comp): one dispatch
-//! per step, the energy bookkeeping of each step, and at the end the energy reduction that
-//! turns the unshot radiosity into the indirect component.
+//! Pass 1: the vertex-radiosity steps (shaders/pass1_vertex_radiosity.comp), the photons
+//! (photons.rs) and the energy reduction that turns them into the indirect component.
 //!
-//! Energy per step k (shooter power Φ_k = B_k·A_k, or 4π·I for a point light):
-//! the landing rays measure the fraction h_k of Φ_k that reaches a surface; the sample
-//! points give how it is spread, H̄_i per face. Vertex sampling does not integrate to the
-//! shot power exactly, so the step is scaled by c_k = h_k·Φ_k / Σ A_i H̄_i: the points give
-//! the distribution, conservation of energy the total (the paper's principle). Then
-//! absorbed_k = c_k Σ A_i (1 − ρ_i) H̄_i, reflected_k = c_k Σ A_i ρ_i H̄_i (the new unshot
-//! power) and escaped_k = (1 − h_k)·Φ_k add up to Φ_k.
+//! 1. Vertex radiosity, the paper's "progressive solution with a fixed number of steps":
+//!    the sources shoot in order of power to the sample points (each side separately).
+//!    This fixes the shooting order, the radiosity a non-emitting source shoots (its
+//!    emission plus what it received on its shooting side) and the unshot radiosity that
+//!    `gather` and `vertex` trace their first bounce into.
+//! 2. Photons: every shooter's power, followed for a few flights and binned per face and
+//!    side (the energy of the indirect term, with no closed-room assumption). Emitters past
+//!    `--sources N` shoot photons too: no light is lost because a step was not taken.
+//! 3. The reduction: bins → indirect irradiance per face and side, closed with the
+//!    power-iteration tail; and the paper's literal ambient R · Σ U A / Σ A for `paper`.
 
 use glam::{DVec3, Vec3};
-use serde::{Deserialize, Serialize};
 
+use super::energy::{EnergyReport, PaperAmbient, PhotonBalance, StepReport};
+use super::photons::{PhotonPass, PhotonShooter};
 use super::reduce::{self, ReductionPlan};
 use super::sources::{next_shooter, source_set, Candidate, Shooter, LUMINANCE};
 use super::{RadiositySettings, SourceLimit};
 use crate::error::{Error, Result};
-use crate::gpu::layout::{pass1_mode, reduce_mode, GpuEnergySums, GpuFace, GpuPass1Params, GpuSource};
+use crate::gpu::layout::{pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuSource, NEVER_SHOT};
 use crate::gpu::pipeline::record_compute_barrier;
 use crate::gpu::{shaders, Buffer, Timestamps};
 use crate::render::frame::PreparedScene;
@@ -26,76 +29,76 @@ use crate::render::upload::binding;
 use crate::render::Renderer;
 use crate::scene::Scene;
 
-/// One step of pass 1, as `--stats` prints it.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct StepReport {
-    pub shooter: String,
-    /// Power shot (W, rgb).
-    pub power: [f64; 3],
-    /// Fraction of the landing rays that reached a surface.
-    pub landed: f64,
-    /// The step's normalisation c_k (1 when vertex sampling integrates exactly).
-    pub scale: [f64; 3],
-    pub absorbed: [f64; 3],
-    pub escaped: [f64; 3],
-    /// Unshot power after the step (W, rgb), from the energy reduction.
-    pub unshot: [f64; 3],
-    /// Luminance of the unshot power over that of the power emitted so far.
-    pub unshot_fraction: f64,
-    /// (emitted − absorbed − escaped − unshot) / emitted, luminance, so far.
-    pub imbalance: f64,
-}
-
-/// The energy balance of pass 1 (per channel, W).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct EnergyReport {
-    pub emitted: [f64; 3],
-    pub absorbed: [f64; 3],
-    pub escaped: [f64; 3],
-    pub unshot: [f64; 3],
-    /// Σ I_i A_i: the power the indirect component puts back.
-    pub indirect: [f64; 3],
-    pub rho_avg: [f64; 3],
-    /// The energy factor R = 1 / (1 − ρ_avg).
-    pub energy_factor: [f64; 3],
-    /// Ambient radiosity R · Σ U_i A_i / Σ A_i.
-    pub ambient: [f64; 3],
-    /// The energy reduction's sums (GPU, f32 tree): Σ ρ_i A_i, Σ A_i, Σ U_i A_i.
-    pub rho_area: [f64; 3],
-    pub area: f64,
-    pub unshot_area: [f64; 3],
-    /// Σ ρ_i U_i A_i (the `vertex` variant's normalisation).
-    pub rho_unshot_area: [f64; 3],
-    pub steps: Vec<StepReport>,
-}
-
-impl EnergyReport {
-    /// (emitted − absorbed − escaped − unshot) / emitted per channel: zero when pass 1
-    /// conserves energy (closed scene or not: escaped power is counted).
-    pub fn imbalance(&self) -> [f64; 3] {
-        std::array::from_fn(|c| {
-            let e = self.emitted[c];
-            if e > 0.0 {
-                (e - self.absorbed[c] - self.escaped[c] - self.unshot[c]) / e
-            } else {
-                0.0
-            }
-        })
-    }
-}
+/// The largest q the tail accepts: q / (1 − q) ≤ 99 (a room with ρ = 0.99 everywhere).
+const MAX_TAIL_Q: f64 = 0.99;
+/// A q above this (a closed scene that absorbs almost nothing) is refused: its indirect
+/// light has no finite value to converge to.
+const DIVERGENT_Q: f64 = 0.995;
 
 /// What pass 1 leaves for pass 2 (and for the cache).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Pass1Result {
-    /// The sources that shot, in order, each with the radiosity it shot.
+    /// What pass 2 lights the scene with: the sources that shot, in order, each with the
+    /// radiosity it shot; then the emitters past `--sources N` with their emission.
     pub sources: Vec<GpuSource>,
-    /// I_i per face (rgba).
-    pub indirect: Vec<[f32; 4]>,
-    /// Received radiosity per sample point (rgba).
+    /// The indirect component per face and side, from the photons.
+    pub indirect: Vec<GpuFaceIndirect>,
+    /// Received radiosity per sample point and side (index 2·point + side).
     pub sample_radiosity: Vec<[f32; 4]>,
-    /// Per face, the received radiosity it shot as a source (zero if it never shot).
+    /// Per face, the radiosity it shot as a source (zero if it never shot); w = 1 when it
+    /// shot from its back side.
     pub face_shot: Vec<[f32; 4]>,
+    /// Per face and side, the unshot radiosity of the light that came straight from the
+    /// vertex steps' shooters, as the photons measure it (the face's exact mean, where the
+    /// sample points see only its corners).
+    pub face_unshot: Vec<[[f32; 4]; 2]>,
     pub report: EnergyReport,
+}
+
+impl Pass1Result {
+    /// The unshot radiosity per sample point and side that `gather` and `vertex` trace
+    /// into: what the point received, less what its face shot on the side it shot from,
+    /// scaled so each face side's points average the photons' mean for it. The points give
+    /// the shape over the face, the photons its level (corners see less than the middle);
+    /// where the points saw almost nothing of what the photons found, the photons' mean.
+    pub fn sample_unshot(&self, arrays: &SceneArrays) -> Vec<[f32; 4]> {
+        let mut out = self.sample_radiosity.clone();
+        for (i, s) in arrays.samples.iter().enumerate() {
+            let shot = self.face_shot.get(s.face as usize).copied().unwrap_or_default();
+            let side = if shot[3] > 0.5 { 1 } else { 0 };
+            if let Some(v) = out.get_mut(2 * i + side) {
+                for c in 0..3 {
+                    v[c] = (v[c] - shot[c]).max(0.0);
+                }
+            }
+        }
+        for (face, f) in arrays.faces.iter().enumerate() {
+            let Some(target) = self.face_unshot.get(face) else { continue };
+            let range = 2 * f.first_sample as usize..2 * (f.first_sample + f.sample_count) as usize;
+            calibrate_sides(&mut out[range], target);
+        }
+        out
+    }
+}
+
+/// Scales one face's per-point, per-side values (index 2·point + side) so each side's mean
+/// is `target`'s, per channel; a side whose points are near zero where the target is not
+/// takes the target everywhere.
+pub fn calibrate_sides(values: &mut [[f32; 4]], target: &[[f32; 4]; 2]) {
+    let points = values.len() / 2;
+    if points == 0 {
+        return;
+    }
+    for side in 0..2 {
+        for c in 0..3 {
+            let mean = (0..points).map(|p| values[2 * p + side][c] as f64).sum::<f64>() / points as f64;
+            let want = target[side][c] as f64;
+            for p in 0..points {
+                let v = &mut values[2 * p + side][c];
+                *v = if mean > 0.1 * want && mean > 0.0 { (*v as f64 * want / mean) as f32 } else { want as f32 };
+            }
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -103,10 +106,6 @@ pub struct Pass1Timing {
     pub pass1_gpu_ms: Option<f64>,
     pub reduce_gpu_ms: Option<f64>,
     pub wall_ms: f64,
-}
-
-fn d3(v: [f32; 4]) -> DVec3 {
-    DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)
 }
 
 fn arr(v: DVec3) -> [f64; 3] {
@@ -136,28 +135,95 @@ pub fn gpu_faces(arrays: &SceneArrays) -> Vec<GpuFace> {
                 shot: [0.0; 4],
                 first_sample: f.first_sample,
                 sample_count: f.sample_count,
-                _pad: [0; 2],
+                shoot_step: NEVER_SHOT,
+                shoot_side: 0,
             }
         })
         .collect()
 }
 
-/// Mean received radiosity of a face's sample points.
-fn face_received(faces: &[GpuFace], radiosity: &[[f32; 4]], face: u32) -> Vec3 {
+/// Mean received radiosity of one side of a face's sample points.
+fn face_received(faces: &[GpuFace], radiosity: &[[f32; 4]], face: u32, side: usize) -> Vec3 {
     let f = &faces[face as usize];
     if f.sample_count == 0 {
         return Vec3::ZERO;
     }
     let mut sum = Vec3::ZERO;
     for k in f.first_sample..f.first_sample + f.sample_count {
-        let v = radiosity[k as usize];
+        let v = radiosity[2 * k as usize + side];
         sum += Vec3::new(v[0], v[1], v[2]);
     }
     sum / f.sample_count as f32
 }
 
+/// The side a candidate shoots from: a user's source (or an emitter) from its front, as
+/// declared; an automatic one from the side that received more.
+fn shooting_side(c: &Candidate, faces: &[GpuFace], radiosity: &[[f32; 4]]) -> usize {
+    match c.face {
+        Some(face) if !c.user => {
+            let front = face_received(faces, radiosity, face, 0);
+            let back = face_received(faces, radiosity, face, 1);
+            usize::from(back.dot(LUMINANCE) > front.dot(LUMINANCE))
+        }
+        _ => 0,
+    }
+}
+
+/// The record turned to face the other way: vertices reversed, normal negated.
+fn flipped(mut record: GpuSource) -> GpuSource {
+    let n = record.vertex_count as usize;
+    record.vertices[..n].reverse();
+    for c in 0..3 {
+        record.normal_area[c] = -record.normal_area[c];
+    }
+    record
+}
+
+/// Σ A_i U_i over every face (U of both sides, less what the face shot), f64.
+fn unshot_power(faces: &[GpuFace], radiosity: &[[f32; 4]]) -> DVec3 {
+    faces
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let u = face_received(faces, radiosity, i as u32, 0) + face_received(faces, radiosity, i as u32, 1)
+                - Vec3::new(f.shot[0], f.shot[1], f.shot[2]);
+            u.as_dvec3() * f.rho_area[3] as f64
+        })
+        .sum()
+}
+
+/// Per face and side, ρ · (direct photon arrivals − what the face shot of them) / A.
+fn unshot_of_photons(bins: &[[[[f64; 3]; 4]; 2]], faces: &[GpuFace], shot_direct: &[[DVec3; 2]]) -> Vec<[[f32; 4]; 2]> {
+    faces
+        .iter()
+        .zip(bins)
+        .zip(shot_direct)
+        .map(|((f, b), shot)| {
+            let area = f.rho_area[3] as f64;
+            std::array::from_fn(|side| {
+                let direct = DVec3::from_array(b[side][photon::DIRECT as usize]) - shot[side];
+                let u = if area > 0.0 { direct.max(DVec3::ZERO) / area } else { DVec3::ZERO };
+                [(u.x * f.rho_area[0] as f64) as f32, (u.y * f.rho_area[1] as f64) as f32, (u.z * f.rho_area[2] as f64) as f32, 0.0]
+            })
+        })
+        .collect()
+}
+
+/// One shooter of pass 1.
+struct Shot {
+    name: String,
+    photon: PhotonShooter,
+    /// A surface: its source record (oriented to its shooting side), its face and side.
+    surface: Option<(GpuSource, u32, usize)>,
+    /// Power the vertex radiosity gave it (W, rgb); replaced by the photons' own figure
+    /// before its photons leave.
+    power: DVec3,
+    own_emission: DVec3,
+    unshot_fraction: f64,
+}
+
 /// Runs pass 1 and the energy reduction on a prepared scene. Fills the scene's indirect
-/// buffer and returns the shot sources for pass 2.
+/// buffer (from the photons) and returns the sources for pass 2.
 pub fn run(
     renderer: &mut Renderer,
     prepared: &PreparedScene,
@@ -170,62 +236,35 @@ pub fn run(
     let set = source_set(scene, &prepared.arrays, auto);
     let mut faces = gpu_faces(&prepared.arrays);
     let sample_count = prepared.arrays.samples.len() as u32;
-    let landing_rays = settings.landing_rays;
-    let plan = ReductionPlan::new(faces.len() as u32);
+    let seed = scene.settings.seed;
 
     let ctx = &renderer.ctx;
     let sources_buf = Buffer::storage_with(ctx, "pass1 source candidates", &set.records)?;
-    let samples_buf = Buffer::storage_with(ctx, "sample points", &prepared.arrays.samples)?;
-    let radiosity_buf = Buffer::storage(ctx, "sample radiosity", sample_count as u64 * 16)?;
-    let step_buf = Buffer::storage(ctx, "step irradiance", sample_count as u64 * 16)?;
-    let landing_buf = Buffer::storage(ctx, "landing rays", landing_rays as u64 * 16)?;
-    let faces_buf = Buffer::storage_with(ctx, "faces", &faces)?;
-    let partials_buf = Buffer::storage(
-        ctx,
-        "energy partial sums",
-        plan.partial_count as u64 * std::mem::size_of::<GpuEnergySums>() as u64,
-    )?;
-    let timestamps = Timestamps::new(ctx, "pass1 timestamps", 4)?;
-
-    // Create both kernels once (cached across frames), then only look them up.
+    let radiosity_buf = Buffer::storage(ctx, "sample radiosity", sample_count as u64 * 32)?;
+    let timestamps = Timestamps::new(ctx, "pass1 timestamps", 2)?;
     let mut pass1_bindings = binding::SCENE.to_vec();
-    pass1_bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::STEP_IRRADIANCE, binding::ESCAPE]);
+    pass1_bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY]);
     let push = std::mem::size_of::<GpuPass1Params>() as u32;
-    renderer.kernels.get(ctx, "pass1_vertex_radiosity", shaders::PASS1_VERTEX_RADIOSITY, &pass1_bindings, push, specialization)?;
-    reduce::kernel(&mut renderer.kernels, ctx)?;
+    let kernel =
+        renderer.kernels.get(ctx, "pass1_vertex_radiosity", shaders::PASS1_VERTEX_RADIOSITY, &pass1_bindings, push, specialization)?;
     // Pass 1 reads the candidate sources in place of the scene's source buffer.
-    let mut pass1_set: Vec<(u32, &Buffer)> =
+    let mut scene_set: Vec<(u32, &Buffer)> =
         prepared.buffers.bindings().into_iter().filter(|(b, _)| *b != binding::SOURCES).collect();
-    pass1_set.extend([
-        (binding::SOURCES, &sources_buf),
-        (binding::SAMPLES, &samples_buf),
-        (binding::SAMPLE_RADIOSITY, &radiosity_buf),
-        (binding::STEP_IRRADIANCE, &step_buf),
-        (binding::ESCAPE, &landing_buf),
-    ]);
-    renderer.kernels.lookup("pass1_vertex_radiosity", specialization)?.bind(ctx, &pass1_set)?;
-    renderer.kernels.lookup("reduce_energy", &[])?.bind(
-        ctx,
-        &[
-            (binding::INDIRECT, &prepared.buffers.indirect),
-            (binding::SAMPLE_RADIOSITY, &radiosity_buf),
-            (binding::STEP_IRRADIANCE, &step_buf),
-            (binding::FACES, &faces_buf),
-            (binding::PARTIALS, &partials_buf),
-        ],
-    )?;
+    scene_set.push((binding::SOURCES, &sources_buf));
+    let mut vertex_set = scene_set.clone();
+    vertex_set.extend([(binding::SAMPLES, &prepared.buffers.samples), (binding::SAMPLE_RADIOSITY, &radiosity_buf)]);
+    kernel.bind(ctx, &vertex_set)?;
 
+    // 1. The vertex-radiosity steps.
     let candidates: &[Candidate] = &set.candidates;
     let mut shot = vec![false; candidates.len()];
-    let mut radiosity: Vec<[f32; 4]> = vec![[0.0; 4]; sample_count as usize];
-    let mut report = EnergyReport::default();
-    let (mut emitted, mut absorbed, mut escaped) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
-    let mut shot_sources = Vec::new();
-    let (mut pass1_ms, mut reduce_ms) = (Some(0.0), Some(0.0));
+    let mut radiosity: Vec<[f32; 4]> = vec![[0.0; 4]; 2 * sample_count as usize];
+    let mut shots: Vec<Shot> = Vec::new();
+    let mut emitted_so_far = DVec3::ZERO;
     let mut unshot_total = DVec3::ZERO;
-
+    let mut pass1_ms = Some(0.0);
     loop {
-        let step = report.steps.len() as u32;
+        let step = shots.len() as u32;
         if let SourceLimit::Count(n) = settings.sources {
             if step >= n {
                 break;
@@ -233,163 +272,223 @@ pub fn run(
         }
         let user_left = candidates.iter().zip(&shot).any(|(c, s)| c.user && !s);
         if auto && !user_left {
-            let fraction = if lum(emitted) > 0.0 { lum(unshot_total) / lum(emitted) } else { 0.0 };
+            let fraction = if lum(emitted_so_far) > 0.0 { lum(unshot_total) / lum(emitted_so_far) } else { 0.0 };
             if fraction < settings.unshot_target as f64 || step >= settings.max_auto_steps {
                 break;
             }
         }
-        let received_of = |c: &Candidate| c.face.map_or(Vec3::ZERO, |f| face_received(&faces, &radiosity, f));
+        let received_of = |c: &Candidate| {
+            c.face.map_or(Vec3::ZERO, |f| face_received(&faces, &radiosity, f, shooting_side(c, &faces, &radiosity)))
+        };
         let Some(next) = next_shooter(candidates, &shot, &received_of, !auto) else { break };
         shot[next] = true;
         let candidate = &candidates[next];
-        let received = received_of(candidate);
-
-        // What this step shoots.
-        let (shooter_id, power, own_emission) = match candidate.shooter {
+        let (shooter, power, own_emission, surface) = match candidate.shooter {
             Shooter::Surface(i) => {
+                let side = shooting_side(candidate, &faces, &radiosity);
+                let face = candidate.face.unwrap_or(0);
+                let received = face_received(&faces, &radiosity, face, side);
                 let b = candidate.emission + received;
-                let mut record = set.records[i];
+                let mut record = if side == 1 { flipped(set.records[i]) } else { set.records[i] };
                 record.radiosity = [b.x, b.y, b.z, 0.0];
-                let offset = (i * std::mem::size_of::<GpuSource>()) as u64;
-                sources_buf.upload_at(ctx, offset, bytemuck::bytes_of(&record))?;
-                shot_sources.push(record);
+                sources_buf.upload_at(ctx, (i * std::mem::size_of::<GpuSource>()) as u64, bytemuck::bytes_of(&record))?;
+                let f = &mut faces[face as usize];
+                f.shot = [received.x, received.y, received.z, side as f32];
+                f.shoot_step = step;
+                f.shoot_side = side as u32;
                 let area = candidate.area as f64;
-                (i as u32, b.as_dvec3() * area, candidate.emission.as_dvec3() * area)
+                (i as u32, b.as_dvec3() * area, candidate.emission.as_dvec3() * area, Some((record, face, side)))
             }
             Shooter::PointLight(i) => {
                 let p = candidate.emission.as_dvec3() * 4.0 * std::f64::consts::PI;
-                (i as u32 | pass1_mode::POINT_LIGHT_BIT, p, p)
+                (i as u32 | pass1_mode::POINT_LIGHT_BIT, p, p, None)
             }
         };
-        emitted += own_emission;
-
-        let kernels = &renderer.kernels;
-        let pass1 = kernels.lookup("pass1_vertex_radiosity", specialization)?;
-        let reducer = kernels.lookup("reduce_energy", &[])?;
-        let mut params = GpuPass1Params {
-            mode: pass1_mode::SHOOT,
-            shooter: shooter_id,
-            sample_count,
-            escape_rays: landing_rays,
-            step,
-            seed: scene.settings.seed,
-            ..Default::default()
-        };
-        ctx.submit("pass1 shoot", |device, cmd| {
+        emitted_so_far += own_emission;
+        let params = GpuPass1Params { shooter, sample_count, step, seed };
+        let kernel = renderer.kernels.lookup("pass1_vertex_radiosity", specialization)?;
+        ctx.submit("pass1 vertex radiosity", |device, cmd| {
             timestamps.record_reset(device, cmd);
             timestamps.record(device, cmd, 0);
-            pass1.record_dispatch(device, cmd, [(sample_count + landing_rays).div_ceil(64), 1, 1], bytemuck::bytes_of(&params));
+            kernel.record_dispatch(device, cmd, [sample_count.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
             record_compute_barrier(device, cmd);
             timestamps.record(device, cmd, 1);
-            plan.record(reducer, device, cmd, reduce_mode::FIELD_STEP);
-            timestamps.record(device, cmd, 2);
         })?;
         add_ms(&mut pass1_ms, timestamps.elapsed_ns(ctx, 0, 1)?);
-        add_ms(&mut reduce_ms, timestamps.elapsed_ns(ctx, 1, 2)?);
-        let step_sums = reduce::read_result(ctx, &partials_buf, &plan)?;
-        let landing: Vec<[f32; 4]> = landing_buf.read_as(ctx)?;
-        let hits = landing.iter().take(landing_rays as usize).filter(|l| l[0] > 0.5).count();
-        let h = hits as f64 / landing_rays.max(1) as f64;
-
-        // Normalise the step so the power landing equals h·Φ (see the module comment).
-        let raw = d3(step_sums.value_area);
-        let scale = DVec3::new(
-            if raw.x > 0.0 { h * power.x / raw.x } else { 0.0 },
-            if raw.y > 0.0 { h * power.y / raw.y } else { 0.0 },
-            if raw.z > 0.0 { h * power.z / raw.z } else { 0.0 },
-        );
-        let step_absorbed = scale * (raw - d3(step_sums.rho_value_area));
-        let step_escaped = power * (1.0 - h);
-        absorbed += step_absorbed;
-        escaped += step_escaped;
-
-        params.mode = pass1_mode::ACCUMULATE;
-        params.scale = [scale.x as f32, scale.y as f32, scale.z as f32, 0.0];
-        // What a surface source shot of its received radiosity no longer counts as unshot.
-        if let Some(face) = candidate.face {
-            faces[face as usize].shot = [received.x, received.y, received.z, 0.0];
-            let offset = (face as usize * std::mem::size_of::<GpuFace>()) as u64;
-            faces_buf.upload_at(ctx, offset, bytemuck::bytes_of(&faces[face as usize]))?;
-        }
-        ctx.submit("pass1 accumulate", |device, cmd| {
-            timestamps.record_reset(device, cmd);
-            timestamps.record(device, cmd, 0);
-            pass1.record_dispatch(device, cmd, [sample_count.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
-            record_compute_barrier(device, cmd);
-            timestamps.record(device, cmd, 1);
-            plan.record(reducer, device, cmd, reduce_mode::FIELD_UNSHOT);
-            timestamps.record(device, cmd, 2);
-        })?;
-        add_ms(&mut pass1_ms, timestamps.elapsed_ns(ctx, 0, 1)?);
-        add_ms(&mut reduce_ms, timestamps.elapsed_ns(ctx, 1, 2)?);
-        let sums = reduce::read_result(ctx, &partials_buf, &plan)?;
-        unshot_total = d3(sums.value_area);
         radiosity = radiosity_buf.read_as(ctx)?;
-        radiosity.truncate(sample_count as usize);
-
-        let balance = emitted - absorbed - escaped - unshot_total;
-        report.steps.push(StepReport {
-            shooter: candidate.name.clone(),
-            power: arr(power),
-            landed: h,
-            scale: arr(scale),
-            absorbed: arr(step_absorbed),
-            escaped: arr(step_escaped),
-            unshot: arr(unshot_total),
-            unshot_fraction: if lum(emitted) > 0.0 { lum(unshot_total) / lum(emitted) } else { 0.0 },
-            imbalance: if lum(emitted) > 0.0 { lum(balance) / lum(emitted) } else { 0.0 },
+        radiosity.truncate(2 * sample_count as usize);
+        unshot_total = unshot_power(&faces, &radiosity);
+        shots.push(Shot {
+            name: candidate.name.clone(),
+            photon: PhotonShooter { shooter, step, vertex_step: true },
+            surface,
+            power,
+            own_emission,
+            unshot_fraction: if lum(emitted_so_far) > 0.0 { lum(unshot_total) / lum(emitted_so_far) } else { 0.0 },
         });
     }
 
-    // The energy reduction proper: ρ_avg, R and the indirect component of every face.
+    // 2. The photons: every shooter, then the emitters and point lights that took no step
+    // (`--sources N`): they light pass 2 directly and their light bounces all the same.
+    for (c, _) in candidates.iter().zip(&shot).filter(|(c, s)| !**s && c.emission.max_element() > 0.0) {
+        let (shooter, power, surface) = match c.shooter {
+            Shooter::Surface(i) => (i as u32, c.emission.as_dvec3() * c.area as f64, Some((set.records[i], c.face.unwrap_or(0), 0))),
+            Shooter::PointLight(i) => {
+                (i as u32 | pass1_mode::POINT_LIGHT_BIT, c.emission.as_dvec3() * 4.0 * std::f64::consts::PI, None)
+            }
+        };
+        let step = shots.len() as u32;
+        shots.push(Shot {
+            name: format!("{} (photons only)", c.name),
+            photon: PhotonShooter { shooter, step, vertex_step: false },
+            surface,
+            power,
+            own_emission: power,
+            unshot_fraction: shots.last().map_or(0.0, |s| s.unshot_fraction),
+        });
+    }
+    prepared.buffers.faces.upload(ctx, bytemuck::cast_slice(&faces))?;
+    drop(vertex_set);
+    let mut photon_set = scene_set.clone();
+    photon_set.push((binding::FACES, &prepared.buffers.faces));
+    let face_count = faces.len() as u32;
+    // The fixed-point scale only needs a bound of the order of the total.
+    let bound: DVec3 = shots.iter().map(|s| s.power).sum::<DVec3>() * 2.0;
+    let mut pass = PhotonPass::new(renderer, face_count, bound, settings.photons, seed, settings.inject_photon_loss)?;
+    let mut pass2_sources = Vec::new();
+    let mut balances = Vec::with_capacity(shots.len());
+    let mut face_unshot = Vec::new();
+    // Per face and side, the direct light it had received when it shot (the kill rule
+    // stopped it; the face shot it on), which is not unshot.
+    let mut shot_direct = vec![[DVec3::ZERO; 2]; faces.len()];
+    for shot in &mut shots {
+        if !shot.photon.vertex_step && face_unshot.is_empty() {
+            face_unshot = unshot_of_photons(&pass.read_bins(renderer)?, &faces, &shot_direct);
+        }
+        if let Some((mut record, face, side)) = shot.surface {
+            // A surface shoots its emission plus what it reflects of the photons that landed
+            // straight on its shooting side before its step: exactly the light the kill rule
+            // stopped there, so no watt is lost or counted twice (the vertex radiosity's
+            // estimate from a few corners can be far off on a large face).
+            // (Photon-only shooters took no step: nothing was stopped for them.)
+            let direct = if shot.photon.vertex_step { pass.bin(renderer, face, side as u32, photon::DIRECT)? } else { DVec3::ZERO };
+            let f = &faces[face as usize];
+            let area = f.rho_area[3] as f64;
+            let albedo = DVec3::new(f.rho_area[0] as f64, f.rho_area[1] as f64, f.rho_area[2] as f64);
+            let b = shot.own_emission / area + albedo * direct / area;
+            record.radiosity = [b.x as f32, b.y as f32, b.z as f32, 0.0];
+            let index = shot.photon.shooter as usize;
+            sources_buf.upload_at(&renderer.ctx, (index * std::mem::size_of::<GpuSource>()) as u64, bytemuck::bytes_of(&record))?;
+            shot.power = b * area;
+            shot_direct[face as usize][side] = direct;
+            pass2_sources.push(record);
+        }
+        balances.push(pass.shoot(renderer, &photon_set, &shot.photon, specialization)?);
+    }
+    if face_unshot.is_empty() {
+        face_unshot = unshot_of_photons(&pass.read_bins(renderer)?, &faces, &shot_direct);
+    }
+    add_ms(&mut pass1_ms, pass.gpu_ms.map(|ms| ms * 1e6));
+    let ctx = &renderer.ctx;
+
+    // 3. The energy reduction.
+    let mut balance = PhotonBalance::default();
+    balances.iter().for_each(|s| balance.add(s));
+    let measured_q: [f64; 3] = std::array::from_fn(|c| {
+        if balance.flight_before_last[c] > 0.0 {
+            balance.flight_last[c] / balance.flight_before_last[c]
+        } else {
+            0.0
+        }
+    });
+    if let Some(q) = measured_q.iter().copied().find(|&q| q > DIVERGENT_Q) {
+        return Err(Error::Input(format!(
+            "{}: the scene reflects all light: each bounce keeps {q:.4} of the power (pass 1's photons), so the \
+             indirect light does not converge; give some surface a reflectance below 1",
+            scene.origin
+        )));
+    }
+    let q = measured_q.map(|q| q.clamp(0.0, MAX_TAIL_Q));
+    let tail: [f64; 3] = std::array::from_fn(|c| q[c] / (1.0 - q[c]));
+    let plan = ReductionPlan::new(face_count);
+    let partials_buf = Buffer::storage(
+        ctx,
+        "energy partial sums",
+        plan.partial_count as u64 * std::mem::size_of::<GpuEnergySums>() as u64,
+    )?;
+    let reducer = reduce::kernel(&mut renderer.kernels, ctx)?;
+    reducer.bind(
+        ctx,
+        &[
+            (binding::INDIRECT, &prepared.buffers.indirect),
+            (binding::SAMPLE_RADIOSITY, &radiosity_buf),
+            (binding::FACES, &prepared.buffers.faces),
+            (binding::PARTIALS, &partials_buf),
+            (binding::PHOTON_BINS, &pass.bins),
+        ],
+    )?;
+    let tail32 = tail.map(|t| t as f32);
+    let unit32 = pass.unit.map(|u| u as f32);
     let reducer = renderer.kernels.lookup("reduce_energy", &[])?;
+    let timestamps = Timestamps::new(ctx, "reduction timestamps", 2)?;
     ctx.submit("energy reduction", |device, cmd| {
         timestamps.record_reset(device, cmd);
         timestamps.record(device, cmd, 0);
-        plan.record(reducer, device, cmd, reduce_mode::FIELD_UNSHOT);
+        plan.record_photon_indirect(reducer, device, cmd, tail32, unit32);
+        plan.record(reducer, device, cmd);
         timestamps.record(device, cmd, 1);
     })?;
+    let mut reduce_ms = Some(0.0);
     add_ms(&mut reduce_ms, timestamps.elapsed_ns(ctx, 0, 1)?);
     let sums = reduce::read_result(ctx, &partials_buf, &plan)?;
+    let mut indirect: Vec<GpuFaceIndirect> = prepared.buffers.indirect.read_as(ctx)?;
+    indirect.truncate(faces.len());
+
+    let d3 = |v: [f32; 4]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
     let area = sums.rho_area[3] as f64;
     let rho_avg = if area > 0.0 { d3(sums.rho_area) / area } else { DVec3::ZERO };
-    if rho_avg.max_element() >= 1.0 {
-        return Err(Error::Input(format!(
-            "{}: the scene reflects all light (area-weighted mean reflectance {:.4} ≥ 1 in a channel); \
-             the indirect term's energy factor 1/(1 − ρ_avg) is undefined",
-            scene.origin,
-            rho_avg.max_element()
-        )));
-    }
-    let energy_factor = DVec3::ONE / (DVec3::ONE - rho_avg);
-    let ambient = if area > 0.0 { energy_factor * d3(sums.value_area) / area } else { DVec3::ZERO };
-    let ambient_f32 = [ambient.x as f32, ambient.y as f32, ambient.z as f32];
-    ctx.submit("indirect component", |device, cmd| {
-        timestamps.record_reset(device, cmd);
-        timestamps.record(device, cmd, 0);
-        plan.record_indirect(reducer, device, cmd, ambient_f32);
-        timestamps.record(device, cmd, 1);
-    })?;
-    add_ms(&mut reduce_ms, timestamps.elapsed_ns(ctx, 0, 1)?);
-    let indirect: Vec<[f32; 4]> = prepared.buffers.indirect.read_as(ctx)?;
-
-    report.emitted = arr(emitted);
-    report.absorbed = arr(absorbed);
-    report.escaped = arr(escaped);
-    report.unshot = arr(unshot_total);
-    report.rho_avg = arr(rho_avg);
-    report.energy_factor = arr(energy_factor);
-    report.ambient = arr(ambient);
-    report.indirect = arr(d3(sums.rho_area) * ambient);
-    report.rho_area = arr(d3(sums.rho_area));
-    report.area = area;
-    report.unshot_area = arr(d3(sums.value_area));
-    report.rho_unshot_area = arr(d3(sums.rho_value_area));
+    // The paper's R = 1 / (1 − ρ_avg) exists only below ρ_avg = 1.
+    let paper = (rho_avg.max_element() < 1.0).then(|| {
+        let r = DVec3::ONE / (DVec3::ONE - rho_avg);
+        let ambient = if area > 0.0 { r * d3(sums.value_area) / area } else { DVec3::ZERO };
+        PaperAmbient { energy_factor: arr(r), ambient: arr(ambient) }
+    });
+    let landed: DVec3 = indirect
+        .iter()
+        .zip(&faces)
+        .map(|(fi, f)| (d3(fi.total[0]) + d3(fi.total[1])) * f.rho_area[3] as f64)
+        .sum();
+    let emitted: DVec3 = shots.iter().map(|s| s.own_emission).sum();
+    let shot_power: DVec3 = shots.iter().map(|s| s.power).sum();
+    let report = EnergyReport {
+        emitted: arr(emitted),
+        photons: balance,
+        reshot: arr(shot_power - emitted),
+        tail_q: q,
+        tail_factor: tail,
+        indirect_landed: arr(landed),
+        rho_avg: arr(rho_avg),
+        paper,
+        area,
+        unshot_area: arr(d3(sums.value_area)),
+        steps: shots
+            .iter()
+            .zip(&balances)
+            .map(|(s, p)| StepReport {
+                shooter: s.name.clone(),
+                power: arr(s.power),
+                vertex_step: s.photon.vertex_step,
+                photons: *p,
+                unshot_fraction: s.unshot_fraction,
+            })
+            .collect(),
+    };
     let result = Pass1Result {
-        sources: shot_sources,
-        indirect: indirect[..faces.len()].to_vec(),
+        sources: pass2_sources,
+        indirect,
         sample_radiosity: radiosity,
         face_shot: faces.iter().map(|f| f.shot).collect(),
+        face_unshot,
         report,
     };
     let timing = Pass1Timing { pass1_gpu_ms: pass1_ms, reduce_gpu_ms: reduce_ms, wall_ms: started.elapsed().as_secs_f64() * 1e3 };

@@ -1,6 +1,7 @@
-//! The energy-reduction kernel (shaders/reduce_energy.comp): Σ ρ_i A_i, Σ A_i and
-//! Σ X_i A_i over every face as a fixed-shape tree, and the indirect component
-//! I_i = ρ_i · R · Σ U_i A_i / Σ A_i. Plus the CPU f64 reference of the same sums.
+//! The energy-reduction kernel (shaders/reduce_energy.comp): the photons' bins to every
+//! face's indirect irradiance per side (`face`), and the paper's literal form (`paper`):
+//! Σ ρ_i A_i, Σ A_i and Σ U_i A_i over every face as a fixed-shape tree, then
+//! I_i = ρ_i · R · Σ U_i A_i / Σ A_i. Plus the CPU f64 reference of the paper's sums.
 
 use glam::DVec3;
 
@@ -11,10 +12,10 @@ use crate::gpu::{shaders, Buffer, ComputeKernel, GpuContext};
 use crate::render::upload::binding;
 use crate::render::KernelCache;
 
-/// The reduction's bindings: the indirect component it writes, the per-sample inputs,
-/// the faces and the partial sums.
+/// The reduction's bindings: the indirect component it writes, the sample points'
+/// radiosity, the faces, the partial sums and the photons' bins.
 pub const BINDINGS: [u32; 5] =
-    [binding::INDIRECT, binding::SAMPLE_RADIOSITY, binding::STEP_IRRADIANCE, binding::FACES, binding::PARTIALS];
+    [binding::INDIRECT, binding::SAMPLE_RADIOSITY, binding::FACES, binding::PARTIALS, binding::PHOTON_BINS];
 
 /// One level of the tree: reduce `count` inputs from `in_offset` into partials at `out_offset`.
 #[derive(Clone, Copy, Debug)]
@@ -55,12 +56,11 @@ impl ReductionPlan {
     }
 
     /// Records every level with barriers between them; the result lands at `result_index`.
-    pub fn record(&self, kernel: &ComputeKernel, device: &ash::Device, cmd: ash::vk::CommandBuffer, field: u32) {
+    pub fn record(&self, kernel: &ComputeKernel, device: &ash::Device, cmd: ash::vk::CommandBuffer) {
         for (i, level) in self.levels.iter().enumerate() {
             let params = GpuReduceParams {
                 mode: if i == 0 { reduce_mode::FACES } else { reduce_mode::PARTIALS },
                 count: if i == 0 { self.faces } else { level.count },
-                field,
                 in_offset: level.in_offset,
                 out_offset: level.out_offset,
                 ..Default::default()
@@ -71,11 +71,32 @@ impl ReductionPlan {
         }
     }
 
-    /// Records the indirect-component write for every face.
+    /// Records the paper's indirect component: `ambient` on both sides of every face.
     pub fn record_indirect(&self, kernel: &ComputeKernel, device: &ash::Device, cmd: ash::vk::CommandBuffer, ambient: [f32; 3]) {
         let params = GpuReduceParams {
             ambient: [ambient[0], ambient[1], ambient[2], 0.0],
             mode: reduce_mode::INDIRECT,
+            count: self.faces,
+            ..Default::default()
+        };
+        kernel.record_dispatch(device, cmd, [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1], bytemuck::bytes_of(&params));
+        record_compute_barrier(device, cmd);
+    }
+
+    /// Records the photons' bins to every face's indirect irradiance per side: `tail` is the
+    /// power-iteration factor q / (1 − q), `unit` the watts of one fixed-point unit.
+    pub fn record_photon_indirect(
+        &self,
+        kernel: &ComputeKernel,
+        device: &ash::Device,
+        cmd: ash::vk::CommandBuffer,
+        tail: [f32; 3],
+        unit: [f32; 3],
+    ) {
+        let params = GpuReduceParams {
+            ambient: [tail[0], tail[1], tail[2], 0.0],
+            photon_unit: [unit[0], unit[1], unit[2], 0.0],
+            mode: reduce_mode::PHOTON_INDIRECT,
             count: self.faces,
             ..Default::default()
         };
@@ -105,22 +126,24 @@ pub struct EnergySumsF64 {
     pub rho_value_area: DVec3,
 }
 
-pub fn reduce_cpu(faces: &[GpuFace], values: &[[f32; 4]], subtract_shot: bool) -> EnergySumsF64 {
+/// The paper's sums in f64 over the faces' sample points (`radiosity` per point and side,
+/// index 2·point + side): U_i is the mean of both sides less what the face shot.
+pub fn reduce_cpu(faces: &[GpuFace], radiosity: &[[f32; 4]]) -> EnergySumsF64 {
     let mut s = EnergySumsF64::default();
     for f in faces {
         let rho = DVec3::new(f.rho_area[0] as f64, f.rho_area[1] as f64, f.rho_area[2] as f64);
         let area = f.rho_area[3] as f64;
         let mut x = DVec3::ZERO;
         for k in f.first_sample..f.first_sample + f.sample_count {
-            let v = values[k as usize];
-            x += DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+            for side in 0..2 {
+                let v = radiosity[2 * k as usize + side];
+                x += DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
+            }
         }
         if f.sample_count > 0 {
             x /= f.sample_count as f64;
         }
-        if subtract_shot {
-            x -= DVec3::new(f.shot[0] as f64, f.shot[1] as f64, f.shot[2] as f64);
-        }
+        x -= DVec3::new(f.shot[0] as f64, f.shot[1] as f64, f.shot[2] as f64);
         s.rho_area += rho * area;
         s.area += area;
         s.value_area += x * area;

@@ -1,8 +1,9 @@
-//! `radioray render --stats`: pass 1's sources in shooting order and the energy balance.
+//! `radioray render --stats`: pass 1's sources in shooting order and the photons' energy
+//! balance.
 
 use std::fmt::Write as _;
 
-use super::pass1::EnergyReport;
+use super::energy::EnergyReport;
 
 fn rgb(v: [f64; 3]) -> String {
     format!("({:.4e}, {:.4e}, {:.4e})", v[0], v[1], v[2])
@@ -11,28 +12,48 @@ fn rgb(v: [f64; 3]) -> String {
 pub fn format_report(r: &EnergyReport) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "pass 1: {} steps (sources in shooting order)", r.steps.len());
-    let _ = writeln!(out, "  step  shooter                         power (W, rgb)                            landed  scale(g)  unshot    imbalance");
+    let _ = writeln!(
+        out,
+        "  step  shooter                         power (W, rgb)                            escaped  in flight  unshot    imbalance"
+    );
     for (i, s) in r.steps.iter().enumerate() {
+        let g = |v: [f64; 3]| if s.photons.shot[1] > 0.0 { v[1] / s.photons.shot[1] } else { 0.0 };
         let _ = writeln!(
             out,
-            "  {:>4}  {:<30}  {:<40}  {:>6.4}  {:>8.4}  {:>8.5}  {:>+9.2e}",
+            "  {:>4}  {:<30}  {:<40}  {:>7.4}  {:>9.5}  {:>8.5}  {:>+9.2e}",
             i + 1,
             s.shooter,
             rgb(s.power),
-            s.landed,
-            s.scale[1],
+            g(s.photons.escaped),
+            g(s.photons.in_flight),
             s.unshot_fraction,
-            s.imbalance
+            s.photons.imbalance()[1]
         );
     }
-    let _ = writeln!(out, "energy balance (W, per channel r, g, b):");
-    let _ = writeln!(out, "  emitted            {}", rgb(r.emitted));
-    let _ = writeln!(out, "  absorbed in pass 1 {}", rgb(r.absorbed));
-    let _ = writeln!(out, "  escaped the scene  {}", rgb(r.escaped));
-    let _ = writeln!(out, "  unshot             {}", rgb(r.unshot));
-    let share: [f64; 3] = std::array::from_fn(|c| if r.emitted[c] > 0.0 { r.indirect[c] / r.emitted[c] } else { 0.0 });
-    let _ = writeln!(out, "  indirect term Σ I_i A_i {} = {} of emitted", rgb(r.indirect), rgb(share));
-    let _ = writeln!(out, "  rho_avg {}  energy factor R {}  ambient {}", rgb(r.rho_avg), rgb(r.energy_factor), rgb(r.ambient));
-    let _ = writeln!(out, "  imbalance (emitted - absorbed - escaped - unshot) / emitted: {}", rgb(r.imbalance()));
+    let p = &r.photons;
+    let _ = writeln!(out, "energy balance of the photons (W, per channel r, g, b; escaped etc. in green as a fraction):");
+    let _ = writeln!(out, "  emitted by the emitters   {}", rgb(r.emitted));
+    let _ = writeln!(out, "  shot (photons' power)     {}", rgb(p.shot));
+    let _ = writeln!(out, "  absorbed                  {}", rgb(p.absorbed));
+    let _ = writeln!(out, "  escaped the scene         {}", rgb(p.escaped));
+    let _ = writeln!(out, "  passed to later sources   {}   (they shot {} beyond their emission)", rgb(p.passed), rgb(r.reshot));
+    let _ = writeln!(out, "  in flight after {} flights {}   (tail q {}, factor {})", crate::gpu::layout::photon::FLIGHTS, rgb(p.in_flight), rgb(r.tail_q), rgb(r.tail_factor));
+    let _ = writeln!(out, "  stopped by the segment cap {}", rgb(p.capped));
+    let _ = writeln!(out, "  imbalance (shot - absorbed - escaped - passed - in flight - capped) / shot: {}", rgb(r.imbalance()));
+    let _ = writeln!(out, "  indirect component lands  {} (Σ over faces and sides of irradiance × area)", rgb(r.indirect_landed));
+    match &r.paper {
+        Some(paper) => {
+            let _ = writeln!(
+                out,
+                "  the paper's (--indirect paper): rho_avg {}  energy factor R {}  ambient {}",
+                rgb(r.rho_avg),
+                rgb(paper.energy_factor),
+                rgb(paper.ambient)
+            );
+        }
+        None => {
+            let _ = writeln!(out, "  the paper's (--indirect paper): rho_avg {} ≥ 1, R undefined", rgb(r.rho_avg));
+        }
+    }
     out
 }

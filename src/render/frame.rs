@@ -10,10 +10,11 @@ use super::scene_arrays::{scene_arrays, SceneArrays};
 use super::upload::SceneBuffers;
 use super::{pass2_whitted, path, Renderer};
 use crate::bvh;
-use crate::radiosity::pass1::{self, EnergyReport, Pass1Result};
+use crate::radiosity::energy::EnergyReport;
+use crate::radiosity::pass1::{self, Pass1Result};
 use crate::radiosity::{cache, IndirectMode, RadiositySettings};
 use crate::error::Result;
-use crate::gpu::layout::{GpuBvhNode, GpuFrame, GpuPrimitive, GpuSource};
+use crate::gpu::layout::{GpuBvhNode, GpuFaceIndirect, GpuFrame, GpuPrimitive, GpuSource};
 use crate::gpu::Buffer;
 use crate::scene::{Camera, RenderSettings, Scene};
 
@@ -101,7 +102,6 @@ pub fn frame_constants(camera: &Camera, settings: &RenderSettings, sources: usiz
         pixel_grid_n: pixel_n,
         source_count: sources as u32,
         point_light_count: point_lights as u32,
-        indirect_scale: [0.0; 4],
         gather_rays: 0,
         _pad: [0; 3],
     }
@@ -129,7 +129,8 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
         // A binary tree over n leaves has at most 2n − 1 nodes.
         ("bvh nodes", 2 * n.max(1) * size_of::<GpuBvhNode>() as u64),
         ("source surfaces", (arrays.sources.len() * size_of::<GpuSource>()) as u64),
-        ("indirect component", arrays.faces.len() as u64 * 16),
+        ("indirect component", (arrays.faces.len() * size_of::<GpuFaceIndirect>()) as u64),
+        ("photon bins", crate::gpu::layout::photon::bin_words(arrays.faces.len() as u32) * 4),
         ("pass2 radiance", camera.width as u64 * camera.height as u64 * 16),
         ("texels", arrays.texels.len() as u64 * 4),
     ];
@@ -208,8 +209,7 @@ pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> R
     Ok(PreparedScene { arrays, bvh, buffers, frame })
 }
 
-/// Pass 1 and the reduction, or their cached result; leaves the indirect component in the
-/// scene buffers and returns the result.
+/// Pass 1 and the reduction, or their cached result.
 fn radiosity(
     renderer: &mut Renderer,
     prepared: &PreparedScene,
@@ -225,8 +225,11 @@ fn radiosity(
             return Err(crate::Error::Input(format!("{}: the cache path is a directory; give a file", path.display())));
         }
         match cache::load(path, key) {
-            cache::Loaded::Hit(result) if result.indirect.len() == prepared.arrays.faces.len() => {
-                prepared.buffers.indirect.upload(&renderer.ctx, bytemuck::cast_slice(&result.indirect))?;
+            cache::Loaded::Hit(result)
+                if result.indirect.len() == prepared.arrays.faces.len()
+                    && result.sample_radiosity.len() == 2 * prepared.arrays.samples.len() =>
+            {
+                prepared.buffers.faces.upload(&renderer.ctx, bytemuck::cast_slice(&faces_with_shots(prepared, &result)))?;
                 stats.cache = format!("loaded {}", path.display());
                 return Ok(*result);
             }
@@ -250,36 +253,72 @@ fn radiosity(
     Ok(result)
 }
 
-/// The frame's indirect_scale for the smoother variants (see indirect.glsl): both trace
-/// (or interpolate) the first indirect bounce and add the energy factor's further bounces,
-/// (R − 1) · Σ U_i A_i / Σ A_i.
-fn indirect_scale(mode: IndirectMode, r: &EnergyReport) -> [f32; 4] {
-    let mut out = [0.0f32; 4];
-    if matches!(mode, IndirectMode::Vertex | IndirectMode::Gather) && r.area > 0.0 {
-        for c in 0..3 {
-            out[c] = ((r.energy_factor[c] - 1.0) * r.unshot_area[c] / r.area) as f32;
-        }
+/// The faces as pass 1 left them (what each shot, and from which side), for a result
+/// loaded from the cache.
+fn faces_with_shots(prepared: &PreparedScene, result: &Pass1Result) -> Vec<crate::gpu::layout::GpuFace> {
+    let mut faces = pass1::gpu_faces(&prepared.arrays);
+    for (f, shot) in faces.iter_mut().zip(&result.face_shot) {
+        f.shot = *shot;
+        f.shoot_side = u32::from(shot[3] > 0.5);
     }
-    out
+    faces
 }
 
-/// The `vertex` variant's first-bounce gather at every sample point, into
+/// The indirect component pass 2 reads, per face and side, for the chosen mode.
+fn indirect_for(mode: IndirectMode, pass1: &Pass1Result, faces: usize, scene: &Scene) -> Result<Vec<GpuFaceIndirect>> {
+    match mode {
+        IndirectMode::None => Ok(vec![GpuFaceIndirect::default(); faces]),
+        IndirectMode::Paper => {
+            if pass1.report.steps.is_empty() {
+                return Ok(vec![GpuFaceIndirect::default(); faces]);
+            }
+            let Some(paper) = pass1.report.paper else {
+                let rho = pass1.report.rho_avg.iter().copied().fold(0.0, f64::max);
+                return Err(crate::Error::Input(format!(
+                    "{}: the scene reflects all light (area-weighted mean reflectance {rho:.4} ≥ 1 in a channel); \
+                     the paper's energy factor 1/(1 − ρ_avg) is undefined: use --indirect face",
+                    scene.origin
+                )));
+            };
+            let a = paper.ambient;
+            let v = [a[0] as f32, a[1] as f32, a[2] as f32, 0.0];
+            Ok(vec![GpuFaceIndirect { total: [v; 2], beyond_first: [v; 2] }; faces])
+        }
+        IndirectMode::Face | IndirectMode::Vertex | IndirectMode::Gather => {
+            let mut out = pass1.indirect.clone();
+            out.resize(faces, GpuFaceIndirect::default());
+            Ok(out)
+        }
+    }
+}
+
+/// The `vertex` variant's first-bounce gather at every sample point and side, into
 /// `sample_gathered` (shaders/vertex_gather.comp).
-fn vertex_gather(renderer: &mut Renderer, prepared: &PreparedScene, specialization: &[(u32, u32)]) -> Result<()> {
+fn vertex_gather(renderer: &mut Renderer, prepared: &PreparedScene, pass1: &Pass1Result, specialization: &[(u32, u32)]) -> Result<()> {
     let mut bindings: Vec<u32> = super::upload::binding::SCENE.to_vec();
     use super::upload::binding;
     bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::FACES, binding::OUTPUT]);
     let ctx = &renderer.ctx;
     let kernel = renderer.kernels.get(ctx, "vertex_gather", crate::gpu::shaders::VERTEX_GATHER, &bindings, 0, specialization)?;
     let mut set = prepared.buffers.bindings();
-    set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| *b != binding::STEP_IRRADIANCE));
+    set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| *b != binding::SAMPLE_GATHERED));
     set.push((binding::OUTPUT, &prepared.buffers.sample_gathered));
     kernel.bind(ctx, &set)?;
     let groups = (prepared.arrays.samples.len() as u32).div_ceil(64);
     ctx.submit("vertex gather", |device, cmd| {
         kernel.record_dispatch(device, cmd, [groups, 1, 1], &[]);
         crate::gpu::pipeline::record_compute_barrier(device, cmd);
-    })
+    })?;
+    // The corners give the shape of the first bounce over each face; its level is the
+    // photons' exact face-side mean of the same light (what `face` adds for it).
+    let mut gathered: Vec<[f32; 4]> = prepared.buffers.sample_gathered.read_as(ctx)?;
+    for (f, fi) in prepared.arrays.faces.iter().zip(&pass1.indirect) {
+        let first: [[f32; 4]; 2] =
+            std::array::from_fn(|side| std::array::from_fn(|c| (fi.total[side][c] - fi.beyond_first[side][c]).max(0.0)));
+        let range = 2 * f.first_sample as usize..2 * (f.first_sample + f.sample_count) as usize;
+        pass1::calibrate_sides(&mut gathered[range], &first);
+    }
+    prepared.buffers.sample_gathered.upload(ctx, bytemuck::cast_slice(&gathered))
 }
 
 /// Everything before pass 2: BVH build and upload, pass 1 and the energy reduction (or
@@ -311,29 +350,19 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
     } else {
         Pass1Result::default()
     };
-    if options.radiosity.indirect == IndirectMode::None {
-        prepared.buffers.indirect.upload(&renderer.ctx, &vec![0u8; prepared.buffers.indirect.size as usize])?;
-    }
-    // The smoother variants read pass 1's unshot radiosity per sample point.
-    let mut frame = prepared.frame;
     let indirect = options.radiosity.indirect;
+    let face_indirect = indirect_for(indirect, &pass1, prepared.arrays.faces.len(), scene)?;
+    prepared.buffers.indirect.upload(&renderer.ctx, bytemuck::cast_slice(&face_indirect))?;
+    // The smoother variants read pass 1's unshot radiosity per sample point and side.
+    let mut frame = prepared.frame;
     features.indirect = indirect.shader_id();
     frame.gather_rays = options.radiosity.gather_rays;
-    frame.indirect_scale = indirect_scale(indirect, &pass1.report);
     if matches!(indirect, IndirectMode::Vertex | IndirectMode::Gather) && !pass1.sample_radiosity.is_empty() {
-        let unshot: Vec<[f32; 4]> = prepared
-            .arrays
-            .samples
-            .iter()
-            .zip(&pass1.sample_radiosity)
-            .map(|(s, r)| {
-                let shot = pass1.face_shot.get(s.face as usize).copied().unwrap_or_default();
-                [r[0] - shot[0], r[1] - shot[1], r[2] - shot[2], 0.0]
-            })
-            .collect();
+        let unshot = pass1.sample_unshot(&prepared.arrays);
         prepared.buffers.sample_unshot.upload(&renderer.ctx, bytemuck::cast_slice(&unshot))?;
     }
-    // Pass 2 lights the scene from the sources that shot, with the radiosity they shot.
+    // Pass 2 lights the scene from the sources that shot, with the radiosity they shot,
+    // and from the emitters that took no step, with their emission.
     frame.source_count = pass1.sources.len() as u32;
     features.area_lights = !pass1.sources.is_empty();
     if !pass1.sources.is_empty() {
@@ -342,7 +371,7 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
     }
     prepared.buffers.frame.upload(&renderer.ctx, bytemuck::bytes_of(&frame))?;
     if indirect == IndirectMode::Vertex && !prepared.arrays.samples.is_empty() {
-        vertex_gather(renderer, &prepared, &features.specialization())?;
+        vertex_gather(renderer, &prepared, &pass1, &features.specialization())?;
     }
     stats.sources = pass1.sources.len();
     stats.energy = Some(pass1.report.clone());

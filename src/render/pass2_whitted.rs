@@ -41,7 +41,7 @@ pub fn run(
 ) -> Result<PassTiming> {
     let started = std::time::Instant::now();
     let mut bindings: Vec<u32> = binding::SCENE.to_vec();
-    bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::STEP_IRRADIANCE, binding::FACES, binding::OUTPUT]);
+    bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::SAMPLE_GATHERED, binding::FACES, binding::OUTPUT]);
     let push_size = std::mem::size_of::<GpuTile>() as u32;
     let ctx = &renderer.ctx;
     let kernel = renderer.kernels.get(ctx, "pass2_whitted", shaders::PASS2_WHITTED, &bindings, push_size, specialization)?;

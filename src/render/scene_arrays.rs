@@ -101,7 +101,11 @@ impl Builder<'_> {
         }
         let area = 0.5 * normal.length();
         let n = normal.normalize_or_zero();
-        let samples: Vec<(Vec3, Vec3)> = polygon.iter().map(|&v| (v + SAMPLE_INSET * (centroid - v), n)).collect();
+        // The paper's points, the vertices; then, beyond the paper, the centroid and the
+        // points half-way to it, so the interpolated radiosity has the face's middle too.
+        let mut samples: Vec<(Vec3, Vec3)> = polygon.iter().map(|&v| (v + SAMPLE_INSET * (centroid - v), n)).collect();
+        samples.push((centroid, n));
+        samples.extend(polygon.iter().map(|&v| (0.5 * (v + centroid), n)));
         self.face(area, material, object, polygon.to_vec(), &samples)
     }
 
@@ -152,18 +156,21 @@ impl Builder<'_> {
             }
             Shape::Mesh { vertices, triangles, uvs } => {
                 let textured = !uvs.is_empty() && self.scene.materials[m].texture.is_some();
-                for t in triangles {
-                    let [a, b, c] = t.map(|i| vertices[i as usize]);
-                    let face = self.planar_face(&[a, b, c], m, object);
-                    // A textured triangle finds its texture coordinates through p0.w.
-                    let uv_ref = if textured {
-                        let [ua, ub, uc] = t.map(|i| uvs[i as usize]);
-                        self.out.uvs.push(GpuTriangleUv { ab: [ua[0], ua[1], ub[0], ub[1]], c: [uc[0], uc[1], 0.0, 0.0] });
-                        f32::from_bits(self.out.uvs.len() as u32)
-                    } else {
-                        0.0
-                    };
-                    self.primitive(kind::TRIANGLE, [v4(a, uv_ref), v4(b - a, 0.0), v4(c - a, 0.0)], face, m, object);
+                for group in mesh_faces(vertices, triangles) {
+                    let polygon: Vec<Vec3> = group.polygon.iter().map(|&i| vertices[i as usize]).collect();
+                    let face = self.planar_face(&polygon, m, object);
+                    for t in &triangles[group.triangles.clone()] {
+                        let [a, b, c] = t.map(|i| vertices[i as usize]);
+                        // A textured triangle finds its texture coordinates through p0.w.
+                        let uv_ref = if textured {
+                            let [ua, ub, uc] = t.map(|i| uvs[i as usize]);
+                            self.out.uvs.push(GpuTriangleUv { ab: [ua[0], ua[1], ub[0], ub[1]], c: [uc[0], uc[1], 0.0, 0.0] });
+                            f32::from_bits(self.out.uvs.len() as u32)
+                        } else {
+                            0.0
+                        };
+                        self.primitive(kind::TRIANGLE, [v4(a, uv_ref), v4(b - a, 0.0), v4(c - a, 0.0)], face, m, object);
+                    }
                     self.source(face, object);
                 }
             }
@@ -219,6 +226,78 @@ impl Builder<'_> {
             }
         }
     }
+}
+
+/// A face of a mesh: consecutive triangles that share an edge, lie in one plane and make
+/// one convex polygon (a quad exported as two triangles, a fan-triangulated polygon).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshFace {
+    /// Vertex indices, counter-clockwise seen from the front.
+    pub polygon: Vec<u32>,
+    /// The mesh's triangles `triangles` make up the face.
+    pub triangles: std::ops::Range<usize>,
+}
+
+/// Relative tolerance of "in one plane" when triangles are merged into a face (in units of
+/// the polygon's size): far below any visible fold, far above f32 rounding.
+const COPLANAR: f32 = 1e-5;
+
+/// The mesh's faces. The indirect component is constant over a face, so a quad split into
+/// two triangles must be one face, or its diagonal shows as a seam; merging stops at a
+/// fold, a non-convex outline or a polygon a source record cannot hold.
+pub fn mesh_faces(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Vec<MeshFace> {
+    let mut faces: Vec<MeshFace> = Vec::new();
+    for (k, t) in triangles.iter().enumerate() {
+        if let Some(last) = faces.last_mut() {
+            if let Some(polygon) = merged(vertices, &last.polygon, t) {
+                last.polygon = polygon;
+                last.triangles.end = k + 1;
+                continue;
+            }
+        }
+        faces.push(MeshFace { polygon: t.to_vec(), triangles: k..k + 1 });
+    }
+    faces
+}
+
+/// The polygon with triangle t added, if t shares an edge with it (the other way round, so
+/// both face the same way), lies in its plane and the result is convex and small enough.
+fn merged(vertices: &[Vec3], polygon: &[u32], t: &[u32; 3]) -> Option<Vec<u32>> {
+    if polygon.len() >= crate::scene::limits::MAX_SOURCE_VERTICES {
+        return None;
+    }
+    let n = polygon.len();
+    for i in 0..n {
+        let (a, b) = (polygon[i], polygon[(i + 1) % n]);
+        // t must run b → a; its third vertex goes between a and b.
+        let Some(j) = (0..3).find(|&j| t[j] == b && t[(j + 1) % 3] == a) else { continue };
+        let apex = t[(j + 2) % 3];
+        if polygon.contains(&apex) {
+            return None;
+        }
+        let mut out = polygon.to_vec();
+        out.insert(i + 1, apex);
+        return (planar_and_convex(vertices, &out)).then_some(out);
+    }
+    None
+}
+
+fn planar_and_convex(vertices: &[Vec3], polygon: &[u32]) -> bool {
+    let p: Vec<Vec3> = polygon.iter().map(|&i| vertices[i as usize]).collect();
+    let mut newell = Vec3::ZERO;
+    for i in 1..p.len() - 1 {
+        newell += (p[i] - p[0]).cross(p[i + 1] - p[0]);
+    }
+    let Some(normal) = newell.try_normalize() else { return false };
+    let size = p.iter().map(|v| (*v - p[0]).length()).fold(0.0, f32::max);
+    if p.iter().any(|v| (*v - p[0]).dot(normal).abs() > COPLANAR * size) {
+        return false;
+    }
+    // Every corner turns the same way as the whole (no reflex or straight corner).
+    (0..p.len()).all(|i| {
+        let (a, b, c) = (p[i], p[(i + 1) % p.len()], p[(i + 2) % p.len()]);
+        (b - a).cross(c - b).dot(normal) > COPLANAR * size * size
+    })
 }
 
 /// The mean of a texture's texels in linear colour (the sRGB transfer undone).

@@ -4,7 +4,7 @@
 use crate::bvh::Bvh;
 use crate::error::Result;
 use super::scene_arrays::SceneArrays;
-use crate::gpu::layout::GpuFrame;
+use crate::gpu::layout::{GpuFaceIndirect, GpuFrame};
 use crate::gpu::{Buffer, GpuContext};
 
 /// Binding numbers of set 0, as in layout.glsl.
@@ -20,10 +20,10 @@ pub mod binding {
     pub const PROBE: u32 = 8;
     pub const SAMPLES: u32 = 9;
     pub const SAMPLE_RADIOSITY: u32 = 10;
-    pub const STEP_IRRADIANCE: u32 = 11;
-    pub const ESCAPE: u32 = 12;
+    pub const SAMPLE_GATHERED: u32 = 11;
     pub const FACES: u32 = 13;
     pub const PARTIALS: u32 = 14;
+    pub const PHOTON_BINS: u32 = 15;
     pub const TEXELS: u32 = 16;
     pub const TEXTURES: u32 = 17;
     pub const UVS: u32 = 18;
@@ -39,17 +39,18 @@ pub struct SceneBuffers {
     pub materials: Buffer,
     pub sources: Buffer,
     pub point_lights: Buffer,
-    /// I_i per face (rgba, a unused): zero until pass 1 and the reduction fill it.
+    /// The indirect component per face and side (`GpuFaceIndirect`): zero until pass 1
+    /// and the reduction fill it.
     pub indirect: Buffer,
     pub texels: Buffer,
     pub textures: Buffer,
     pub uvs: Buffer,
-    /// Pass-1 sample points and faces, and the unshot radiosity per sample point once
-    /// pass 1 has run: what the `vertex` and `gather` indirect variants read.
+    /// Pass-1 sample points and faces, and the unshot radiosity per sample point and side
+    /// once pass 1 has run: what the `vertex` and `gather` indirect variants read.
     pub samples: Buffer,
     pub faces: Buffer,
     pub sample_unshot: Buffer,
-    /// The first-bounce irradiance gathered at each sample point (`vertex` variant).
+    /// The first-bounce irradiance gathered at each sample point and side (`vertex`).
     pub sample_gathered: Buffer,
 }
 
@@ -62,14 +63,18 @@ impl SceneBuffers {
             materials: Buffer::storage_with(ctx, "materials", &arrays.materials)?,
             sources: Buffer::storage_with(ctx, "source surfaces", &arrays.sources)?,
             point_lights: Buffer::storage_with(ctx, "point lights", &arrays.point_lights)?,
-            indirect: Buffer::storage(ctx, "indirect component", (arrays.faces.len().max(1) * 16) as u64)?,
+            indirect: Buffer::storage(
+                ctx,
+                "indirect component",
+                (arrays.faces.len().max(1) * std::mem::size_of::<GpuFaceIndirect>()) as u64,
+            )?,
             texels: Buffer::storage_with(ctx, "texels", &arrays.texels)?,
             textures: Buffer::storage_with(ctx, "textures", &arrays.textures)?,
             uvs: Buffer::storage_with(ctx, "triangle texture coordinates", &arrays.uvs)?,
             samples: Buffer::storage_with(ctx, "sample points", &arrays.samples)?,
             faces: Buffer::storage_with(ctx, "faces", &crate::radiosity::pass1::gpu_faces(arrays))?,
-            sample_unshot: Buffer::storage(ctx, "sample unshot radiosity", arrays.samples.len() as u64 * 16)?,
-            sample_gathered: Buffer::storage(ctx, "sample gathered irradiance", arrays.samples.len() as u64 * 16)?,
+            sample_unshot: Buffer::storage(ctx, "sample unshot radiosity", arrays.samples.len() as u64 * 32)?,
+            sample_gathered: Buffer::storage(ctx, "sample gathered irradiance", arrays.samples.len() as u64 * 32)?,
         })
     }
 
@@ -78,7 +83,7 @@ impl SceneBuffers {
         vec![
             (binding::SAMPLES, &self.samples),
             (binding::SAMPLE_RADIOSITY, &self.sample_unshot),
-            (binding::STEP_IRRADIANCE, &self.sample_gathered),
+            (binding::SAMPLE_GATHERED, &self.sample_gathered),
             (binding::FACES, &self.faces),
         ]
     }

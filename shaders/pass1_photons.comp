@@ -1,0 +1,179 @@
+#version 460
+// Pass 1's photons: the energy of the indirect component. A shooter's power leaves in
+// params.photon_count photons (stratified points of the source, cosine directions; a point
+// light's uniform directions) that follow the light through the scene: flight 1 is the
+// light's own, each diffuse bounce (cosine on the side it landed on, power times rho) starts
+// the next flight, mirrors and glass carry a photon on within its flight (reflect, refract
+// with Fresnel). Every arrival is binned per (face, side, class); after PHOTON_FLIGHTS
+// flights what is still travelling is counted IN_FLIGHT and the reduction closes it with a
+// power-iteration tail. Every watt is accounted for: emitted = absorbed + escaped + passed
+// + in flight + capped, measured, not forced (the lobe choice is random, so with mixed
+// materials the balance holds in expectation; with single-lobe materials exactly).
+//
+// The kill rule: a photon that lands straight from its shooter on the front (shooting
+// side) of a source surface that shoots at a later step does not go on diffusely: that
+// source shoots the light it reflects itself (pass 1's vertex radiosity gives it).
+//
+// Deterministic: the bins are 64-bit fixed-point sums added with integer atomics, exact
+// whatever the order the photons arrive in.
+layout(local_size_x = 64) in;
+
+#include "common/features.glsl"
+#include "common/scene_buffers.glsl"
+#include "common/bvh.glsl"
+#include "common/sampling.glsl"
+#include "common/materials.glsl"
+
+layout(std430, set = 0, binding = BINDING_FACES) readonly buffer FaceBuffer { Face faces[]; };
+layout(std430, set = 0, binding = BINDING_PHOTON_BINS) buffer PhotonBins { uint bins[]; };
+layout(push_constant) uniform PhotonConstants { PhotonParams params; };
+
+const vec3 LUMINANCE = vec3(0.2126, 0.7152, 0.0722);
+
+// Adds v >= 0 fixed-point units (< 2^52) to the 64-bit sum at bins[word], bins[word + 1].
+// The low word's wrap carries into the high word; both are integer additions, so the
+// final pair is the exact sum in any order.
+void add_fixed(uint word, float v) {
+    if (!(v >= 1.0)) {
+        return;  // zero, below one unit, or NaN
+    }
+    float high_part = floor(v * (1.0 / 4294967296.0));
+    uint high = uint(high_part);
+    // Exact: v has 24 significant bits and v - high * 2^32 is a multiple of its ulp.
+    uint low = uint(v - high_part * 4294967296.0);
+    uint old = atomicAdd(bins[word], low);
+    uint carry = old + low < old ? 1u : 0u;
+    if (high + carry != 0u) {
+        atomicAdd(bins[word + 1u], high + carry);
+    }
+}
+
+void deposit(uint word, vec3 power) {
+    vec3 v = power * params.fixed_scale.rgb;
+    add_fixed(word, v.r);
+    add_fixed(word + 2u, v.g);
+    add_fixed(word + 4u, v.b);
+}
+
+uint bin_word(uint face, uint side, uint cls) {
+    return ((face * 2u + side) * PHOTON_CLASSES + cls) * 6u;
+}
+
+uint special_word(uint special) {
+    return (uint(faces.length()) * 2u * PHOTON_CLASSES + special) * 6u;
+}
+
+float photon_random(inout uint state) {
+    state = hash_u32(state);
+    return float(state >> 8) * (1.0 / 16777216.0);
+}
+
+void main() {
+    uint k = gl_GlobalInvocationID.x;
+    if (k >= params.photon_count) {
+        return;
+    }
+    uint base = hash_combine(params.seed ^ 0x3c6ef372u, params.step + 1u);
+    uint m = grid_columns(params.photon_count);
+    uint n = params.photon_count / m;
+    vec2 u_dir = cmj_sample(k, m, n, hash_combine(base, 2u));
+    vec3 origin;
+    vec3 direction;
+    vec3 power;
+    if ((params.shooter & POINT_LIGHT_BIT) != 0u) {
+        PointLight light = point_lights[params.shooter & ~POINT_LIGHT_BIT];
+        origin = light.position.xyz;
+        direction = sample_sphere(u_dir);
+        power = light.intensity.rgb * (4.0 * PI / float(params.photon_count));
+    } else {
+        Source s = sources[params.shooter];
+        vec3 n_s = s.normal_area.xyz;
+        // Positions are walked in another order than directions, so their strata are not paired.
+        uint k_pos = cmj_permute(k, params.photon_count, hash_combine(base, 3u));
+        vec3 y = sample_source(s, cmj_sample(k_pos, m, n, hash_combine(base, 1u)));
+        origin = offset_ray_origin(y, n_s);
+        direction = sample_cosine_hemisphere(n_s, u_dir);
+        power = s.radiosity.rgb * (s.normal_area.w / float(params.photon_count));
+    }
+    deposit(special_word(PHOTON_EMITTED), power);
+    if ((params.flags & PHOTON_FLAG_DROP_ONE) != 0u && k == 0u) {
+        return;  // fault injection (tests): this photon's power is lost without a record
+    }
+    uint rng = hash_combine(base, k + 0x9e3779b9u);
+    uint flight = 1u;
+    bool specular = false;
+    for (uint segment = 0u; segment < PHOTON_MAX_SEGMENTS; ++segment) {
+        Hit hit;
+        if (!trace_closest(origin, direction, 3.0e38, hit)) {
+            deposit(special_word(PHOTON_ESCAPED), power);
+            return;
+        }
+        Primitive prim = primitives[hit.prim];
+        Material mat = materials[prim.material];
+        vec3 x = origin + hit.t * direction;
+        vec3 n_geo = primitive_normal(prim, x);
+        bool front = dot(n_geo, direction) < 0.0;
+        uint side = front ? 0u : 1u;
+        vec3 n = front ? n_geo : -n_geo;
+        uint face = prim.face;
+
+        bool direct = flight == 1u && !specular;
+        bool first_bounce = flight == 2u && !specular && (params.flags & PHOTON_FLAG_VERTEX_STEP) != 0u;
+        deposit(bin_word(face, side, direct ? PHOTON_DIRECT : (first_bounce ? PHOTON_FIRST_BOUNCE : PHOTON_LATER)), power);
+        if (flight == PHOTON_FLIGHTS) {
+            deposit(bin_word(face, side, PHOTON_LAST_FLIGHT), power);
+            deposit(special_word(PHOTON_FLIGHT_LAST), power);
+        } else if (flight + 1u == PHOTON_FLIGHTS) {
+            deposit(special_word(PHOTON_FLIGHT_BEFORE_LAST), power);
+        }
+
+        vec3 kd = mat.albedo.rgb;
+        vec3 ks = has_mirrors() ? mat.mirror.rgb : vec3(0.0);
+        vec3 kt = has_refraction() ? mat.transmission.rgb : vec3(0.0);
+        deposit(special_word(PHOTON_ABSORBED), power * max(vec3(1.0) - kd - ks - kt, vec3(0.0)));
+        float pd = dot(kd, LUMINANCE);
+        float ps = dot(ks, LUMINANCE);
+        float pt = dot(kt, LUMINANCE);
+        float total = pd + ps + pt;
+        if (!(total > 0.0)) {
+            return;  // all absorbed (deposited above)
+        }
+        float pick = photon_random(rng) * total;
+        if (pick < pd) {
+            vec3 carried = power * kd * (total / pd);
+            Face f = faces[face];
+            if (direct && f.shoot_step != NEVER_SHOT && f.shoot_step > params.step && side == f.shoot_side) {
+                deposit(special_word(PHOTON_PASSED), carried);
+                return;
+            }
+            if (flight == PHOTON_FLIGHTS) {
+                deposit(special_word(PHOTON_IN_FLIGHT), carried);
+                return;
+            }
+            direction = sample_cosine_hemisphere(n, vec2(photon_random(rng), photon_random(rng)));
+            origin = offset_ray_origin(x, n);
+            power = carried;
+            flight++;
+        } else if (pick < pd + ps) {
+            direction = reflect(direction, n);
+            origin = offset_ray_origin(x, n);
+            power *= ks * (total / ps);
+            specular = true;
+        } else {
+            float eta = front ? 1.0 / mat.transmission.w : mat.transmission.w;
+            float cos_t;
+            float fresnel = fresnel_dielectric(-dot(direction, n), eta, cos_t);
+            // Power, not radiance: no eta^2 here.
+            if (photon_random(rng) < fresnel) {
+                direction = reflect(direction, n);
+                origin = offset_ray_origin(x, n);
+            } else {
+                direction = refract_direction(direction, n, eta, cos_t);
+                origin = offset_ray_origin(x, -n);
+            }
+            power *= kt * (total / pt);
+            specular = true;
+        }
+    }
+    deposit(special_word(PHOTON_CAPPED), power);
+}
