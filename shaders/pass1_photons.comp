@@ -4,11 +4,12 @@
 // light's uniform directions) that follow the light through the scene: flight 1 is the
 // light's own, each diffuse bounce (cosine on the side it landed on, power times rho) starts
 // the next flight, mirrors and glass carry a photon on within its flight (reflect, refract
-// with Fresnel). Every arrival is binned per (face, side, class); after PHOTON_FLIGHTS
-// flights what is still travelling is counted IN_FLIGHT and the reduction closes it with a
-// power-iteration tail. Every watt is accounted for: emitted = absorbed + escaped + passed
-// + in flight + capped, measured, not forced (the lobe choice is random, so with mixed
-// materials the balance holds in expectation; with single-lobe materials exactly).
+// with Fresnel). After PHOTON_FLIGHTS flights a photon goes on by Russian roulette; after
+// PHOTON_MAX_FLIGHTS what is still travelling is counted IN_FLIGHT and the reduction closes
+// it with a power-iteration tail. Every arrival is binned per (face, side, class). Every
+// watt is accounted for: emitted = absorbed + escaped + passed + in flight + capped +
+// roulette lost - roulette gained, measured, not forced (the lobe choice is random, so with
+// mixed materials the balance holds in expectation; with single-lobe materials exactly).
 //
 // The kill rule: a photon that lands straight from its shooter on the front (shooting
 // side) of a source surface that shoots at a later step does not go on diffusely: that
@@ -120,10 +121,10 @@ void main() {
         bool direct = flight == 1u && !specular;
         bool first_bounce = flight == 2u && !specular && (params.flags & PHOTON_FLAG_VERTEX_STEP) != 0u;
         deposit(bin_word(face, side, direct ? PHOTON_DIRECT : (first_bounce ? PHOTON_FIRST_BOUNCE : PHOTON_LATER)), power);
-        if (flight == PHOTON_FLIGHTS) {
+        if (flight == PHOTON_MAX_FLIGHTS) {
             deposit(bin_word(face, side, PHOTON_LAST_FLIGHT), power);
             deposit(special_word(PHOTON_FLIGHT_LAST), power);
-        } else if (flight + 1u == PHOTON_FLIGHTS) {
+        } else if (flight + 1u == PHOTON_MAX_FLIGHTS) {
             deposit(special_word(PHOTON_FLIGHT_BEFORE_LAST), power);
         }
 
@@ -146,9 +147,21 @@ void main() {
                 deposit(special_word(PHOTON_PASSED), carried);
                 return;
             }
-            if (flight == PHOTON_FLIGHTS) {
+            if (flight == PHOTON_MAX_FLIGHTS) {
                 deposit(special_word(PHOTON_IN_FLIGHT), carried);
                 return;
+            }
+            if (flight >= PHOTON_FLIGHTS) {
+                // Russian roulette: survive with the reflected share of the strongest
+                // channel, carrying the power it had (unbiased; both sides measured).
+                float survive = clamp(max(carried.r, max(carried.g, carried.b)) / max(power.r, max(power.g, power.b)), 0.0, 1.0);
+                if (!(photon_random(rng) < survive)) {
+                    deposit(special_word(PHOTON_ROULETTE_LOST), carried);
+                    return;
+                }
+                vec3 boosted = carried / survive;
+                deposit(special_word(PHOTON_ROULETTE_GAINED), boosted - carried);
+                carried = boosted;
             }
             direction = sample_cosine_hemisphere(n, vec2(photon_random(rng), photon_random(rng)));
             origin = offset_ray_origin(x, n);

@@ -332,11 +332,20 @@ pub mod photon {
     /// All arrivals of the last flight but one, and of the last: their ratio is the tail's q.
     pub const FLIGHT_BEFORE_LAST: u32 = 6;
     pub const FLIGHT_LAST: u32 = 7;
-    pub const SPECIALS: u32 = 8;
-    /// Diffuse flights traced (flight 1 is the light's own); the rest is the tail.
+    /// Russian roulette after `FLIGHTS`: the power of the photons it ended, and what it
+    /// added to the survivors (equal in expectation; both measured, so the balance is exact).
+    pub const ROULETTE_LOST: u32 = 8;
+    pub const ROULETTE_GAINED: u32 = 9;
+    pub const SPECIALS: u32 = 10;
+    /// Diffuse flights every photon travels (flight 1 is the light's own); after them a
+    /// photon goes on by Russian roulette (survival by its reflectance, power kept) up to
+    /// `MAX_FLIGHTS`, and what is still travelling then is the tail's. Measured on the
+    /// Cornell box against an independent gatherer: a tail after 4 flights put face means
+    /// 3-7 % off (the 5th+ bounces are not spread like the 4th); the roulette is unbiased.
     pub const FLIGHTS: u32 = 4;
+    pub const MAX_FLIGHTS: u32 = 32;
     /// Segments a photon may travel (specular bounces do not start a new flight).
-    pub const MAX_SEGMENTS: u32 = 16;
+    pub const MAX_SEGMENTS: u32 = 48;
     /// 2^48: one photon's share of Φ_total is ~2^-16, so a deposit keeps ~2^32 levels and
     /// every sum stays below 2^52.
     pub const FIXED_ONE: f64 = 281_474_976_710_656.0;

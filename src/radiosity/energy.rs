@@ -30,10 +30,13 @@ pub struct PhotonBalance {
     pub escaped: [f64; 3],
     /// Reflected by a source surface that shoots it itself at a later step.
     pub passed: [f64; 3],
-    /// Still travelling after the last flight traced: what the tail stands for.
+    /// Still travelling after the last flight traced (`photon::MAX_FLIGHTS`): the tail's.
     pub in_flight: [f64; 3],
     /// Stopped by the segment cap (a specular loop).
     pub capped: [f64; 3],
+    /// Russian roulette: the power of the photons it ended, and what it gave the survivors.
+    pub roulette_lost: [f64; 3],
+    pub roulette_gained: [f64; 3],
     /// Arrivals of the last flight but one and of the last (the tail's q is their ratio).
     pub flight_before_last: [f64; 3],
     pub flight_last: [f64; 3],
@@ -48,17 +51,22 @@ impl PhotonBalance {
             self.passed[c] += other.passed[c];
             self.in_flight[c] += other.in_flight[c];
             self.capped[c] += other.capped[c];
+            self.roulette_lost[c] += other.roulette_lost[c];
+            self.roulette_gained[c] += other.roulette_gained[c];
             self.flight_before_last[c] += other.flight_before_last[c];
             self.flight_last[c] += other.flight_last[c];
         }
     }
 
-    /// (shot − absorbed − escaped − passed − in flight − capped) / shot per channel: zero
-    /// up to rounding where every material has one lobe, zero in expectation otherwise.
+    /// (shot − absorbed − escaped − passed − in flight − capped − roulette lost + roulette
+    /// gained) / shot per channel: zero up to rounding where every material has one lobe,
+    /// zero in expectation otherwise.
     pub fn imbalance(&self) -> [f64; 3] {
         std::array::from_fn(|c| {
             let e = self.shot[c];
-            let accounted = self.absorbed[c] + self.escaped[c] + self.passed[c] + self.in_flight[c] + self.capped[c];
+            let accounted = self.absorbed[c] + self.escaped[c] + self.passed[c] + self.in_flight[c] + self.capped[c]
+                + self.roulette_lost[c]
+                - self.roulette_gained[c];
             if e > 0.0 {
                 (e - accounted) / e
             } else {

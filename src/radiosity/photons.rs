@@ -136,6 +136,8 @@ impl PhotonPass {
             passed: watts(photon::PASSED),
             in_flight: watts(photon::IN_FLIGHT),
             capped: watts(photon::CAPPED),
+            roulette_lost: watts(photon::ROULETTE_LOST),
+            roulette_gained: watts(photon::ROULETTE_GAINED),
             flight_before_last: watts(photon::FLIGHT_BEFORE_LAST),
             flight_last: watts(photon::FLIGHT_LAST),
         };

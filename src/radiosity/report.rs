@@ -37,9 +37,21 @@ pub fn format_report(r: &EnergyReport) -> String {
     let _ = writeln!(out, "  absorbed                  {}", rgb(p.absorbed));
     let _ = writeln!(out, "  escaped the scene         {}", rgb(p.escaped));
     let _ = writeln!(out, "  passed to later sources   {}   (they shot {} beyond their emission)", rgb(p.passed), rgb(r.reshot));
-    let _ = writeln!(out, "  in flight after {} flights {}   (tail q {}, factor {})", crate::gpu::layout::photon::FLIGHTS, rgb(p.in_flight), rgb(r.tail_q), rgb(r.tail_factor));
+    let _ = writeln!(
+        out,
+        "  in flight after {} flights {}   (tail q {}, factor {})",
+        crate::gpu::layout::photon::MAX_FLIGHTS,
+        rgb(p.in_flight),
+        rgb(r.tail_q),
+        rgb(r.tail_factor)
+    );
     let _ = writeln!(out, "  stopped by the segment cap {}", rgb(p.capped));
-    let _ = writeln!(out, "  imbalance (shot - absorbed - escaped - passed - in flight - capped) / shot: {}", rgb(r.imbalance()));
+    let _ = writeln!(out, "  Russian roulette: ended {}, gained {}", rgb(p.roulette_lost), rgb(p.roulette_gained));
+    let _ = writeln!(
+        out,
+        "  imbalance (shot - absorbed - escaped - passed - in flight - capped - roulette ended + gained) / shot: {}",
+        rgb(r.imbalance())
+    );
     let _ = writeln!(out, "  indirect component lands  {} (Σ over faces and sides of irradiance × area)", rgb(r.indirect_landed));
     match &r.paper {
         Some(paper) => {

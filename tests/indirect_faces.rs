@@ -1,0 +1,274 @@
+//! `face`'s indirect component, per face and side, against an independent estimator: an
+//! f64 CPU gatherer over the scene's primitives (brute-force intersection, no BVH, no GPU
+//! code): at points spread uniformly over a face side, the irradiance of light that has
+//! bounced at least once, by cosine-sampled paths with next-event estimation on the
+//! emitters. The photons shoot from the lights; this gathers at the receivers, so the two
+//! share no estimator. Each photon figure is the mean of 4 pass-1 seeds; the comparison
+//! allows 4 standard errors of both (measured, printed) and nothing else. (Measured with
+//! 200 000 points a face and 16 seeds: every Cornell box face within 0.5 % of the gatherer.
+//! This test also found that a power-iteration tail after 4 flights put faces 3-7 % off:
+//! the photons now go on by Russian roulette.)
+
+mod common;
+
+use glam::DVec3;
+use radioray::bvh::reference::{any_hit_brute_force, closest_hit_brute_force, offset_ray_origin, primitive_normal};
+use radioray::gpu::layout::GpuPrimitive;
+use radioray::radiosity::RadiositySettings;
+use radioray::render::frame::{solve, FrameOptions, RenderStats};
+use radioray::render::scene_arrays::SceneArrays;
+use radioray::scene::{self, Scene};
+
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
+
+struct Light {
+    triangles: Vec<[DVec3; 3]>,
+    area: f64,
+    normal: DVec3,
+    radiance: DVec3,
+}
+
+struct Gatherer<'a> {
+    arrays: &'a SceneArrays,
+    lights: Vec<Light>,
+}
+
+fn d(v: [f32; 4]) -> DVec3 {
+    DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)
+}
+
+fn fan(polygon: &[DVec3]) -> Vec<[DVec3; 3]> {
+    (1..polygon.len() - 1).map(|i| [polygon[0], polygon[i], polygon[i + 1]]).collect()
+}
+
+fn tri_area(t: &[DVec3; 3]) -> f64 {
+    0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
+}
+
+/// A uniform point of a fan of triangles.
+fn sample_fan(triangles: &[[DVec3; 3]], rng: &mut SmallRng) -> DVec3 {
+    let total: f64 = triangles.iter().map(tri_area).sum();
+    let mut pick = rng.gen::<f64>() * total;
+    for t in triangles {
+        let a = tri_area(t);
+        if pick < a || std::ptr::eq(t, triangles.last().unwrap()) {
+            let (u, v) = (rng.gen::<f64>().sqrt(), rng.gen::<f64>());
+            return (1.0 - u) * t[0] + u * (1.0 - v) * t[1] + u * v * t[2];
+        }
+        pick -= a;
+    }
+    triangles[0][0]
+}
+
+fn cosine(n: DVec3, rng: &mut SmallRng) -> DVec3 {
+    let (u1, u2) = (rng.gen::<f64>(), rng.gen::<f64>());
+    let r = u1.sqrt();
+    let phi = 2.0 * std::f64::consts::PI * u2;
+    let t = n.any_orthonormal_vector();
+    let b = n.cross(t);
+    (r * phi.cos() * t + r * phi.sin() * b + (1.0 - u1).max(0.0).sqrt() * n).normalize()
+}
+
+impl<'a> Gatherer<'a> {
+    fn new(arrays: &'a SceneArrays) -> Gatherer<'a> {
+        let lights = arrays
+            .faces
+            .iter()
+            .filter(|f| arrays.materials[f.material as usize].emission[..3].iter().any(|&e| e > 0.0))
+            .map(|f| {
+                let polygon: Vec<DVec3> = f.polygon.iter().map(|v| v.as_dvec3()).collect();
+                assert!(polygon.len() >= 3, "the test's emitters are planar");
+                let triangles = fan(&polygon);
+                let normal = (polygon[1] - polygon[0]).cross(polygon[2] - polygon[0]).normalize();
+                Light { area: triangles.iter().map(tri_area).sum(), triangles, normal, radiance: d(arrays.materials[f.material as usize].emission) }
+            })
+            .collect();
+        for m in &arrays.materials {
+            assert!(m.mirror[..3].iter().chain(&m.transmission[..3]).all(|&k| k == 0.0), "the gatherer handles diffuse only");
+        }
+        Gatherer { arrays, lights }
+    }
+
+    fn prims(&self) -> &[GpuPrimitive] {
+        &self.arrays.primitives
+    }
+
+    /// Irradiance at y (normal n, the side light arrives on) straight from the emitters.
+    fn direct(&self, y: DVec3, n: DVec3, rng: &mut SmallRng) -> DVec3 {
+        let mut e = DVec3::ZERO;
+        for l in &self.lights {
+            let z = sample_fan(&l.triangles, rng);
+            let w = z - y;
+            let r2 = w.length_squared();
+            let w = w / r2.sqrt();
+            let (cos_y, cos_l) = (n.dot(w), -l.normal.dot(w));
+            if cos_y <= 0.0 || cos_l <= 0.0 {
+                continue;
+            }
+            let origin = offset_ray_origin(y.as_vec3(), n.as_vec3());
+            let end = offset_ray_origin(z.as_vec3(), l.normal.as_vec3());
+            if !any_hit_brute_force(self.prims(), origin, end) {
+                e += l.radiance * cos_y * cos_l / r2 * l.area;
+            }
+        }
+        e
+    }
+
+    /// One sample of the irradiance at x (normal n) of light that bounced at least once:
+    /// Σ_k (ρ_1 ⋯ ρ_k) E_direct(y_k) along a cosine-sampled path, Russian roulette after 3.
+    fn indirect_sample(&self, x: DVec3, n: DVec3, rng: &mut SmallRng) -> DVec3 {
+        let (mut origin, mut normal) = (x, n);
+        let mut throughput = DVec3::ONE;
+        let mut sum = DVec3::ZERO;
+        for depth in 0..10_000 {
+            let dir = cosine(normal, rng);
+            let o = offset_ray_origin(origin.as_vec3(), normal.as_vec3());
+            let Some((t, i)) = closest_hit_brute_force(self.prims(), o, dir.as_vec3(), f32::MAX) else { break };
+            let p = &self.prims()[i];
+            let y = o.as_dvec3() + t as f64 * dir;
+            let n_geo = primitive_normal(p, y.as_vec3()).as_dvec3();
+            let n_y = if n_geo.dot(dir) < 0.0 { n_geo } else { -n_geo };
+            throughput *= d(self.arrays.materials[p.material as usize].albedo);
+            sum += throughput * self.direct(y, n_y, rng);
+            if depth >= 3 {
+                let keep = throughput.max_element().min(0.95);
+                if rng.gen::<f64>() >= keep {
+                    break;
+                }
+                throughput /= keep;
+            }
+            (origin, normal) = (y, n_y);
+        }
+        sum
+    }
+
+    /// (mean, standard error) of the indirect irradiance over one side of a planar face: one
+    /// path from each of `points` uniform points (several paths from one point would share
+    /// its place on the face and make the error estimate too small).
+    fn face_side(&self, face: usize, side: usize, points: usize, rng: &mut SmallRng) -> (DVec3, DVec3) {
+        let polygon: Vec<DVec3> = self.arrays.faces[face].polygon.iter().map(|v| v.as_dvec3()).collect();
+        let triangles = fan(&polygon);
+        let front = (polygon[1] - polygon[0]).cross(polygon[2] - polygon[0]).normalize();
+        let n = if side == 0 { front } else { -front };
+        let (mut sum, mut sum2) = (DVec3::ZERO, DVec3::ZERO);
+        let count = points as f64;
+        for _ in 0..points {
+            let x = sample_fan(&triangles, rng);
+            let s = self.indirect_sample(x, n, rng);
+            sum += s;
+            sum2 += s * s;
+        }
+        let mean = sum / count;
+        let var = (sum2 / count - mean * mean).max(DVec3::ZERO) * count / (count - 1.0);
+        (mean, (var / count).powf(0.5))
+    }
+}
+
+/// Per face and side, the photons' indirect irradiance: (mean over 4 seeds, its standard
+/// error).
+fn photon_faces(scene: &Scene) -> Option<(SceneArrays, Vec<[(DVec3, DVec3); 2]>)> {
+    let mut runs = Vec::new();
+    let mut arrays = None;
+    for seed in 0..4 {
+        let mut s = scene.clone();
+        s.settings.seed = seed;
+        let mut renderer = common::renderer()?;
+        let options = FrameOptions { radiosity: RadiositySettings::default(), ..Default::default() };
+        let solved = solve(&mut renderer, &s, &options, &mut RenderStats::default()).expect("solve");
+        common::assert_no_validation_messages();
+        runs.push(solved.pass1.indirect.clone());
+        arrays = Some(solved.prepared.arrays);
+    }
+    let arrays = arrays?;
+    let faces = (0..arrays.faces.len())
+        .map(|f| {
+            std::array::from_fn(|side| {
+                let values: Vec<DVec3> = runs.iter().map(|r| d(r[f].total[side])).collect();
+                let mean = values.iter().sum::<DVec3>() / 4.0;
+                let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / 3.0;
+                (mean, (var / 4.0).powf(0.5))
+            })
+        })
+        .collect();
+    Some((arrays, faces))
+}
+
+fn lum(v: DVec3) -> f64 {
+    v.dot(DVec3::new(0.2126, 0.7152, 0.0722))
+}
+
+/// Every planar face side of the scene with the gatherer against the photons.
+fn check(name: &str, scene: &Scene, points: usize) {
+    let Some((arrays, photons)) = photon_faces(scene) else { return };
+    let gatherer = Gatherer::new(&arrays);
+    let mut rng = SmallRng::seed_from_u64(7);
+    let mut checked = 0;
+    for (face, f) in arrays.faces.iter().enumerate() {
+        if f.polygon.is_empty() || arrays.materials[f.material as usize].emission[..3].iter().any(|&e| e > 0.0) {
+            continue;
+        }
+        for side in 0..2 {
+            let (cpu, cpu_err) = gatherer.face_side(face, side, points, &mut rng);
+            let (gpu, gpu_err) = photons[face][side];
+            let allowed = 4.0 * (lum(cpu_err).powi(2) + lum(gpu_err).powi(2)).sqrt();
+            let object = &scene.objects[f.object as usize].name;
+            eprintln!(
+                "{name}: face {face} ({object}) side {side}: photons {:.5} ± {:.5}, gatherer {:.5} ± {:.5} (luminance, W/m²)",
+                lum(gpu),
+                lum(gpu_err),
+                lum(cpu),
+                lum(cpu_err)
+            );
+            // Sides no light reaches are 0 for both, up to what slips through the f32
+            // cracks at the edges of separate meshes (measured inside the Cornell box's
+            // blocks: 2e-5 W/m², against 0.1-0.4 outside), which the error bars cover.
+            assert!(
+                (lum(gpu) - lum(cpu)).abs() <= allowed,
+                "{name}: face {face} ({object}) side {side}: photons {} vs gatherer {} (allowed {allowed})",
+                lum(gpu),
+                lum(cpu)
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 4, "{name}: {checked} face sides checked");
+}
+
+fn stress(name: &str) -> Scene {
+    let scene = scene::load_scene(&common::repo_path(&format!("scenes/stress/{name}.toml"))).expect("scene");
+    scene::validate(&scene).expect("valid");
+    scene
+}
+
+#[test]
+fn an_open_box_the_cornell_box() {
+    // Open at the front: light escapes, which the paper's energy factor ignores.
+    check("cornell", &scene::cornell_box(), 20_000);
+}
+
+#[test]
+fn a_box_standing_on_a_floor() {
+    check("box_on_floor", &stress("box_on_floor"), 20_000);
+}
+
+#[test]
+fn a_closed_room_that_reflects_98_percent() {
+    // Paths run about 25 bounces here (Russian roulette); fewer of them.
+    check("rho_098", &stress("rho_098"), 4_000);
+}
+
+#[test]
+fn the_inside_of_a_closed_unlit_box_is_exactly_black() {
+    let scene = stress("camera_inside");
+    let Some((arrays, photons)) = photon_faces(&scene) else { return };
+    let bx = scene.objects.iter().position(|o| o.name == "box").expect("box");
+    let mut inner = 0;
+    for face in (0..arrays.faces.len()).filter(|&f| arrays.faces[f].object as usize == bx) {
+        // The box's faces point outwards: their back side (1) is the inside.
+        assert_eq!(photons[face][1].0, DVec3::ZERO, "inner side of box face {face} got indirect light");
+        assert!(lum(photons[face][0].0) > 0.0, "outer side of box face {face} got none: the test would show nothing");
+        inner += 1;
+    }
+    assert_eq!(inner, 6);
+}
