@@ -123,8 +123,11 @@ void main() {
         deposit(bin_word(face, side, direct ? PHOTON_DIRECT : (first_bounce ? PHOTON_FIRST_BOUNCE : PHOTON_LATER)), power);
         if (flight == PHOTON_MAX_FLIGHTS) {
             deposit(bin_word(face, side, PHOTON_LAST_FLIGHT), power);
+        }
+        // The tail's q from the last flights every photon travels (no roulette noise).
+        if (flight == PHOTON_FLIGHTS) {
             deposit(special_word(PHOTON_FLIGHT_LAST), power);
-        } else if (flight + 1u == PHOTON_MAX_FLIGHTS) {
+        } else if (flight + 1u == PHOTON_FLIGHTS) {
             deposit(special_word(PHOTON_FLIGHT_BEFORE_LAST), power);
         }
 

@@ -314,7 +314,7 @@ pub mod photon {
     pub const FIRST_BOUNCE: u32 = 1;
     /// Every other arrival after a bounce (specular chains, later diffuse flights).
     pub const LATER: u32 = 2;
-    /// Arrivals of the last flight traced (also in LATER): the power-iteration tail's basis.
+    /// Arrivals of the last flight traced, `MAX_FLIGHTS` (also in LATER): the tail's basis.
     pub const LAST_FLIGHT: u32 = 3;
     pub const CLASSES: u32 = 4;
     /// Power the photons started with (the shooters' power, as the bins quantise it).
@@ -329,7 +329,8 @@ pub mod photon {
     pub const IN_FLIGHT: u32 = 4;
     /// Power of photons stopped by the segment cap (specular loops).
     pub const CAPPED: u32 = 5;
-    /// All arrivals of the last flight but one, and of the last: their ratio is the tail's q.
+    /// All arrivals of flights `FLIGHTS` − 1 and `FLIGHTS`, the last ones every photon
+    /// travels: their ratio is the tail's q (measured where the roulette adds no noise).
     pub const FLIGHT_BEFORE_LAST: u32 = 6;
     pub const FLIGHT_LAST: u32 = 7;
     /// Russian roulette after `FLIGHTS`: the power of the photons it ended, and what it

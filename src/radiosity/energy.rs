@@ -37,7 +37,8 @@ pub struct PhotonBalance {
     /// Russian roulette: the power of the photons it ended, and what it gave the survivors.
     pub roulette_lost: [f64; 3],
     pub roulette_gained: [f64; 3],
-    /// Arrivals of the last flight but one and of the last (the tail's q is their ratio).
+    /// Arrivals of flights `photon::FLIGHTS` − 1 and `photon::FLIGHTS` (the tail's q is
+    /// their ratio).
     pub flight_before_last: [f64; 3],
     pub flight_last: [f64; 3],
 }
@@ -86,7 +87,8 @@ pub struct EnergyReport {
     /// What the source surfaces shot beyond their own emission (their reflection of
     /// direct light, from the vertex radiosity): the counterpart of `photons.passed`.
     pub reshot: [f64; 3],
-    /// The tail's q = (last flight's arrivals) / (the flight before's), and q / (1 − q).
+    /// The tail's q = (flight `photon::FLIGHTS`'s arrivals) / (the flight before's), and
+    /// q / (1 − q), which multiplies the last flight's arrivals.
     pub tail_q: [f64; 3],
     pub tail_factor: [f64; 3],
     /// Σ over faces and sides of the indirect irradiance times the area: the power the
