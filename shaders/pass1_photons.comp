@@ -69,10 +69,18 @@ float photon_random(inout uint state) {
     return float(state >> 8) * (1.0 / 16777216.0);
 }
 
+// The photon's own totals (EMITTED, ESCAPED, ...), summed in registers and added to the
+// bins once when it ends: every photon adds to the same few totals, and an atomic per
+// arrival on them is what the lanes would queue on.
+vec3 totals[PHOTON_SPECIALS];
+
 void main() {
     uint k = gl_GlobalInvocationID.x;
     if (k >= params.photon_count) {
         return;
+    }
+    for (uint i = 0u; i < PHOTON_SPECIALS; ++i) {
+        totals[i] = vec3(0.0);
     }
     uint base = hash_combine(params.seed ^ 0x3c6ef372u, params.step + 1u);
     uint m = grid_columns(params.photon_count);
@@ -96,18 +104,17 @@ void main() {
         direction = sample_cosine_hemisphere(n_s, u_dir);
         power = s.radiosity.rgb * (s.normal_area.w / float(params.photon_count));
     }
-    deposit(special_word(PHOTON_EMITTED), power);
-    if ((params.flags & PHOTON_FLAG_DROP_ONE) != 0u && k == 0u) {
-        return;  // fault injection (tests): this photon's power is lost without a record
-    }
+    totals[PHOTON_EMITTED] = power;
+    bool lost = (params.flags & PHOTON_FLAG_DROP_ONE) != 0u && k == 0u;  // fault injection (tests)
     uint rng = hash_combine(base, k + 0x9e3779b9u);
     uint flight = 1u;
     bool specular = false;
-    for (uint segment = 0u; segment < PHOTON_MAX_SEGMENTS; ++segment) {
+    uint end = PHOTON_CAPPED;  // how the photon's travel ends; the cap unless it ends earlier
+    for (uint segment = 0u; segment < PHOTON_MAX_SEGMENTS && !lost; ++segment) {
         Hit hit;
         if (!trace_closest(origin, direction, 3.0e38, hit)) {
-            deposit(special_word(PHOTON_ESCAPED), power);
-            return;
+            end = PHOTON_ESCAPED;
+            break;
         }
         Primitive prim = primitives[hit.prim];
         Material mat = materials[prim.material];
@@ -126,44 +133,49 @@ void main() {
         }
         // The tail's q from the last flights every photon travels (no roulette noise).
         if (flight == PHOTON_FLIGHTS) {
-            deposit(special_word(PHOTON_FLIGHT_LAST), power);
+            totals[PHOTON_FLIGHT_LAST] += power;
         } else if (flight + 1u == PHOTON_FLIGHTS) {
-            deposit(special_word(PHOTON_FLIGHT_BEFORE_LAST), power);
+            totals[PHOTON_FLIGHT_BEFORE_LAST] += power;
         }
 
         vec3 kd = mat.albedo.rgb;
         vec3 ks = has_mirrors() ? mat.mirror.rgb : vec3(0.0);
         vec3 kt = has_refraction() ? mat.transmission.rgb : vec3(0.0);
-        deposit(special_word(PHOTON_ABSORBED), power * max(vec3(1.0) - kd - ks - kt, vec3(0.0)));
+        totals[PHOTON_ABSORBED] += power * max(vec3(1.0) - kd - ks - kt, vec3(0.0));
         float pd = dot(kd, LUMINANCE);
         float ps = dot(ks, LUMINANCE);
         float pt = dot(kt, LUMINANCE);
         float total = pd + ps + pt;
         if (!(total > 0.0)) {
-            return;  // all absorbed (deposited above)
+            end = PHOTON_ABSORBED;  // all absorbed (counted above)
+            power = vec3(0.0);
+            break;
         }
         float pick = photon_random(rng) * total;
         if (pick < pd) {
             vec3 carried = power * kd * (total / pd);
             Face f = faces[face];
             if (direct && f.shoot_step != NEVER_SHOT && f.shoot_step > params.step && side == f.shoot_side) {
-                deposit(special_word(PHOTON_PASSED), carried);
-                return;
+                end = PHOTON_PASSED;
+                power = carried;
+                break;
             }
             if (flight == PHOTON_MAX_FLIGHTS) {
-                deposit(special_word(PHOTON_IN_FLIGHT), carried);
-                return;
+                end = PHOTON_IN_FLIGHT;
+                power = carried;
+                break;
             }
             if (flight >= PHOTON_FLIGHTS) {
                 // Russian roulette: survive with the reflected share of the strongest
                 // channel, carrying the power it had (unbiased; both sides measured).
                 float survive = clamp(max(carried.r, max(carried.g, carried.b)) / max(power.r, max(power.g, power.b)), 0.0, 1.0);
                 if (!(photon_random(rng) < survive)) {
-                    deposit(special_word(PHOTON_ROULETTE_LOST), carried);
-                    return;
+                    end = PHOTON_ROULETTE_LOST;
+                    power = carried;
+                    break;
                 }
                 vec3 boosted = carried / survive;
-                deposit(special_word(PHOTON_ROULETTE_GAINED), boosted - carried);
+                totals[PHOTON_ROULETTE_GAINED] += boosted - carried;
                 carried = boosted;
             }
             direction = sample_cosine_hemisphere(n, vec2(photon_random(rng), photon_random(rng)));
@@ -191,5 +203,13 @@ void main() {
             specular = true;
         }
     }
-    deposit(special_word(PHOTON_CAPPED), power);
+    if (lost) {
+        // The lost photon's power was shot but lands nowhere: only EMITTED records it.
+        deposit(special_word(PHOTON_EMITTED), totals[PHOTON_EMITTED]);
+        return;
+    }
+    totals[end] += power;
+    for (uint i = 0u; i < PHOTON_SPECIALS; ++i) {
+        deposit(special_word(i), totals[i]);
+    }
 }

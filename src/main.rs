@@ -82,7 +82,8 @@ struct RenderArgs {
     /// sample point and side (--indirect vertex).
     #[arg(long, default_value_t = 16)]
     gather_rays: u32,
-    /// Pass-1 photons per source (the energy of the indirect component).
+    /// Pass-1 photons, shared among the sources by power (the energy of the indirect
+    /// component; 2^16 gives face means within about 1 %).
     #[arg(long, default_value_t = RadiositySettings::default().photons)]
     photons: u32,
     /// Pass-1 cache file (default: SCENE's stem + .rrcache beside the scene; none for the built-in box).
@@ -106,7 +107,7 @@ struct RenderArgs {
 }
 
 /// `--photons` bounds: fewer than 64 photons cannot cover a source's directions; more
-/// than 2^24 per source is far past where the bins' noise stops mattering.
+/// than 2^24 is far past where the bins' noise stops mattering.
 const MIN_PHOTONS: u32 = 64;
 const MAX_PHOTONS: u32 = 1 << 24;
 

@@ -78,7 +78,8 @@ pub struct RadiositySettings {
     /// Final-gathering rays per visible diffuse point (`--indirect gather`) and per sample
     /// point and side (`vertex`).
     pub gather_rays: u32,
-    /// Photons per shooter (the energy of the indirect component).
+    /// Photons of pass 1 (the energy of the indirect component), shared among the shooters
+    /// in proportion to their power.
     pub photons: u32,
     /// Most steps `auto` may take, so a scene that cannot reach the target still ends.
     pub max_auto_steps: u32,

@@ -15,7 +15,7 @@
 use glam::{DVec3, Vec3};
 
 use super::energy::{EnergyReport, PaperAmbient, PhotonBalance, StepReport};
-use super::photons::{PhotonPass, PhotonShooter};
+use super::photons::{self, PhotonPass, PhotonShooter};
 use super::reduce::{self, ReductionPlan};
 use super::sources::{next_shooter, source_set, Candidate, Shooter, LUMINANCE};
 use super::{RadiositySettings, SourceLimit};
@@ -320,7 +320,7 @@ pub fn run(
         unshot_total = unshot_power(&faces, &radiosity);
         shots.push(Shot {
             name: candidate.name.clone(),
-            photon: PhotonShooter { shooter, step, vertex_step: true },
+            photon: PhotonShooter { shooter, step, vertex_step: true, photons: 0 },
             surface,
             power,
             own_emission,
@@ -340,7 +340,7 @@ pub fn run(
         let step = shots.len() as u32;
         shots.push(Shot {
             name: format!("{} (photons only)", c.name),
-            photon: PhotonShooter { shooter, step, vertex_step: false },
+            photon: PhotonShooter { shooter, step, vertex_step: false, photons: 0 },
             surface,
             power,
             own_emission: power,
@@ -354,7 +354,11 @@ pub fn run(
     let face_count = faces.len() as u32;
     // The fixed-point scale only needs a bound of the order of the total.
     let bound: DVec3 = shots.iter().map(|s| s.power).sum::<DVec3>() * 2.0;
-    let mut pass = PhotonPass::new(renderer, face_count, bound, settings.photons, seed, settings.inject_photon_loss)?;
+    let powers: Vec<f64> = shots.iter().map(|s| lum(s.power)).collect();
+    for (shot, n) in shots.iter_mut().zip(photons::share(settings.photons, &powers)) {
+        shot.photon.photons = n;
+    }
+    let mut pass = PhotonPass::new(renderer, face_count, bound, seed, settings.inject_photon_loss)?;
     let mut pass2_sources = Vec::new();
     let mut balances = Vec::with_capacity(shots.len());
     let mut face_unshot = Vec::new();

@@ -22,6 +22,25 @@ pub struct PhotonShooter {
     pub step: u32,
     /// Whether it had a vertex-radiosity step.
     pub vertex_step: bool,
+    /// Photons it sends: a share of the pass's budget by power, so every photon carries
+    /// about the same power (the bins' noise is then the least for the count).
+    pub photons: u32,
+}
+
+/// The least photons a shooter sends, however weak: enough to cover its directions.
+pub const MIN_PHOTONS_PER_SHOOTER: u32 = 256;
+
+/// Shares `budget` photons among shooters of these (luminance) powers, in proportion, at
+/// least `MIN_PHOTONS_PER_SHOOTER` each, in multiples of 64 (one workgroup).
+pub fn share(budget: u32, powers: &[f64]) -> Vec<u32> {
+    let total: f64 = powers.iter().sum();
+    powers
+        .iter()
+        .map(|&p| {
+            let n = if total > 0.0 { (budget as f64 * p / total).round() as u32 } else { budget / powers.len().max(1) as u32 };
+            n.max(MIN_PHOTONS_PER_SHOOTER).div_ceil(64) * 64
+        })
+        .collect()
 }
 
 /// The bins and the fixed-point scale of one pass 1.
@@ -32,7 +51,6 @@ pub struct PhotonPass {
     pub unit: [f64; 3],
     fixed_scale: [f32; 4],
     face_count: u32,
-    photons: u32,
     seed: u32,
     drop_one: bool,
     timestamps: Timestamps,
@@ -56,7 +74,7 @@ impl PhotonPass {
     /// Empty bins for `face_count` faces. `bound` is an upper bound of the total power the
     /// shooters will shoot (W, rgb): the fixed-point scale is set from it, so no sum can
     /// overflow.
-    pub fn new(renderer: &Renderer, face_count: u32, bound: DVec3, photons: u32, seed: u32, drop_one: bool) -> Result<PhotonPass> {
+    pub fn new(renderer: &Renderer, face_count: u32, bound: DVec3, seed: u32, drop_one: bool) -> Result<PhotonPass> {
         let ctx = &renderer.ctx;
         let bins = Buffer::storage(ctx, "photon bins", photon::bin_words(face_count) * 4)?;
         let unit: [f64; 3] = std::array::from_fn(|c| bound[c] / photon::FIXED_ONE);
@@ -69,7 +87,6 @@ impl PhotonPass {
             unit,
             fixed_scale,
             face_count,
-            photons,
             seed,
             drop_one,
             timestamps: Timestamps::new(ctx, "photon timestamps", 2)?,
@@ -103,7 +120,7 @@ impl PhotonPass {
             shooter: shooter.shooter,
             step: shooter.step,
             seed: self.seed,
-            photon_count: self.photons,
+            photon_count: shooter.photons,
             flags,
             _pad: [0; 3],
         };
@@ -111,7 +128,7 @@ impl PhotonPass {
         ctx.submit("pass1 photons", |device, cmd| {
             timestamps.record_reset(device, cmd);
             timestamps.record(device, cmd, 0);
-            kernel.record_dispatch(device, cmd, [self.photons.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
+            kernel.record_dispatch(device, cmd, [shooter.photons.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
             record_compute_barrier(device, cmd);
             timestamps.record(device, cmd, 1);
         })?;
