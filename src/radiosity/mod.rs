@@ -9,6 +9,7 @@ pub mod photons;
 pub mod reduce;
 pub mod report;
 pub mod sources;
+pub mod vertex;
 
 /// How many sources shoot in pass 1 (`--sources`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -12,16 +12,16 @@
 //! 3. The reduction: bins → indirect irradiance per face and side, closed with the
 //!    power-iteration tail; and the paper's literal ambient R · Σ U A / Σ A for `paper`.
 
-use glam::{DVec3, Vec3};
+use glam::DVec3;
 
 use super::energy::{EnergyReport, PaperAmbient, PhotonBalance, StepReport};
-use super::photons::{self, PhotonPass, PhotonShooter};
+use super::photons::{self, PhotonPass};
+use super::vertex::{self, add_ms, lum};
 use super::reduce::{self, ReductionPlan};
-use super::sources::{next_shooter, source_set, Candidate, Shooter, LUMINANCE};
+use super::sources::{source_set, Shooter};
 use super::{RadiositySettings, SourceLimit};
 use crate::error::{Error, Result};
 use crate::gpu::layout::{pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuSource, NEVER_SHOT};
-use crate::gpu::pipeline::record_compute_barrier;
 use crate::gpu::{shaders, Buffer, Timestamps};
 use crate::render::frame::PreparedScene;
 use crate::render::scene_arrays::SceneArrays;
@@ -112,17 +112,6 @@ fn arr(v: DVec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-fn lum(v: DVec3) -> f64 {
-    v.dot(LUMINANCE.as_dvec3())
-}
-
-fn add_ms(total: &mut Option<f64>, t: Option<f64>) {
-    *total = match (*total, t) {
-        (Some(a), Some(b)) => Some(a + b * 1e-6),
-        _ => None,
-    };
-}
-
 /// The GPU faces of the reduction (ρ, area, sample range, nothing shot yet).
 pub fn gpu_faces(arrays: &SceneArrays) -> Vec<GpuFace> {
     arrays
@@ -142,56 +131,6 @@ pub fn gpu_faces(arrays: &SceneArrays) -> Vec<GpuFace> {
         .collect()
 }
 
-/// Mean received radiosity of one side of a face's sample points.
-fn face_received(faces: &[GpuFace], radiosity: &[[f32; 4]], face: u32, side: usize) -> Vec3 {
-    let f = &faces[face as usize];
-    if f.sample_count == 0 {
-        return Vec3::ZERO;
-    }
-    let mut sum = Vec3::ZERO;
-    for k in f.first_sample..f.first_sample + f.sample_count {
-        let v = radiosity[2 * k as usize + side];
-        sum += Vec3::new(v[0], v[1], v[2]);
-    }
-    sum / f.sample_count as f32
-}
-
-/// The side a candidate shoots from: a user's source (or an emitter) from its front, as
-/// declared; an automatic one from the side that received more.
-fn shooting_side(c: &Candidate, faces: &[GpuFace], radiosity: &[[f32; 4]]) -> usize {
-    match c.face {
-        Some(face) if !c.user => {
-            let front = face_received(faces, radiosity, face, 0);
-            let back = face_received(faces, radiosity, face, 1);
-            usize::from(back.dot(LUMINANCE) > front.dot(LUMINANCE))
-        }
-        _ => 0,
-    }
-}
-
-/// The record turned to face the other way: vertices reversed, normal negated.
-fn flipped(mut record: GpuSource) -> GpuSource {
-    let n = record.vertex_count as usize;
-    record.vertices[..n].reverse();
-    for c in 0..3 {
-        record.normal_area[c] = -record.normal_area[c];
-    }
-    record
-}
-
-/// Σ A_i U_i over every face (U of both sides, less what the face shot), f64.
-fn unshot_power(faces: &[GpuFace], radiosity: &[[f32; 4]]) -> DVec3 {
-    faces
-        .iter()
-        .enumerate()
-        .map(|(i, f)| {
-            let u = face_received(faces, radiosity, i as u32, 0) + face_received(faces, radiosity, i as u32, 1)
-                - Vec3::new(f.shot[0], f.shot[1], f.shot[2]);
-            u.as_dvec3() * f.rho_area[3] as f64
-        })
-        .sum()
-}
-
 /// Per face and side, ρ · (direct photon arrivals − what the face shot of them) / A.
 fn unshot_of_photons(bins: &[[[[f64; 3]; 4]; 2]], faces: &[GpuFace], shot_direct: &[[DVec3; 2]]) -> Vec<[[f32; 4]; 2]> {
     faces
@@ -207,19 +146,6 @@ fn unshot_of_photons(bins: &[[[[f64; 3]; 4]; 2]], faces: &[GpuFace], shot_direct
             })
         })
         .collect()
-}
-
-/// One shooter of pass 1.
-struct Shot {
-    name: String,
-    photon: PhotonShooter,
-    /// A surface: its source record (oriented to its shooting side), its face and side.
-    surface: Option<(GpuSource, u32, usize)>,
-    /// Power the vertex radiosity gave it (W, rgb); replaced by the photons' own figure
-    /// before its photons leave.
-    power: DVec3,
-    own_emission: DVec3,
-    unshot_fraction: f64,
 }
 
 /// Runs pass 1 and the energy reduction on a prepared scene. Fills the scene's indirect
@@ -241,96 +167,27 @@ pub fn run(
     let ctx = &renderer.ctx;
     let sources_buf = Buffer::storage_with(ctx, "pass1 source candidates", &set.records)?;
     let radiosity_buf = Buffer::storage(ctx, "sample radiosity", sample_count as u64 * 32)?;
-    let timestamps = Timestamps::new(ctx, "pass1 timestamps", 2)?;
     let mut pass1_bindings = binding::SCENE.to_vec();
     pass1_bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY]);
     let push = std::mem::size_of::<GpuPass1Params>() as u32;
-    let kernel =
-        renderer.kernels.get(ctx, "pass1_vertex_radiosity", shaders::PASS1_VERTEX_RADIOSITY, &pass1_bindings, push, specialization)?;
+    renderer.kernels.get(ctx, "pass1_vertex_radiosity", shaders::PASS1_VERTEX_RADIOSITY, &pass1_bindings, push, specialization)?;
     // Pass 1 reads the candidate sources in place of the scene's source buffer.
     let mut scene_set: Vec<(u32, &Buffer)> =
         prepared.buffers.bindings().into_iter().filter(|(b, _)| *b != binding::SOURCES).collect();
     scene_set.push((binding::SOURCES, &sources_buf));
     let mut vertex_set = scene_set.clone();
     vertex_set.extend([(binding::SAMPLES, &prepared.buffers.samples), (binding::SAMPLE_RADIOSITY, &radiosity_buf)]);
-    kernel.bind(ctx, &vertex_set)?;
 
     // 1. The vertex-radiosity steps.
-    let candidates: &[Candidate] = &set.candidates;
-    let mut shot = vec![false; candidates.len()];
-    let mut radiosity: Vec<[f32; 4]> = vec![[0.0; 4]; 2 * sample_count as usize];
-    let mut shots: Vec<Shot> = Vec::new();
-    let mut emitted_so_far = DVec3::ZERO;
-    let mut unshot_total = DVec3::ZERO;
-    let mut pass1_ms = Some(0.0);
-    loop {
-        let step = shots.len() as u32;
-        if let SourceLimit::Count(n) = settings.sources {
-            if step >= n {
-                break;
-            }
-        }
-        let user_left = candidates.iter().zip(&shot).any(|(c, s)| c.user && !s);
-        if auto && !user_left {
-            let fraction = if lum(emitted_so_far) > 0.0 { lum(unshot_total) / lum(emitted_so_far) } else { 0.0 };
-            if fraction < settings.unshot_target as f64 || step >= settings.max_auto_steps {
-                break;
-            }
-        }
-        let received_of = |c: &Candidate| {
-            c.face.map_or(Vec3::ZERO, |f| face_received(&faces, &radiosity, f, shooting_side(c, &faces, &radiosity)))
-        };
-        let Some(next) = next_shooter(candidates, &shot, &received_of, !auto) else { break };
-        shot[next] = true;
-        let candidate = &candidates[next];
-        let (shooter, power, own_emission, surface) = match candidate.shooter {
-            Shooter::Surface(i) => {
-                let side = shooting_side(candidate, &faces, &radiosity);
-                let face = candidate.face.unwrap_or(0);
-                let received = face_received(&faces, &radiosity, face, side);
-                let b = candidate.emission + received;
-                let mut record = if side == 1 { flipped(set.records[i]) } else { set.records[i] };
-                record.radiosity = [b.x, b.y, b.z, 0.0];
-                sources_buf.upload_at(ctx, (i * std::mem::size_of::<GpuSource>()) as u64, bytemuck::bytes_of(&record))?;
-                let f = &mut faces[face as usize];
-                f.shot = [received.x, received.y, received.z, side as f32];
-                f.shoot_step = step;
-                f.shoot_side = side as u32;
-                let area = candidate.area as f64;
-                (i as u32, b.as_dvec3() * area, candidate.emission.as_dvec3() * area, Some((record, face, side)))
-            }
-            Shooter::PointLight(i) => {
-                let p = candidate.emission.as_dvec3() * 4.0 * std::f64::consts::PI;
-                (i as u32 | pass1_mode::POINT_LIGHT_BIT, p, p, None)
-            }
-        };
-        emitted_so_far += own_emission;
-        let params = GpuPass1Params { shooter, sample_count, step, seed };
-        let kernel = renderer.kernels.lookup("pass1_vertex_radiosity", specialization)?;
-        ctx.submit("pass1 vertex radiosity", |device, cmd| {
-            timestamps.record_reset(device, cmd);
-            timestamps.record(device, cmd, 0);
-            kernel.record_dispatch(device, cmd, [sample_count.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
-            record_compute_barrier(device, cmd);
-            timestamps.record(device, cmd, 1);
-        })?;
-        add_ms(&mut pass1_ms, timestamps.elapsed_ns(ctx, 0, 1)?);
-        radiosity = radiosity_buf.read_as(ctx)?;
-        radiosity.truncate(2 * sample_count as usize);
-        unshot_total = unshot_power(&faces, &radiosity);
-        shots.push(Shot {
-            name: candidate.name.clone(),
-            photon: PhotonShooter { shooter, step, vertex_step: true, photons: 0 },
-            surface,
-            power,
-            own_emission,
-            unshot_fraction: if lum(emitted_so_far) > 0.0 { lum(unshot_total) / lum(emitted_so_far) } else { 0.0 },
-        });
-    }
+    let steps = vertex::steps(renderer, &vertex_set, &set, &sources_buf, &radiosity_buf, &mut faces, settings, seed, specialization)?;
+    let (candidates, shot) = (&set.candidates, &steps.shot);
+    let (mut shots, radiosity) = (steps.shots, steps.radiosity);
+    let mut pass1_ms = steps.gpu_ms;
+    let ctx = &renderer.ctx;
 
     // 2. The photons: every shooter, then the emitters and point lights that took no step
     // (`--sources N`): they light pass 2 directly and their light bounces all the same.
-    for (c, _) in candidates.iter().zip(&shot).filter(|(c, s)| !**s && c.emission.max_element() > 0.0) {
+    for (c, _) in candidates.iter().zip(shot).filter(|(c, s)| !**s && c.emission.max_element() > 0.0) {
         let (shooter, power, surface) = match c.shooter {
             Shooter::Surface(i) => (i as u32, c.emission.as_dvec3() * c.area as f64, Some((set.records[i], c.face.unwrap_or(0), 0))),
             Shooter::PointLight(i) => {
@@ -338,9 +195,9 @@ pub fn run(
             }
         };
         let step = shots.len() as u32;
-        shots.push(Shot {
+        shots.push(vertex::Shot {
             name: format!("{} (photons only)", c.name),
-            photon: PhotonShooter { shooter, step, vertex_step: false, photons: 0 },
+            photon: photons::PhotonShooter { shooter, step, vertex_step: false, photons: 0 },
             surface,
             power,
             own_emission: power,
