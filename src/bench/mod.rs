@@ -7,8 +7,10 @@
 //! - [`metrics`]: relMSE, SMAPE, FLIP, the median and the Pareto front,
 //! - [`reference`]: the cached path-traced references,
 //! - [`chart`]: the PNG charts,
-//! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling.
+//! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling,
+//! - [`build`]: BVH build rates per size and thread count (`build.csv`).
 
+pub mod build;
 pub mod chart;
 pub mod metrics;
 pub mod presets;
@@ -37,8 +39,10 @@ pub enum Part {
     All,
     /// The error sweep only (bench.csv, the charts, pareto.md).
     Sweep,
-    /// The throughput figures only (throughput.csv and its charts).
+    /// The throughput figures only (throughput.csv and its charts; they include build.csv).
     Throughput,
+    /// The BVH build rates only (build.csv): CPU only, no Vulkan device needed.
+    Build,
 }
 
 /// `radioray bench`'s options.
@@ -416,17 +420,37 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
     Ok(all_rows)
 }
 
+fn create_out(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).map_err(|e| Error::Input(format!("{}: cannot create the output folder: {e}", out.display())))
+}
+
+/// `radioray bench --part build`: the BVH build rates, without a device.
+fn run_build(args: &BenchArgs, preset: &Preset, started: std::time::Instant) -> Result<()> {
+    let runs = args.runs.unwrap_or(preset.runs);
+    create_out(&args.out)?;
+    println!(
+        "radioray bench --part build: {} sizes × threads {:?} × {runs} runs",
+        preset.throughput.bvh_triangles.len(),
+        build::thread_counts()
+    );
+    build::run(&preset.throughput.bvh_triangles, runs, &args.out)?;
+    println!("radioray bench: done in {:.0} s; results in {}", started.elapsed().as_secs_f64(), args.out.join("build.csv").display());
+    Ok(())
+}
+
 /// `radioray bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let started = std::time::Instant::now();
+    let preset = Preset::new(args.preset);
+    if args.part == Part::Build {
+        return run_build(args, &preset, started);
+    }
     // A missing font fails now, not after minutes of rendering.
     chart::load_font()?;
-    let preset = Preset::new(args.preset);
     let scenes: Vec<SceneSpec> =
         if args.scenes.is_empty() { preset.scenes.clone() } else { args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect() };
     let runs = args.runs.unwrap_or(preset.runs);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| Error::Input(format!("{}: cannot create the output folder: {e}", args.out.display())))?;
+    create_out(&args.out)?;
     let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false })?;
     println!(
         "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",

@@ -1,17 +1,17 @@
 //! Throughput figures, apart from the error sweep: pass-2 Mrays/s of three kinds of rays,
-//! BVH build time over generated meshes, and pass-1 time against sample points × sources.
-//! Written to `DIR/throughput.csv`, `throughput.png`, `bvh_growth.png`, `pass1_scaling.png`.
+//! BVH build time over generated meshes (measured by [`super::build`], which also writes
+//! `build.csv`), and pass-1 time against sample points × sources. Written to
+//! `DIR/throughput.csv`, `throughput.png`, `bvh_growth.png`, `pass1_scaling.png`.
 
 use std::path::Path;
 
 use glam::Vec3;
 
+use super::build::BuildRow;
 use super::chart::{self, Series};
 use super::metrics::{self, median};
 use super::presets::ThroughputPreset;
-use crate::bvh;
 use crate::error::{Error, Result};
-use crate::gpu::layout::{kind, GpuPrimitive};
 use crate::radiosity::{IndirectMode, RadiositySettings};
 use crate::render::frame::{self, CachePolicy, FrameOptions, Method, RenderStats};
 use crate::render::Renderer;
@@ -126,72 +126,30 @@ fn ray_rates(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32) -> Result
     Ok(rows)
 }
 
-/// splitmix64: a tiny deterministic generator for the generated meshes.
-struct SplitMix(u64);
+/// The generated meshes of the BVH figure (moved to [`super::build`]).
+pub use super::build::random_triangles;
 
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 24) as f32
-    }
-    fn vec(&mut self) -> Vec3 {
-        Vec3::new(self.unit(), self.unit(), self.unit())
-    }
-}
-
-/// `n` random small triangles in the unit cube, each about half the mean spacing across.
-pub fn random_triangles(n: usize, seed: u64) -> Vec<GpuPrimitive> {
-    let mut rng = SplitMix(seed);
-    let size = 0.5 / (n.max(1) as f32).cbrt();
-    (0..n)
-        .map(|i| {
-            let a = rng.vec();
-            let e1 = (rng.vec() - 0.5) * size;
-            let e2 = (rng.vec() - 0.5) * size;
-            let v4 = |v: Vec3| [v.x, v.y, v.z, 0.0];
-            GpuPrimitive { p0: v4(a), p1: v4(e1), p2: v4(e2), kind: kind::TRIANGLE, material: 0, face: i as u32, object: 0 }
-        })
-        .collect()
-}
-
-fn bvh_growth(p: &ThroughputPreset, runs: u32) -> Vec<ThroughputRow> {
-    let mut rows = Vec::new();
-    for &n in &p.bvh_triangles {
-        let triangles = random_triangles(n, 0x5eed ^ n as u64);
-        let mut seconds = Vec::new();
-        let mut stats = None;
-        for _ in 0..runs {
-            let built = bvh::build(triangles.clone());
-            seconds.push(built.stats.build_seconds);
-            stats = Some(built.stats);
-        }
-        let s = stats.unwrap_or_default();
-        let t = median(&seconds);
-        let row = ThroughputRow {
+/// The BVH build figure: `build.csv` (every thread count, see [`super::build`]) and a
+/// throughput row per size at rayon's default thread count.
+fn bvh_growth(p: &ThroughputPreset, runs: u32, out: &Path) -> Result<(Vec<ThroughputRow>, Vec<BuildRow>)> {
+    let builds = super::build::run(&p.bvh_triangles, runs, out)?;
+    let threads = rayon::current_num_threads();
+    let rows = builds
+        .iter()
+        .filter(|b| b.threads == threads)
+        .map(|b| ThroughputRow {
             figure: "bvh",
-            setting: format!("{n} random triangles"),
-            items: n as u64,
-            time_ms: t * 1e3,
-            rate: n as f64 / t / 1e6,
+            setting: format!("{} random triangles, {threads} threads", b.triangles),
+            items: b.triangles as u64,
+            time_ms: b.median_ms,
+            rate: b.mtris_per_s,
             unit: "Mtriangles/s",
-            sah_cost: Some(s.sah_cost as f64),
+            sah_cost: Some(b.sah_cost),
             sample_points: None,
             sources: None,
-        };
-        println!(
-            "  BVH of {n} triangles: {:.1} ms, {:.2} Mtriangles/s, SAH cost {:.2}, {} nodes, depth {}",
-            row.time_ms, row.rate, s.sah_cost, s.nodes, s.max_depth
-        );
-        rows.push(row);
-    }
-    rows
+        })
+        .collect();
+    Ok((rows, builds))
 }
 
 /// `k` small emissive quads facing down at y = 1 over a floor of 2·n² triangles (2 × 2 units).
@@ -291,7 +249,8 @@ pub fn run(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32, out: &Path)
     println!("throughput: pass-2 rays");
     let mut rows = ray_rates(renderer, p, runs)?;
     println!("throughput: BVH builds (CPU)");
-    rows.extend(bvh_growth(p, runs));
+    let (bvh_rows, builds) = bvh_growth(p, runs, out)?;
+    rows.extend(bvh_rows);
     println!("throughput: pass 1");
     rows.extend(pass1_scaling(renderer, p, runs)?);
 
@@ -310,10 +269,15 @@ pub fn run(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32, out: &Path)
     let (w, h) = p.size;
     chart::bar_chart(&out.join("throughput.png"), &format!("Pass-2 throughput, Cornell box {w}x{h}"), "Mrays/s", &bars)?;
 
-    let bvh: Vec<(f64, f64)> = rows.iter().filter(|r| r.figure == "bvh").map(|r| (r.items as f64, r.time_ms)).collect();
-    let mut series = vec![Series { name: "binned SAH build (median)".into(), points: bvh.clone() }];
-    if let Some(&(n0, t0)) = bvh.first() {
-        series.push(Series { name: "linear in n, from the first".into(), points: bvh.iter().map(|&(n, _)| (n, t0 * n / n0)).collect() });
+    let mut series: Vec<Series> = Vec::new();
+    for t in super::build::thread_counts() {
+        let points: Vec<(f64, f64)> =
+            builds.iter().filter(|b| b.threads == t).map(|b| (b.triangles as f64, b.median_ms)).collect();
+        series.push(Series { name: format!("binned SAH build, {t} thread{}", if t == 1 { "" } else { "s" }), points });
+    }
+    if let Some(&(n0, t0)) = series.first().and_then(|s| s.points.first()) {
+        let points = series[0].points.iter().map(|&(n, _)| (n, t0 * n / n0)).collect();
+        series.push(Series { name: "linear in n, from the first".into(), points });
     }
     chart::log_log_chart(
         &out.join("bvh_growth.png"),
