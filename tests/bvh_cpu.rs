@@ -661,3 +661,85 @@ fn shadow_segments_ignore_their_end_surfaces() {
     let bvh = bvh::build(vec![floor, light, near_end]);
     assert!(!any_hit_bvh(&bvh, o, end));
 }
+
+// ---------------------------------------------------------------- the parallel build
+
+/// `bvh::build` of `prims` in a rayon pool of `threads` threads.
+fn build_on(threads: usize, prims: &[GpuPrimitive]) -> Bvh {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("a rayon pool");
+    pool.install(|| bvh::build(prims.to_vec()))
+}
+
+fn tree_bytes(b: &Bvh) -> (Vec<u8>, Vec<u8>) {
+    (bytemuck::cast_slice::<_, u8>(&b.nodes).to_vec(), bytemuck::cast_slice::<_, u8>(&b.primitives).to_vec())
+}
+
+/// The bench's random small triangles, `object` = input index (see `check_invariants`).
+fn bench_triangles(n: usize) -> Vec<GpuPrimitive> {
+    let mut prims = radioray::bench::build::bench_triangles(n);
+    for (i, p) in prims.iter_mut().enumerate() {
+        p.object = i as u32;
+    }
+    prims
+}
+
+/// Mixed primitives of every kind, `object` = input index.
+fn many_mixed(n: usize, seed: u64) -> Vec<GpuPrimitive> {
+    let mut rng = SmallRng::seed_from_u64(seed);
+    (0..n as u32).map(|i| GpuPrimitive { object: i, ..random_primitive(&mut rng, 100.0) }).collect()
+}
+
+#[test]
+fn same_tree_for_any_thread_count() {
+    // 2·10⁵ triangles take every parallel path (nodes of ≥ 2^15 primitives bin in parallel
+    // chunks, subtrees of ≥ 2^12 fork); the small scenes take the sequential ones.
+    let mut inputs = vec![("random triangles", bench_triangles(200_000)), ("mixed kinds", many_mixed(60_000, 31))];
+    inputs.extend(scenes());
+    for (name, prims) in inputs {
+        let one = build_on(1, &prims);
+        check_invariants(&one, &prims);
+        for threads in [2, 8, 8] {
+            let other = build_on(threads, &prims);
+            assert!(tree_bytes(&one) == tree_bytes(&other), "{name}: {threads} threads build another tree than 1");
+            let strip = |v: &Bvh| bvh::BvhStats { build_seconds: 0.0, ..v.stats.clone() };
+            assert_eq!(strip(&one), strip(&other), "{name}");
+        }
+    }
+}
+
+#[test]
+fn depth_bound_holds_on_exponentially_spaced_triangles() {
+    // 10⁵ triangles of size ∝ x at x = 2^(k/1000), k = −50 000 … 49 999: the SAH peels a
+    // few of the largest off at every level, so the median split of the depth bound must
+    // take over. Measured: depth 31 (= MAX_DEPTH), the bound was needed.
+    let prims: Vec<GpuPrimitive> = (-50_000..50_000)
+        .enumerate()
+        .map(|(i, k)| {
+            let x = 2.0f32.powf(k as f32 / 1000.0);
+            let a = Vec3::new(x, 0.5 * x, -0.25 * x);
+            GpuPrimitive { object: i as u32, ..triangle(a, a + 0.3 * x * Vec3::Y, a + 0.3 * x * Vec3::Z) }
+        })
+        .collect();
+    let bvh = build_on(2, &prims);
+    check_invariants(&bvh, &prims);
+    assert_eq!(bvh.stats.max_depth, MAX_DEPTH, "the bound should have been needed");
+    assert!(tree_bytes(&bvh) == tree_bytes(&build_on(1, &prims)));
+}
+
+#[test]
+fn sah_cost_of_random_triangles() {
+    // The bench's 10⁵ random triangles. Measured: SAH cost 142.37, the same as the
+    // sequential builder that came before the parallel one (142.37). Bound: that + 1 %.
+    let prims = bench_triangles(100_000);
+    let bvh = bvh::build(prims.clone());
+    check_invariants(&bvh, &prims);
+    assert!(bvh.stats.sah_cost <= 143.8, "SAH cost {}", bvh.stats.sah_cost);
+}
+
+#[test]
+fn bvh_matches_brute_force_large() {
+    // 4·10⁴ primitives: the root bins in parallel chunks and the top subtrees fork.
+    let prims = many_mixed(40_000, 32);
+    let (rays, hits) = check_against_brute_force("large mixed", &prims, 300, 5);
+    assert!(hits > rays / 3, "{hits} hits of {rays}");
+}

@@ -1,6 +1,17 @@
-//! Binned SAH build (Wald 2007): at every node the primitives' centroids are binned on all
-//! three axes, the cheapest bin boundary by the surface area heuristic wins, and the
-//! primitives are partitioned in place, so a level costs O(n) and the build O(n log n).
+//! The BVH build: SAH (surface area heuristic) splits, top-down, in parallel.
+//!
+//! - Each primitive's padded bounds are computed once, into a 32-byte reference
+//!   ([`PrimRef`]), in parallel over fixed chunks.
+//! - Nodes of at least [`SWEEP_BELOW`] primitives take the binned SAH split of
+//!   [`binning`](super::binning) (Wald 2007): centroids binned with bounds accumulated in the
+//!   bins, the children's bounds read off the bins, references partitioned in place.
+//! - Smaller subtrees take the full sweep of [`sweep`](super::sweep): every split position
+//!   along the centroid order, cheaper there than binning and at least as good.
+//! - Parallelism: subtrees of at least `PARALLEL_SUBTREE` primitives fork (`rayon::join`)
+//!   and nodes of at least `PARALLEL_BINNING` bin in parallel chunks. Every split is a fixed
+//!   function of its node's references and their order (chunks are fixed in size and their
+//!   results combined in chunk order, ties are broken by position), so the tree has the same
+//!   bits for any thread count.
 //!
 //! Termination and the depth bound: a node of n primitives at depth k always satisfies
 //! n ≤ MAX_LEAF_SIZE · 2^(MAX_DEPTH − k) (true at the root for any n < 2^35). A split whose
@@ -14,13 +25,14 @@
 use std::time::Instant;
 
 use glam::{DVec3, Vec3, Vec4Swizzles};
+use rayon::prelude::*;
 
+use super::binning::{best_split, median_split, partition, Bins, Binning, NodeInfo, PrimRef, CHUNK};
 use super::flatten::{self, BuildContent, BuildNode};
+use super::sweep::{self, Sweep, SWEEP_BELOW};
 use super::{Aabb, Bvh, BvhStats, MAX_DEPTH, MAX_LEAF_SIZE, MIN_LEAF_SIZE};
 use crate::gpu::layout::{kind, GpuPrimitive};
 
-/// Bins per axis.
-const BINS: usize = 32;
 /// SAH costs of a traversal step and of one primitive test.
 const TRAVERSAL_COST: f32 = 1.0;
 const INTERSECTION_COST: f32 = 1.0;
@@ -69,195 +81,187 @@ fn disc_extent(axis: Vec3, radius: f32) -> Vec3 {
 }
 
 /// Builds the BVH of `primitives` (any order, any count up to u32::MAX); the result's
-/// primitives are the same ones reordered into leaf order. Deterministic: the same input
-/// gives the same bits.
+/// primitives are the same ones reordered into leaf order. Runs on rayon's current pool
+/// (the global one unless called inside `ThreadPool::install`). Deterministic: the same
+/// input gives the same bits, whatever the number of threads.
 pub fn build(primitives: Vec<GpuPrimitive>) -> Bvh {
     let start = Instant::now();
     if primitives.is_empty() {
         let stats = BvhStats { nodes: 1, build_seconds: start.elapsed().as_secs_f64(), ..BvhStats::default() };
         return Bvh { nodes: vec![flatten::empty_root()], primitives, stats };
     }
-    let mut refs: Vec<PrimRef> = primitives
-        .iter()
-        .enumerate()
-        .map(|(i, p)| {
-            let bounds = primitive_bounds(p);
-            PrimRef { bounds, centroid: bounds.centroid(), index: i as u32 }
-        })
-        .collect();
-    let mut builder = Builder { tree: Vec::with_capacity(2 * refs.len() / MIN_LEAF_SIZE + 1) };
-    let root = builder.node(&mut refs, 0, 0);
-    let ordered = refs.iter().map(|r| primitives[r.index as usize]).collect();
-    let (nodes, mut stats) = flatten::flatten(&builder.tree, root);
+    let (mut refs, info) = references(&primitives);
+    let top = subtree(Task { refs: &mut refs, first: 0, info, depth: 0 });
+    let tree = assemble(top);
+    let ordered = refs.par_iter().map(|r| primitives[r.index() as usize]).collect();
+    let (nodes, mut stats) = flatten::flatten(&tree, 0);
     stats.build_seconds = start.elapsed().as_secs_f64();
     Bvh { nodes, primitives: ordered, stats }
 }
 
-#[derive(Clone, Copy)]
-struct PrimRef {
-    bounds: Aabb,
-    centroid: Vec3,
-    /// Position in the input.
-    index: u32,
-}
-
-#[derive(Clone, Copy)]
-struct Bin {
-    bounds: Aabb,
-    count: u32,
-}
-
-const EMPTY_BIN: Bin = Bin { bounds: Aabb::EMPTY, count: 0 };
-
-/// A candidate split: primitives whose centroid falls in bins `0..=last_left` of `axis` go left.
-#[derive(Clone, Copy)]
-struct Split {
-    axis: usize,
-    last_left: usize,
-    /// Σ area × count of both sides (the SAH cost without the constant and the parent's area).
-    cost: f32,
-    left_count: usize,
-}
-
-/// Maps a centroid coordinate to its bin. Used for binning and for partitioning, so both
-/// agree exactly; `as usize` saturates (NaN and negatives go to bin 0).
-#[derive(Clone, Copy)]
-struct Binning {
-    min: Vec3,
-    scale: Vec3,
-    /// Axes whose centroid extent can be binned.
-    usable: [bool; 3],
-}
-
-impl Binning {
-    fn new(centroids: &Aabb) -> Binning {
-        let extent = centroids.extent();
-        let scale = Vec3::splat(BINS as f32) / extent;
-        let usable = [0, 1, 2].map(|a| extent[a] > 0.0 && scale[a].is_finite());
-        Binning { min: centroids.min, scale, usable }
-    }
-
-    fn bin(&self, c: Vec3, axis: usize) -> usize {
-        (((c[axis] - self.min[axis]) * self.scale[axis]) as usize).min(BINS - 1)
-    }
-}
-
-struct Builder {
-    tree: Vec<BuildNode>,
-}
-
-impl Builder {
-    /// Builds the subtree of `refs` (which start at `first` in the final order) at `depth`
-    /// and returns its node id. Recursion depth ≤ MAX_DEPTH.
-    fn node(&mut self, refs: &mut [PrimRef], first: usize, depth: usize) -> u32 {
-        let (bounds, centroids) = refs.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), r| {
-            (b.union(&r.bounds), c.grow(r.centroid))
-        });
-        let id = self.tree.len() as u32;
-        let leaf = BuildNode { bounds, content: BuildContent::Leaf { first: first as u32, count: refs.len() as u32 } };
-        self.tree.push(leaf);
-        let n = refs.len();
-        if n <= MIN_LEAF_SIZE || depth >= MAX_DEPTH {
-            return id;
-        }
-
-        let child_capacity = capacity(depth + 1);
-        let binning = Binning::new(&centroids);
-        let sah = best_split(refs, &binning).filter(|s| s.left_count.max(n - s.left_count) <= child_capacity);
-        let mid = match sah {
-            Some(s) => {
-                let leaf_cost = INTERSECTION_COST * n as f32 * bounds.surface_area();
-                let split_cost = TRAVERSAL_COST * bounds.surface_area() + INTERSECTION_COST * s.cost;
-                if !(split_cost < leaf_cost) && n <= MAX_LEAF_SIZE {
-                    return id;
-                }
-                partition(refs, |r| binning.bin(r.centroid, s.axis) <= s.last_left)
+/// Every primitive's reference (its bounds, once) and the root's bounds, in one parallel
+/// pass over fixed chunks whose results are combined in order.
+fn references(primitives: &[GpuPrimitive]) -> (Vec<PrimRef>, NodeInfo) {
+    // Zeroed memory comes fresh from the system: the pass below touches it first, in parallel.
+    let mut refs: Vec<PrimRef> = bytemuck::zeroed_vec(primitives.len());
+    let infos: Vec<NodeInfo> = refs
+        .par_chunks_mut(CHUNK)
+        .zip(primitives.par_chunks(CHUNK))
+        .enumerate()
+        .map(|(k, (refs, primitives))| {
+            let mut info = NodeInfo::EMPTY;
+            for (i, (r, p)) in refs.iter_mut().zip(primitives).enumerate() {
+                *r = PrimRef::new(&primitive_bounds(p), (k * CHUNK + i) as u32);
+                info.grow(r);
             }
-            None if n <= MAX_LEAF_SIZE => return id,
-            None => median_split(refs, centroids.longest_axis()),
-        };
+            info
+        })
+        .collect();
+    (refs, infos.iter().fold(NodeInfo::EMPTY, |a, b| a.union(b)))
+}
 
-        let (left_refs, right_refs) = refs.split_at_mut(mid);
-        let left = self.node(left_refs, first, depth + 1);
-        let right = self.node(right_refs, first + mid, depth + 1);
-        self.tree[id as usize].content = BuildContent::Interior { children: [left, right] };
+/// Subtrees of at least this many primitives split their children between threads; smaller
+/// ones are built on the thread that reaches them.
+const PARALLEL_SUBTREE: usize = 1 << 12;
+
+/// A node to build: its references (which start at `first` in the final order), bounds and depth.
+struct Task<'a> {
+    refs: &'a mut [PrimRef],
+    first: usize,
+    info: NodeInfo,
+    depth: usize,
+}
+
+/// The tree as the parallel recursion returns it: the top nodes, and below them subtrees
+/// built on one thread, each a node list with its root first.
+enum Subtree {
+    Nodes(Vec<BuildNode>),
+    Split { bounds: Aabb, children: Box<[Subtree; 2]> },
+}
+
+fn subtree(task: Task) -> Subtree {
+    if task.refs.len() < PARALLEL_SUBTREE {
+        let mut nodes = Vec::with_capacity(task.refs.len());
+        node(task, &mut nodes, &mut Scratch { bins: Bins::new(), sweep: Sweep::new() });
+        return Subtree::Nodes(nodes);
+    }
+    let bounds = task.info.bounds.aabb();
+    match split(task, &mut Bins::new()) {
+        Err(leaf) => Subtree::Nodes(vec![leaf]),
+        Ok([left, right]) => {
+            let (left, right) = rayon::join(|| subtree(left), || subtree(right));
+            Subtree::Split { bounds, children: Box::new([left, right]) }
+        }
+    }
+}
+
+/// A thread's scratch for the subtrees it builds alone.
+struct Scratch {
+    /// Empty between nodes.
+    bins: Box<Bins>,
+    sweep: Box<Sweep>,
+}
+
+/// Builds the subtree of `task` into `out` (depth first, each node before its children)
+/// and returns its root's id: binned SAH down to [`SWEEP_BELOW`] primitives, the full sweep
+/// below. Recursion depth ≤ MAX_DEPTH.
+fn node(task: Task, out: &mut Vec<BuildNode>, scratch: &mut Scratch) -> u32 {
+    if task.refs.len() < SWEEP_BELOW {
+        return sweep::subtree(task.refs, task.first, task.info.bounds, task.depth, out, &mut scratch.sweep);
+    }
+    let id = out.len() as u32;
+    match split(task, &mut scratch.bins) {
+        Err(leaf) => out.push(leaf),
+        Ok([left, right]) => {
+            out.push(BuildNode { bounds: Aabb::EMPTY, content: BuildContent::Leaf { first: 0, count: 0 } });
+            let bounds = left.info.bounds.union(&right.info.bounds).aabb();
+            let children = [node(left, out, scratch), node(right, out, scratch)];
+            out[id as usize] = BuildNode { bounds, content: BuildContent::Interior { children } };
+        }
+    }
+    id
+}
+
+/// The binned SAH decision for one node: a leaf, or the two children's tasks with the
+/// references partitioned between them.
+fn split<'a>(task: Task<'a>, bins: &mut Bins) -> Result<[Task<'a>; 2], BuildNode> {
+    let Task { refs, first, info, depth } = task;
+    let n = refs.len();
+    let leaf = BuildNode { bounds: info.bounds.aabb(), content: BuildContent::Leaf { first: first as u32, count: n as u32 } };
+    if n <= MIN_LEAF_SIZE || depth >= MAX_DEPTH {
+        return Err(leaf);
+    }
+    let child_capacity = capacity(depth + 1);
+    let binning = Binning::new(&info.centroids, n);
+    let sah = if binning.any() {
+        bins.add(refs, &binning);
+        best_split(bins, &binning)
+    } else {
+        None
+    };
+    let sah = sah.filter(|s| s.left_count.max(n - s.left_count) <= child_capacity);
+    let (mid, infos) = match sah {
+        Some(s) => {
+            let area = info.bounds.half_area();
+            let leaf_cost = INTERSECTION_COST * n as f32 * area;
+            let split_cost = TRAVERSAL_COST * area + INTERSECTION_COST * s.cost;
+            if !(split_cost < leaf_cost) && n <= MAX_LEAF_SIZE {
+                return Err(leaf);
+            }
+            let mid = partition(refs, &binning, &s);
+            debug_assert_eq!(mid, s.left_count, "the partition and the bins disagree");
+            (mid, s.children)
+        }
+        None if n <= MAX_LEAF_SIZE => return Err(leaf),
+        None => {
+            let mid = median_split(refs, &info.centroids);
+            (mid, [NodeInfo::of(&refs[..mid]), NodeInfo::of(&refs[mid..])])
+        }
+    };
+    let (left, right) = refs.split_at_mut(mid);
+    Ok([
+        Task { refs: left, first, info: infos[0], depth: depth + 1 },
+        Task { refs: right, first: first + mid, info: infos[1], depth: depth + 1 },
+    ])
+}
+
+/// Joins the parallel recursion's pieces into one node list (root at 0), each piece's
+/// child ids shifted by where it lands.
+fn assemble(top: Subtree) -> Vec<BuildNode> {
+    fn size(t: &Subtree) -> usize {
+        match t {
+            Subtree::Nodes(nodes) => nodes.len(),
+            Subtree::Split { children, .. } => 1 + size(&children[0]) + size(&children[1]),
+        }
+    }
+    fn walk(t: Subtree, out: &mut Vec<BuildNode>) -> u32 {
+        let id = out.len() as u32;
+        match t {
+            Subtree::Nodes(nodes) => {
+                out.extend(nodes.iter().map(|n| match n.content {
+                    BuildContent::Interior { children: [a, b] } => {
+                        BuildNode { bounds: n.bounds, content: BuildContent::Interior { children: [a + id, b + id] } }
+                    }
+                    BuildContent::Leaf { .. } => *n,
+                }));
+            }
+            Subtree::Split { bounds, children } => {
+                out.push(BuildNode { bounds, content: BuildContent::Leaf { first: 0, count: 0 } });
+                let [left, right] = *children;
+                let children = [walk(left, out), walk(right, out)];
+                out[id as usize].content = BuildContent::Interior { children };
+            }
+        }
         id
     }
+    let mut out = Vec::with_capacity(size(&top));
+    walk(top, &mut out);
+    out
 }
 
 /// Most primitives a node at `depth` may hold and still be split into leaves of at most
 /// MAX_LEAF_SIZE by depth MAX_DEPTH.
-fn capacity(depth: usize) -> usize {
+pub(super) fn capacity(depth: usize) -> usize {
     let levels = MAX_DEPTH.saturating_sub(depth) as u32;
     MAX_LEAF_SIZE.checked_shl(levels).filter(|c| c >> levels == MAX_LEAF_SIZE).unwrap_or(usize::MAX)
-}
-
-/// The cheapest bin boundary over the three axes (the first of equal costs), if any axis
-/// can be split with primitives on both sides.
-fn best_split(refs: &[PrimRef], binning: &Binning) -> Option<Split> {
-    if !binning.usable.iter().any(|&u| u) {
-        return None;
-    }
-    let mut bins = [[EMPTY_BIN; BINS]; 3];
-    for r in refs {
-        for axis in 0..3 {
-            if binning.usable[axis] {
-                let bin = &mut bins[axis][binning.bin(r.centroid, axis)];
-                bin.bounds = bin.bounds.union(&r.bounds);
-                bin.count += 1;
-            }
-        }
-    }
-    let mut best: Option<Split> = None;
-    for axis in (0..3).filter(|&a| binning.usable[a]) {
-        let bins = &bins[axis];
-        // right_cost[i]: area × count of bins i.. (the right side of the boundary before bin i).
-        let mut right_cost = [0.0f32; BINS];
-        let mut right_count = [0usize; BINS];
-        let (mut acc, mut count) = (Aabb::EMPTY, 0usize);
-        for i in (1..BINS).rev() {
-            acc = acc.union(&bins[i].bounds);
-            count += bins[i].count as usize;
-            right_cost[i] = acc.surface_area() * count as f32;
-            right_count[i] = count;
-        }
-        let (mut acc, mut count) = (Aabb::EMPTY, 0usize);
-        for last_left in 0..BINS - 1 {
-            acc = acc.union(&bins[last_left].bounds);
-            count += bins[last_left].count as usize;
-            if count == 0 || right_count[last_left + 1] == 0 {
-                continue;
-            }
-            let cost = acc.surface_area() * count as f32 + right_cost[last_left + 1];
-            if best.is_none_or(|b| cost < b.cost) {
-                best = Some(Split { axis, last_left, cost, left_count: count });
-            }
-        }
-    }
-    best
-}
-
-/// Moves the refs for which `left` holds to the front (Hoare style, not stable but
-/// deterministic) and returns how many there are.
-fn partition(refs: &mut [PrimRef], left: impl Fn(&PrimRef) -> bool) -> usize {
-    let (mut i, mut j) = (0, refs.len());
-    while i < j {
-        if left(&refs[i]) {
-            i += 1;
-        } else {
-            j -= 1;
-            refs.swap(i, j);
-        }
-    }
-    i
-}
-
-/// Splits at the median centroid on `axis`, ties broken by input index, so all-equal
-/// centroids split by index. Both halves are non-empty for n ≥ 2.
-fn median_split(refs: &mut [PrimRef], axis: usize) -> usize {
-    let mid = refs.len() / 2;
-    refs.select_nth_unstable_by(mid, |a, b| {
-        a.centroid[axis].total_cmp(&b.centroid[axis]).then(a.index.cmp(&b.index))
-    });
-    mid
 }

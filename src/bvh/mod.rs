@@ -14,9 +14,11 @@
 //!   test never hits; traversal stops at the root.
 
 mod aabb;
+mod binning;
 pub mod build;
 pub mod flatten;
 pub mod reference;
+mod sweep;
 
 pub use aabb::Aabb;
 pub use build::{build, primitive_bounds};
