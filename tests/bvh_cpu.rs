@@ -728,8 +728,8 @@ fn depth_bound_holds_on_exponentially_spaced_triangles() {
 
 #[test]
 fn sah_cost_of_random_triangles() {
-    // The bench's 10⁵ random triangles. Measured: SAH cost 142.37, the same as the
-    // sequential builder that came before the parallel one (142.37). Bound: that + 1 %.
+    // The bench's 10⁵ random triangles. Measured: SAH cost 142.43 (the sequential binned
+    // builder that came before the parallel one: 142.37). Bound: the old cost + 1 %.
     let prims = bench_triangles(100_000);
     let bvh = bvh::build(prims.clone());
     check_invariants(&bvh, &prims);

@@ -18,9 +18,10 @@ pub const BINS: usize = 32;
 const _: () = assert!(BINS.is_power_of_two() && BINS <= 32);
 /// Nodes of at least this many primitives bin only on the axis of their largest centroid
 /// extent, smaller ones on all three. The small nodes are most of the tree's cost and cheap
-/// to bin; the large ones are most of the build's work. On the bench's random triangles
-/// (10⁴, 10⁵, 10⁶) the SAH cost is 62.54, 142.44, 314.46 with this rule, 62.64, 142.37,
-/// 314.30 binning all axes everywhere, 64.36, 146.32, 322.33 (+2.7 %) binning one everywhere.
+/// to bin; the large ones are most of the build's work. Measured with binning at every node
+/// on the bench's random triangles (10⁴, 10⁵, 10⁶): SAH cost 62.54, 142.44, 314.46 with this
+/// rule, 62.64, 142.37, 314.30 binning all axes everywhere, 64.36, 146.32, 322.33 (+2.7 %)
+/// binning one axis everywhere.
 pub const SINGLE_AXIS: usize = 256;
 /// Nodes of at least this many primitives bin them in parallel, in chunks of [`CHUNK`].
 pub const PARALLEL_BINNING: usize = 1 << 15;
@@ -45,6 +46,16 @@ impl PrimRef {
 
     pub fn new(bounds: &Aabb, index: u32) -> PrimRef {
         PrimRef { lower: bounds.min.extend(f32::from_bits(index)), upper: bounds.max.extend(0.0) }
+    }
+
+    /// From the corners' lanes (w ignored).
+    #[inline(always)]
+    pub fn from_corners(min: Vec4, max: Vec4, index: u32) -> PrimRef {
+        PrimRef { lower: min.with_w(f32::from_bits(index)), upper: max.with_w(0.0) }
+    }
+
+    pub fn bounds(&self) -> Aabb {
+        Aabb::new(self.lower.truncate(), self.upper.truncate())
     }
 
     pub fn index(&self) -> u32 {

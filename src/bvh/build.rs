@@ -24,7 +24,7 @@
 
 use std::time::Instant;
 
-use glam::{DVec3, Vec3, Vec4Swizzles};
+use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
 use super::binning::{best_split, median_split, partition, Bins, Binning, NodeInfo, PrimRef, CHUNK};
@@ -111,13 +111,31 @@ fn references(primitives: &[GpuPrimitive]) -> (Vec<PrimRef>, NodeInfo) {
         .map(|(k, (refs, primitives))| {
             let mut info = NodeInfo::EMPTY;
             for (i, (r, p)) in refs.iter_mut().zip(primitives).enumerate() {
-                *r = PrimRef::new(&primitive_bounds(p), (k * CHUNK + i) as u32);
+                *r = reference(p, (k * CHUNK + i) as u32);
                 info.grow(r);
             }
             info
         })
         .collect();
     (refs, infos.iter().fold(NodeInfo::EMPTY, |a, b| a.union(b)))
+}
+
+/// The reference of a primitive: its [`primitive_bounds`], through a SIMD path for triangles
+/// (most primitives) that gives the same box.
+#[inline]
+fn reference(p: &GpuPrimitive, index: u32) -> PrimRef {
+    if p.kind != kind::TRIANGLE {
+        return PrimRef::new(&primitive_bounds(p), index);
+    }
+    let o = Vec4::from_array(p.p0).with_w(0.0);
+    let (a, b) = (o + Vec4::from_array(p.p1).with_w(0.0), o + Vec4::from_array(p.p2).with_w(0.0));
+    let (min, max) = (o.min(a).min(b), o.max(a).max(b));
+    // Aabb::padded, on lanes.
+    let m = min.abs().max(max.abs());
+    let pad = Vec4::splat((4.0 * f32::EPSILON * m.x.max(m.y).max(m.z)).max(f32::MIN_POSITIVE));
+    let r = PrimRef::from_corners(min - pad, max + pad, index);
+    debug_assert_eq!(r.bounds(), primitive_bounds(p));
+    r
 }
 
 /// Subtrees of at least this many primitives split their children between threads; smaller

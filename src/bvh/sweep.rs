@@ -11,7 +11,9 @@ use super::flatten::{BuildContent, BuildNode};
 use super::{MAX_DEPTH, MAX_LEAF_SIZE, MIN_LEAF_SIZE};
 
 /// Subtrees of fewer primitives are built by the full sweep (at most 256: indices are u8).
-pub const SWEEP_BELOW: usize = 128;
+/// 64 measured fastest of 64, 128 and 256 (callgrind, the bench's 10⁵ triangles: 2 % and
+/// 4 % fewer instructions), with the same SAH cost to 0.1 %.
+pub const SWEEP_BELOW: usize = 64;
 const _: () = assert!(SWEEP_BELOW <= 256);
 
 /// Scratch for one subtree, reused from subtree to subtree.
