@@ -190,6 +190,21 @@ fn host_structs() -> Vec<HostStruct> {
                 ("_pad1", offset_of!(GpuPathParams, _pad) + 4),
             ],
         ),
+        (
+            "BenchRay",
+            size_of::<GpuBenchRay>(),
+            vec![("origin", offset_of!(GpuBenchRay, origin)), ("direction", offset_of!(GpuBenchRay, direction))],
+        ),
+        (
+            "RayBenchParams",
+            size_of::<GpuRayBenchParams>(),
+            vec![
+                ("count", offset_of!(GpuRayBenchParams, count)),
+                ("row", offset_of!(GpuRayBenchParams, row)),
+                ("_pad0", offset_of!(GpuRayBenchParams, _pad)),
+                ("_pad1", offset_of!(GpuRayBenchParams, _pad) + 4),
+            ],
+        ),
         ("ProbeQuery", size_of::<GpuProbeQuery>(), vec![("a", offset_of!(GpuProbeQuery, a)), ("b", offset_of!(GpuProbeQuery, b))]),
         (
             "ProbeParams",

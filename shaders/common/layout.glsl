@@ -112,6 +112,18 @@ struct PathParams {
     uint _pad1;
 };
 
+struct BenchRay {
+    vec4 origin;     // w = tmax (closest hit)
+    vec4 direction;  // unit; w = any-hit segment length
+};
+
+struct RayBenchParams {
+    uint count;
+    uint row;
+    uint _pad0;
+    uint _pad1;
+};
+
 struct ProbeQuery {
     vec4 a;
     vec4 b;

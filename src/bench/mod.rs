@@ -7,11 +7,13 @@
 //! - [`metrics`]: relMSE, SMAPE, FLIP, the median and the Pareto front,
 //! - [`reference`]: the cached path-traced references,
 //! - [`chart`]: the PNG charts,
-//! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling.
+//! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling,
+//! - [`rays`]: the traversal alone in rays/s (`--part rays`), against Mitsuba where installed.
 
 pub mod chart;
 pub mod metrics;
 pub mod presets;
+pub mod rays;
 pub mod reference;
 pub mod throughput;
 
@@ -33,12 +35,15 @@ pub use presets::{Config, Preset, PresetName, SceneSpec};
 /// What to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Part {
-    /// The error sweep, then the throughput figures.
+    /// The error sweep, the throughput figures, then the rays bench.
     All,
     /// The error sweep only (bench.csv, the charts, pareto.md).
     Sweep,
     /// The throughput figures only (throughput.csv and its charts).
     Throughput,
+    /// The traversal alone: random closest-hit and any-hit rays per second (rays.csv), with
+    /// Mitsuba's on the same rays where it is installed.
+    Rays,
 }
 
 /// `radioray bench`'s options.
@@ -419,8 +424,10 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
 /// `radioray bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let started = std::time::Instant::now();
-    // A missing font fails now, not after minutes of rendering.
-    chart::load_font()?;
+    // A missing font fails now, not after minutes of rendering (the rays part draws no chart).
+    if args.part != Part::Rays {
+        chart::load_font()?;
+    }
     let preset = Preset::new(args.preset);
     let scenes: Vec<SceneSpec> =
         if args.scenes.is_empty() { preset.scenes.clone() } else { args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect() };
@@ -432,15 +439,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",
         presets::value_name(&args.preset),
         renderer.ctx.info.name,
-        if args.part == Part::Throughput { 0 } else { scenes.len() },
+        if matches!(args.part, Part::Throughput | Part::Rays) { 0 } else { scenes.len() },
         preset.configurations().len()
     );
-    if args.part != Part::Throughput {
+    if matches!(args.part, Part::All | Part::Sweep) {
         let rows = sweep(&mut renderer, &preset, &scenes, runs, &args.out, args.quiet)?;
         println!("sweep: {} rows in {}", rows.len(), args.out.join("bench.csv").display());
     }
-    if args.part != Part::Sweep {
+    if matches!(args.part, Part::All | Part::Throughput) {
         throughput::run(&mut renderer, &preset.throughput, runs, &args.out)?;
+    }
+    if matches!(args.part, Part::All | Part::Rays) {
+        // The rays bench has its own default scenes; --scene replaces them as for the sweep.
+        let scenes: Vec<SceneSpec> = args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect();
+        rays::run(&mut renderer, &scenes, &args.out)?;
     }
     println!("radioray bench: done in {:.0} s; results in {}", started.elapsed().as_secs_f64(), args.out.display());
     Ok(())

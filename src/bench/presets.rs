@@ -135,7 +135,7 @@ pub struct Preset {
 }
 
 /// The folder of the shipped scenes: `scenes/` under the current folder, else the source tree's.
-fn scenes_dir() -> Option<PathBuf> {
+pub(crate) fn scenes_dir() -> Option<PathBuf> {
     [PathBuf::from("scenes"), Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")].into_iter().find(|p| p.is_dir())
 }
 

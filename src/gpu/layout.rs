@@ -190,6 +190,26 @@ pub struct GpuProbeParams {
     pub seed: u32,
 }
 
+/// One ray of the traversal benchmark (shaders/bench_rays.comp, `radioray bench --part rays`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuBenchRay {
+    /// xyz = origin; w = tmax of a closest-hit query.
+    pub origin: [f32; 4],
+    /// xyz = unit direction; w = the any-hit segment's length (the segment ends at origin + w·direction).
+    pub direction: [f32; 4],
+}
+
+/// Push constants of the traversal benchmark: rays `0 .. count`, `row` invocations per
+/// workgroup row (the dispatch is two-dimensional: one dimension holds at most 65 535 groups).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuRayBenchParams {
+    pub count: u32,
+    pub row: u32,
+    pub _pad: [u32; 2],
+}
+
 /// Probe modes (same values in probe.comp).
 pub mod probe_mode {
     /// a = (origin, tmax), b = (direction, –) → (t or −1, primitive index as float, face, –).

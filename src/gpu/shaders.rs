@@ -12,6 +12,7 @@ pub const PATH_REFERENCE: &[u8] = spirv!("path_reference");
 pub const VERTEX_GATHER: &[u8] = spirv!("vertex_gather");
 pub const PASS1_VERTEX_RADIOSITY: &[u8] = spirv!("pass1_vertex_radiosity");
 pub const REDUCE_ENERGY: &[u8] = spirv!("reduce_energy");
+pub const BENCH_RAYS: &[u8] = spirv!("bench_rays");
 
 /// Every module, by name, for the layout test.
 pub const ALL: &[(&str, &[u8])] = &[
@@ -21,4 +22,5 @@ pub const ALL: &[(&str, &[u8])] = &[
     ("probe", PROBE),
     ("path_reference", PATH_REFERENCE),
     ("vertex_gather", VERTEX_GATHER),
+    ("bench_rays", BENCH_RAYS),
 ];
