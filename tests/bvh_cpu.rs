@@ -10,7 +10,7 @@ use radioray::bvh::reference::{
     intersect, offset_ray_origin, primitive_normal, TraversalStats, SHADOW_EPSILON,
 };
 use radioray::bvh::{self, primitive_bounds, Aabb, Bvh, MAX_DEPTH, MAX_LEAF_SIZE, TRAVERSAL_STACK_SIZE};
-use radioray::gpu::layout::{kind, GpuPrimitive};
+use radioray::gpu::layout::{bvh_ref, kind, GpuBvhNode, GpuPrimitive, EMITTER_FLAG};
 
 // ---------------------------------------------------------------- primitives
 
@@ -478,39 +478,63 @@ fn bvh_matches_brute_force_dense() {
 
 // ---------------------------------------------------------------- tree invariants
 
-/// Walks the flattened tree and checks its structure and stats against the input.
+/// Walks the flattened tree (64-byte nodes holding their children's boxes and references)
+/// and checks its structure and stats against the input.
 fn check_invariants(bvh: &Bvh, input: &[GpuPrimitive]) {
     let n = input.len();
     assert_eq!(bvh.primitives.len(), n);
     let mut covered = vec![0u32; n];
     let mut visited = vec![false; bvh.nodes.len()];
-    let (mut leaves, mut max_depth, mut max_leaf) = (0, 0, 0);
-    // (node, depth, parent box)
+    let (mut leaves, mut interior, mut max_depth, mut max_leaf) = (0, 0, 0, 0);
+    let child_box = |node: &GpuBvhNode, c: usize| {
+        let xy = if c == 0 { node.xy0 } else { node.xy1 };
+        Aabb::new(Vec3::new(xy[0], xy[2], node.z01[2 * c]), Vec3::new(xy[1], xy[3], node.z01[2 * c + 1]))
+    };
+    // (node, depth of its children, its own box)
     let mut todo = vec![(0usize, 0usize, None::<Aabb>)];
-    while let Some((i, depth, parent)) = todo.pop() {
+    // A root that is a leaf sits in node 0's slot 0 at depth 0; otherwise node 0 is the root.
+    let root_is_leaf = bvh_ref::is_leaf(bvh.nodes[0].children[0]);
+    if root_is_leaf {
+        assert_eq!(bvh.nodes.len(), 1);
+        assert_eq!(bvh.nodes[0].children[1], bvh_ref::EMPTY);
+    }
+    while let Some((i, depth, own)) = todo.pop() {
         assert!(!visited[i], "node {i} reached twice");
         visited[i] = true;
-        let node = bvh.nodes[i];
-        let b = Aabb::new(Vec3::from_array(node.min), Vec3::from_array(node.max));
-        assert!(!b.is_empty(), "node {i} has an empty box");
-        if let Some(parent) = parent {
-            assert!(parent.contains(&b), "node {i} sticks out of its parent");
+        if !root_is_leaf {
+            interior += 1;
         }
-        if node.count > 0 {
-            leaves += 1;
-            max_depth = max_depth.max(depth);
-            max_leaf = max_leaf.max(node.count as usize);
-            assert!(node.count as usize <= MAX_LEAF_SIZE);
-            let range = node.index as usize..(node.index + node.count) as usize;
-            for (k, p) in range.clone().zip(&bvh.primitives[range]) {
-                covered[k] += 1;
-                assert!(b.contains(&primitive_bounds(p)), "primitive {k} outside leaf {i}");
+        let node = bvh.nodes[i];
+        for c in 0..2 {
+            let (r, b) = (node.children[c], child_box(&node, c));
+            if r == bvh_ref::EMPTY {
+                assert!(root_is_leaf && c == 1, "node {i}: an empty child slot below the root");
+                continue;
             }
-        } else {
-            let second = node.index as usize;
-            assert!(second > i + 1 && second < bvh.nodes.len(), "node {i}: bad second child {second}");
-            todo.push((i + 1, depth + 1, Some(b)));
-            todo.push((second, depth + 1, Some(b)));
+            assert!(!b.is_empty(), "node {i} child {c} has an empty box");
+            if let Some(own) = own {
+                assert!(own.contains(&b), "node {i} child {c} sticks out of its parent");
+            }
+            let child_depth = if root_is_leaf { 0 } else { depth + 1 };
+            if bvh_ref::is_leaf(r) {
+                let (first, count) = bvh_ref::leaf_range(r);
+                leaves += 1;
+                max_depth = max_depth.max(child_depth);
+                max_leaf = max_leaf.max(count as usize);
+                assert!(count as usize <= MAX_LEAF_SIZE);
+                let range = first as usize..(first + count) as usize;
+                for (k, p) in range.clone().zip(&bvh.primitives[range]) {
+                    covered[k] += 1;
+                    assert!(b.contains(&primitive_bounds(p)), "primitive {k} outside its leaf in node {i}");
+                }
+            } else {
+                let child = r as usize;
+                assert!(child > i && child < bvh.nodes.len(), "node {i}: bad child {child}");
+                if c == 0 {
+                    assert_eq!(child, i + 1, "node {i}: the first interior child follows its parent");
+                }
+                todo.push((child, child_depth, Some(b)));
+            }
         }
     }
     assert!(visited.iter().all(|&v| v), "unreachable nodes");
@@ -523,7 +547,8 @@ fn check_invariants(bvh: &Bvh, input: &[GpuPrimitive]) {
         assert_eq!(*p, input[p.object as usize]);
     }
     let s = &bvh.stats;
-    assert_eq!((s.nodes, s.leaves, s.max_depth, s.max_leaf_size), (bvh.nodes.len(), leaves, max_depth, max_leaf));
+    // The stats count the tree's nodes, leaves included.
+    assert_eq!((s.nodes, s.leaves, s.max_depth, s.max_leaf_size), (interior + leaves, leaves, max_depth, max_leaf));
     assert!(s.max_depth <= MAX_DEPTH && MAX_DEPTH < TRAVERSAL_STACK_SIZE);
     assert!(s.sah_cost.is_finite() && s.sah_cost >= 1.0, "sah {}", s.sah_cost);
 }
@@ -555,8 +580,8 @@ fn empty_scene() {
     assert_eq!(bvh.nodes.len(), 1);
     assert!(bvh.is_empty());
     let root = bvh.nodes[0];
-    assert_eq!((root.count, root.index), (0, 0));
-    assert_eq!((root.min, root.max), ([INF; 3], [INF; 3]));
+    assert_eq!(root.children, [bvh_ref::EMPTY; 2]);
+    assert_eq!((root.xy0, root.xy1, root.z01), ([INF; 4], [INF; 4], [INF; 4]));
     let mut rng = SmallRng::seed_from_u64(5);
     for _ in 0..1000 {
         let o = point_in(&mut rng, 10.0) - Vec3::splat(5.0);
@@ -660,4 +685,65 @@ fn shadow_segments_ignore_their_end_surfaces() {
     let near_end = parallelogram(Vec3::new(1.0, 1.0, 3.0 - 0.5 * SHADOW_EPSILON * 3.0), Vec3::X, Vec3::Y);
     let bvh = bvh::build(vec![floor, light, near_end]);
     assert!(!any_hit_bvh(&bvh, o, end));
+}
+
+#[test]
+fn coplanar_emitter_wins_its_tie_in_any_order() {
+    // A lamp quad set into a ceiling quad's plane (and a second ceiling copy, so three
+    // primitives tie): every ray from below that meets the lamp must see the lamp, whatever
+    // the input order (so whatever the BVH's leaf order) and through brute force alike.
+    let y = 548.7f32;
+    let ceiling = parallelogram(Vec3::new(0.0, y, 0.0), Vec3::new(0.0, 0.0, 559.0), Vec3::new(556.0, 0.0, 0.0));
+    let mut lamp = parallelogram(Vec3::new(343.0, y, 227.0), Vec3::new(0.0, 0.0, 105.0), Vec3::new(-130.0, 0.0, 0.0));
+    lamp.p2[3] = EMITTER_FLAG;
+    lamp.object = 1;
+    let copy = GpuPrimitive { object: 2, ..ceiling };
+    let floor = GpuPrimitive { object: 3, ..parallelogram(Vec3::ZERO, Vec3::new(0.0, 0.0, 559.0), Vec3::new(556.0, 0.0, 0.0)) };
+    let mut rng = SmallRng::seed_from_u64(21);
+    let orders: [[GpuPrimitive; 4]; 3] = [[ceiling, lamp, copy, floor], [lamp, floor, ceiling, copy], [copy, ceiling, floor, lamp]];
+    let (mut on_lamp, mut off_lamp) = (0, 0);
+    for _ in 0..2000 {
+        let o = Vec3::new(rng.gen_range(10.0..540.0), rng.gen_range(1.0..500.0), rng.gen_range(10.0..540.0));
+        let target = Vec3::new(rng.gen_range(200.0..480.0), y, rng.gen_range(180.0..380.0));
+        let d = (target - o).normalize();
+        let inside = (213.0..343.0).contains(&target.x) && (227.0..332.0).contains(&target.z);
+        for order in &orders {
+            let bvh = bvh::build(order.to_vec());
+            let fast = closest_hit_bvh(&bvh, o, d, INF).map(|(_, i)| bvh.primitives[i].object);
+            let brute = closest_hit_brute_force(&bvh.primitives, o, d, INF).map(|(_, i)| bvh.primitives[i].object);
+            assert_eq!(fast, brute, "ray {o} -> {target}");
+            if inside {
+                assert_eq!(fast, Some(1), "ray {o} -> {target} inside the lamp saw object {fast:?}");
+            } else if (200.0..210.0).contains(&target.x) || (350.0..480.0).contains(&target.x) {
+                // Clear of the lamp's edges: the ceiling, the lower-index copy in leaf order.
+                let i = closest_hit_bvh(&bvh, o, d, INF).unwrap().1;
+                assert!(matches!(bvh.primitives[i].object, 0 | 2), "ray {o} -> {target}");
+                let other = bvh.primitives.iter().position(|p| p.object == if bvh.primitives[i].object == 0 { 2 } else { 0 }).unwrap();
+                assert!(i < other, "equal t: the lower index wins");
+            }
+        }
+        if inside {
+            on_lamp += 1;
+        } else {
+            off_lamp += 1;
+        }
+    }
+    assert!(on_lamp > 300 && off_lamp > 300, "{on_lamp} rays on the lamp, {off_lamp} off");
+}
+
+#[test]
+fn tie_rule_needs_a_tie() {
+    // An emitter behind the nearest hit by more than the tie tolerance loses; within it, wins.
+    let near = parallelogram(Vec3::new(-1.0, -1.0, 10.0), 2.0 * Vec3::X, 2.0 * Vec3::Y);
+    let mut lamp = parallelogram(Vec3::new(-1.0, -1.0, 10.0 + 1e-3), 2.0 * Vec3::X, 2.0 * Vec3::Y);
+    lamp.p2[3] = EMITTER_FLAG;
+    let bvh = bvh::build(vec![lamp, near]);
+    let hit = closest_hit_bvh(&bvh, Vec3::ZERO, Z, INF).unwrap();
+    assert!(!radioray::bvh::reference::is_emitter(&bvh.primitives[hit.1]) && hit.0 == 10.0, "{hit:?}");
+    let mut close = lamp;
+    close.p0[2] = 10.0 + 4e-6; // within 1e-6 relative of t = 10 (one f32 ulp of 10 is ~1e-6)
+    let bvh = bvh::build(vec![near, close]);
+    let hit = closest_hit_bvh(&bvh, Vec3::ZERO, Z, INF).unwrap();
+    assert!(radioray::bvh::reference::is_emitter(&bvh.primitives[hit.1]), "{hit:?}");
+    assert_eq!(closest_hit_brute_force(&bvh.primitives, Vec3::ZERO, Z, INF), Some(hit));
 }

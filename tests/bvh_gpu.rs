@@ -130,3 +130,100 @@ fn any_hit_matches_brute_force() {
     // (fused multiply-adds on the GPU); anything more is a traversal bug.
     assert!(mismatches.len() <= 5, "{} any-hit mismatches, e.g. {:?}", mismatches.len(), &mismatches[..mismatches.len().min(5)]);
 }
+
+/// `random_scene` restricted to some kinds (re-kinded in turn), a clipped sphere for every
+/// other sphere, and every third primitive marked an emitter.
+fn scene_of_kinds(rng: &mut SmallRng, kinds: &[u32], count: usize) -> Vec<GpuPrimitive> {
+    let mut prims = random_scene(rng, count, 100.0);
+    for (i, p) in prims.iter_mut().enumerate() {
+        let k = kinds[i % kinds.len()];
+        let s = 3.0;
+        let centre = Vec3::new(p.p0[0], p.p0[1], p.p0[2]);
+        (p.p0, p.p1, p.p2) = match k {
+            kind::TRIANGLE | kind::PARALLELOGRAM => (v4(centre, 0.0), v4(random_unit(rng) * s, 0.0), v4(random_unit(rng) * s, 0.0)),
+            kind::SPHERE => (v4(centre, s * 0.5), [0.0; 4], [0.0; 4]),
+            kind::CLIPPED_SPHERE => (v4(centre, s * 0.5), v4(random_unit(rng), rng.gen_range(-0.8..0.8) * s * 0.5), [0.0; 4]),
+            kind::CYLINDER => (v4(centre, s * 0.3), v4(random_unit(rng) * s, 0.0), [0.0; 4]),
+            _ => (v4(centre, s * 0.6), v4(random_unit(rng), 0.0), [0.0; 4]),
+        };
+        p.kind = k;
+        p.p2[3] = if i % 3 == 0 { radioray::gpu::layout::EMITTER_FLAG } else { 0.0 };
+    }
+    prims
+}
+
+#[test]
+fn leaf_tests_specialized_to_the_scenes_kinds_match_brute_force() {
+    // The probe kernel is specialized to the scene's kinds (PRIMITIVE_KINDS): one kind (no
+    // kind read at all), two that share their code, and others; each against brute force
+    // with the emitter tie rule, which is order-independent, so the primitive must agree too
+    // unless two distinct primitives lie at the same t.
+    let cases: [&[u32]; 4] = [
+        &[kind::TRIANGLE],
+        &[kind::SPHERE, kind::CLIPPED_SPHERE],
+        &[kind::PARALLELOGRAM, kind::DISC],
+        &[kind::CLIPPED_SPHERE, kind::CYLINDER, kind::TRIANGLE],
+    ];
+    for (c, kinds) in cases.iter().enumerate() {
+        let mut rng = SmallRng::seed_from_u64(100 + c as u64);
+        let prims = scene_of_kinds(&mut rng, kinds, 800);
+        let rays: Vec<(Vec3, Vec3)> = (0..8_000)
+            .map(|_| (Vec3::new(rng.gen_range(-10.0..110.0), rng.gen_range(-10.0..110.0), rng.gen_range(-10.0..110.0)), random_unit(&mut rng)))
+            .collect();
+        let queries: Vec<GpuProbeQuery> = rays.iter().map(|(o, d)| GpuProbeQuery { a: v4(*o, 3.0e38), b: v4(*d, 0.0) }).collect();
+        let Some(out) = probe(&arrays(prims.clone()), probe_mode::CLOSEST_HIT, &queries) else { return };
+        let mut hits = 0;
+        for ((o, d), r) in rays.iter().zip(&out) {
+            match closest_hit_brute_force(&prims, *o, *d, 3.0e38) {
+                None => assert!(r[0] < 0.0, "kinds {kinds:?}: ray {o} {d}: GPU hit {} on {}, brute force none", r[0], r[1]),
+                Some((t, index)) => {
+                    hits += 1;
+                    assert!(r[0] >= 0.0, "kinds {kinds:?}: ray {o} {d}: GPU missed, brute force t = {t}");
+                    assert!((r[0] - t).abs() / t.max(1e-3) < 1e-4, "kinds {kinds:?}: ray {o} {d}: GPU t = {}, brute force {t}", r[0]);
+                    let got = r[1] as usize;
+                    if got != index {
+                        let other = radioray::bvh::reference::intersect(&prims[got], *o, *d, 0.0, 3.0e38);
+                        assert!(other.is_some_and(|u| (u - t).abs() / t.max(1e-3) < 1e-4), "kinds {kinds:?}: ray {o} {d}: GPU hit {got}, brute force {index}");
+                    }
+                }
+            }
+        }
+        assert!(hits > 1000, "kinds {kinds:?}: {hits} hits of 8000: too few to test anything");
+    }
+}
+
+#[test]
+fn coplanar_emitter_wins_on_the_gpu() {
+    // A lamp in a ceiling's plane: rays from below into the lamp see the lamp (object 1),
+    // never the ceiling (object 0), whatever the traversal's order.
+    let y = 548.7f32;
+    let ceiling = GpuPrimitive {
+        p0: v4(Vec3::new(0.0, y, 0.0), 0.0),
+        p1: v4(Vec3::new(0.0, 0.0, 559.0), 0.0),
+        p2: v4(Vec3::new(556.0, 0.0, 0.0), 0.0),
+        kind: kind::PARALLELOGRAM,
+        ..Default::default()
+    };
+    let lamp = GpuPrimitive {
+        p0: v4(Vec3::new(343.0, y, 227.0), 0.0),
+        p1: v4(Vec3::new(0.0, 0.0, 105.0), 0.0),
+        p2: v4(Vec3::new(-130.0, 0.0, 0.0), radioray::gpu::layout::EMITTER_FLAG),
+        kind: kind::PARALLELOGRAM,
+        object: 1,
+        face: 1,
+        ..Default::default()
+    };
+    let mut rng = SmallRng::seed_from_u64(3);
+    let mut queries = Vec::new();
+    for _ in 0..20_000 {
+        let o = Vec3::new(rng.gen_range(10.0..540.0), rng.gen_range(1.0..500.0), rng.gen_range(10.0..540.0));
+        let target = Vec3::new(rng.gen_range(214.0..342.0), y, rng.gen_range(228.0..331.0));
+        queries.push(GpuProbeQuery { a: v4(o, 3.0e38), b: v4((target - o).normalize(), 0.0) });
+    }
+    for prims in [vec![ceiling, lamp], vec![lamp, ceiling]] {
+        let Some(out) = probe(&arrays(prims), probe_mode::CLOSEST_HIT, &queries) else { return };
+        let ceiling_hits = out.iter().filter(|r| r[0] >= 0.0 && r[1] == 0.0).count();
+        let lamp_hits = out.iter().filter(|r| r[0] >= 0.0 && r[1] == 1.0).count();
+        assert_eq!((lamp_hits, ceiling_hits), (queries.len(), 0), "rays into the lamp must see it");
+    }
+}

@@ -17,10 +17,12 @@ fn host_structs() -> Vec<HostStruct> {
             "BvhNode",
             size_of::<GpuBvhNode>(),
             vec![
-                ("min_corner", offset_of!(GpuBvhNode, min)),
-                ("index", offset_of!(GpuBvhNode, index)),
-                ("max_corner", offset_of!(GpuBvhNode, max)),
-                ("count", offset_of!(GpuBvhNode, count)),
+                ("xy0", offset_of!(GpuBvhNode, xy0)),
+                ("xy1", offset_of!(GpuBvhNode, xy1)),
+                ("z01", offset_of!(GpuBvhNode, z01)),
+                ("children", offset_of!(GpuBvhNode, children)),
+                ("_pad0", offset_of!(GpuBvhNode, _pad)),
+                ("_pad1", offset_of!(GpuBvhNode, _pad) + 4),
             ],
         ),
         (

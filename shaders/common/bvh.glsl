@@ -10,10 +10,18 @@
 // (MAX_DEPTH = BVH_STACK_SIZE - 1), so the stack never overflows; a push beyond it would be
 // dropped rather than written out of bounds.
 //
-// Empty scene: nodes[0] has count == 0 and index == 0 (no interior node has its second child
-// at 0) and a box at +inf that no ray hits; both traces return at once.
+// Nodes: 64 bytes holding both children's boxes (Aila & Laine 2009), so one record per step
+// tests both children; node 0 is the root. Empty scene: node 0's children are BVH_REF_EMPTY
+// with boxes at +inf that no ray enters; both traces end at the root.
+//
+// llvmpipe (lavapipe) runs a workgroup as 8-lane SIMD chunks: both sides of a branch run for
+// every lane, and a buffer read at per-lane addresses is a scalar loop over the lanes. So
+// the traversal is one loop shaped as Aila & Laine's while-while (descend to a leaf, then
+// test it), reads only what it uses, and the leaf test holds code for the primitive kinds
+// the scene has only (PRIMITIVE_KINDS, features.glsl).
 #ifndef RADIORAY_BVH_GLSL
 #define RADIORAY_BVH_GLSL
+#include "features.glsl"
 #include "scene_buffers.glsl"
 #include "ray.glsl"
 
@@ -38,6 +46,10 @@ struct Hit {
     float t;
     uint prim;  // index into primitives[], BVH_NO_HIT if none
 };
+
+bool has_primitive_kind(uint kind) {
+    return (primitive_kinds() & (1u << kind)) != 0u;
+}
 
 // Möller–Trumbore for the triangle (a, a + e1, a + e2), or the parallelogram spanned by e1, e2
 // from a (barycentrics each in [0, 1]). Two-sided. t is the plane's t, not range-checked.
@@ -164,7 +176,55 @@ bool intersect_disc(vec3 centre, float radius, vec3 normal, vec3 o, vec3 d, out 
     return dot(x, x) <= radius * radius;
 }
 
-// Nearest t in (tmin, tmax) where o + t d meets p.
+// The kind of primitive i, read only where the scene has more than one.
+uint primitive_kind_at(uint i) {
+    uint kinds = primitive_kinds();
+    if ((kinds & (kinds - 1u)) == 0u) {
+        return uint(findLSB(kinds));
+    }
+    return primitives[i].kind;
+}
+
+// Nearest t in (tmin, tmax) where o + t d meets primitives[i]. One block per group of kinds
+// that share their math (triangle and parallelogram; sphere and clipped sphere), each
+// compiled only if the scene has such a primitive, and each reading only what it needs.
+bool intersect_primitive_at(uint i, vec3 o, vec3 d, float tmin, float tmax, out float t) {
+    uint kind = primitive_kind_at(i);
+    bool hit = false;
+    t = 0.0;
+    float tk;
+    if ((has_primitive_kind(PRIM_TRIANGLE) || has_primitive_kind(PRIM_PARALLELOGRAM)) && kind <= PRIM_PARALLELOGRAM) {
+        bool parallelogram = has_primitive_kind(PRIM_PARALLELOGRAM) && (!has_primitive_kind(PRIM_TRIANGLE) || kind == PRIM_PARALLELOGRAM);
+        bool h = intersect_planar(primitives[i].p0.xyz, primitives[i].p1.xyz, primitives[i].p2.xyz, parallelogram, o, d, tk);
+        hit = h && tk > tmin && tk < tmax;
+        t = tk;
+    }
+    if ((has_primitive_kind(PRIM_SPHERE) || has_primitive_kind(PRIM_CLIPPED_SPHERE)) && (kind == PRIM_SPHERE || kind == PRIM_CLIPPED_SPHERE)) {
+        bool clipped = has_primitive_kind(PRIM_CLIPPED_SPHERE) && (!has_primitive_kind(PRIM_SPHERE) || kind == PRIM_CLIPPED_SPHERE);
+        vec4 s = primitives[i].p0;
+        if (clipped) {
+            vec4 plane = primitives[i].p1;
+            hit = intersect_clipped_sphere(s.xyz, s.w, plane.xyz, plane.w, o, d, tmin, tmax, tk);
+        } else {
+            hit = intersect_sphere(s.xyz, s.w, o, d, tmin, tmax, tk);
+        }
+        t = tk;
+    }
+    if (has_primitive_kind(PRIM_CYLINDER) && kind == PRIM_CYLINDER) {
+        vec4 base = primitives[i].p0;
+        hit = intersect_cylinder(base.xyz, base.w, primitives[i].p1.xyz, o, d, tmin, tmax, tk);
+        t = tk;
+    }
+    if (has_primitive_kind(PRIM_DISC) && kind == PRIM_DISC) {
+        vec4 c = primitives[i].p0;
+        bool h = intersect_disc(c.xyz, c.w, primitives[i].p1.xyz, o, d, tk);
+        hit = h && tk > tmin && tk < tmax;
+        t = tk;
+    }
+    return hit;
+}
+
+// Nearest t in (tmin, tmax) where o + t d meets p (any kind; for callers holding a record).
 bool intersect_primitive(Primitive p, vec3 o, vec3 d, float tmin, float tmax, out float t) {
     bool hit = false;
     t = 0.0;
@@ -201,13 +261,14 @@ vec3 primitive_normal(Primitive p, vec3 hit_point) {
     return vec3(0.0, 0.0, 1.0);
 }
 
-// Entry t of the ray into the node's box clipped to [tmin, tmax], or BVH_MISS on a miss.
-// inv_d is 1/d, +-inf for a zero component. The only NaN left, 0 * inf (origin on a slab plane
-// of a ray parallel to it), either rejects through <= or is dropped by min/max: both are
-// right, since boxes are padded strictly around their primitives.
-float bvh_box_entry(uint node, vec3 o, vec3 inv_d, float tmin, float tmax) {
-    vec3 t0 = (nodes[node].min_corner - o) * inv_d;
-    vec3 t1 = (nodes[node].max_corner - o) * inv_d;
+// Entry t of the ray into a child's box (xy = (min.x, max.x, min.y, max.y), z = (min.z,
+// max.z)) clipped to [tmin, tmax], or BVH_MISS on a miss. inv_d is 1/d, +-inf for a zero
+// component. The only NaN left, 0 * inf (origin on a slab plane of a ray parallel to it),
+// either rejects through <= or is dropped by min/max: both are right, since boxes are padded
+// strictly around their primitives.
+float bvh_child_entry(vec4 xy, vec2 z, vec3 o, vec3 inv_d, float tmin, float tmax) {
+    vec3 t0 = (vec3(xy.x, xy.z, z.x) - o) * inv_d;
+    vec3 t1 = (vec3(xy.y, xy.w, z.y) - o) * inv_d;
     vec3 t_small = min(t0, t1);
     vec3 t_big = max(t0, t1);
     float t_near = max(max(t_small.x, t_small.y), max(t_small.z, tmin));
@@ -215,138 +276,117 @@ float bvh_box_entry(uint node, vec3 o, vec3 inv_d, float tmin, float tmax) {
     return t_near <= t_far ? t_near : BVH_MISS;
 }
 
-bool bvh_is_empty() {
-    return nodes[0].count == 0u && nodes[0].index == 0u;
-}
-
-// Closest hit with t in (0, tmax); hit.prim indexes primitives[]. Visits the nearer child
-// first and pushes the farther with its entry t; popped entries beyond the best hit so far
-// are skipped. Two hits within BVH_TIE of each other are a tie (coplanar surfaces, such as a
-// light set into the ceiling's plane): an emitter wins it, so rounding never decides what
-// is seen. (The CPU twin in reference.rs has no materials and keeps the nearer.)
-bool is_emitter(uint prim) {
-    return any(greaterThan(materials[primitives[prim].material].emission.rgb, vec3(0.0)));
-}
-
-bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
-    float best = min(tmax, BVH_FLT_MAX);  // a finite tmax keeps the empty box at +inf missed
-    hit.t = best;
+// The one traversal of both queries; any_hit is a constant at every call, so the driver
+// keeps only its policy's code.
+// - Closest hit (any_hit false): hits in (tmin, tmax); the nearer child first, the farther
+//   pushed with its entry t and skipped at the pop if beyond the nearest hit so far. The tie
+//   rule, order-independent: let n be the nearest hit (lowest index among equal t); an
+//   emitter's primitive (p2.w = 1) within BVH_TIE of n, relative, wins over it (the nearest
+//   such, lowest index among equal t), so a light set into the ceiling's plane shows whatever
+//   order the BVH or the driver tests them in.
+// - Any hit (any_hit true): stops at the first hit in (tmin, tmax); the range never shrinks,
+//   so the stack holds no entry t.
+// Stack: BVH_STACK_SIZE entries, one push per level at most (the build bounds the depth).
+bool bvh_traverse(vec3 o, vec3 d, float tmin, float tmax, bool any_hit, out Hit hit) {
+    float limit = min(tmax, BVH_FLT_MAX);  // a finite limit keeps boxes at +inf missed
+    float nearest = limit;
+    uint nearest_prim = BVH_NO_HIT;
+    float emitter_t = limit;
+    uint emitter_prim = BVH_NO_HIT;
+    hit.t = limit;
     hit.prim = BVH_NO_HIT;
     vec3 inv_d = 1.0 / d;
-    if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, 0.0, best) == BVH_MISS) {
-        return false;
-    }
-    uint stack_node[BVH_STACK_SIZE];
+    uint stack_ref[BVH_STACK_SIZE];
     float stack_t[BVH_STACK_SIZE];
     int sp = 0;
-    uint current = 0u;
+    uint ref = 0u;
     while (true) {
-        BvhNode node = nodes[current];
-        if (node.count > 0u) {
-            for (uint i = node.index; i < node.index + node.count; ++i) {
-                float t;
-                if (intersect_primitive(primitives[i], o, d, 0.0, best * (1.0 + BVH_TIE), t)) {
-                    bool tie = hit.prim != BVH_NO_HIT && abs(t - best) <= BVH_TIE * best;
-                    if (tie ? (is_emitter(i) && !is_emitter(hit.prim)) : t < best) {
-                        best = t;
-                        hit.prim = i;
+        // Descend through interior nodes to a leaf; BVH_REF_EMPTY when nothing is left.
+        while ((ref & BVH_REF_LEAF) == 0u) {
+            float reach = any_hit ? limit : nearest * (1.0 + BVH_TIE);
+            vec4 z = nodes[ref].z01;
+            float t0 = bvh_child_entry(nodes[ref].xy0, z.xy, o, inv_d, tmin, reach);
+            float t1 = bvh_child_entry(nodes[ref].xy1, z.zw, o, inv_d, tmin, reach);
+            uvec2 children = nodes[ref].children;
+            if (t0 < BVH_MISS && t1 < BVH_MISS) {
+                bool swap = t1 < t0;
+                if (sp < BVH_STACK_SIZE) {
+                    stack_ref[sp] = swap ? children.x : children.y;
+                    stack_t[sp] = swap ? t0 : t1;
+                    ++sp;
+                }
+                ref = swap ? children.y : children.x;
+            } else if (t0 < BVH_MISS || t1 < BVH_MISS) {
+                ref = t0 < BVH_MISS ? children.x : children.y;
+            } else {
+                // Pop the nearest pending node still in range.
+                ref = BVH_REF_EMPTY;
+                while (sp > 0) {
+                    --sp;
+                    if (any_hit || stack_t[sp] <= reach) {
+                        ref = stack_ref[sp];
+                        break;
                     }
                 }
             }
-        } else {
-            uint near_child = current + 1u;
-            uint far_child = node.index;
-            float reach = best * (1.0 + BVH_TIE);
-            float t_near = bvh_box_entry(near_child, o, inv_d, 0.0, reach);
-            float t_far = bvh_box_entry(far_child, o, inv_d, 0.0, reach);
-            if (t_near > t_far) {
-                uint c = near_child; near_child = far_child; far_child = c;
-                float tn = t_near; t_near = t_far; t_far = tn;
-            }
-            if (t_near < BVH_MISS) {
-                if (t_far < BVH_MISS && sp < BVH_STACK_SIZE) {
-                    stack_node[sp] = far_child;
-                    stack_t[sp] = t_far;
-                    ++sp;
+        }
+        if (ref == BVH_REF_EMPTY) {
+            break;
+        }
+        uint first = ref & BVH_REF_FIRST_MASK;
+        uint end = first + ((ref >> BVH_REF_COUNT_SHIFT) & BVH_REF_COUNT_MASK) + 1u;
+        for (uint i = first; i < end; ++i) {
+            float reach = any_hit ? limit : nearest * (1.0 + BVH_TIE);
+            float t;
+            if (intersect_primitive_at(i, o, d, tmin, reach, t)) {
+                if (any_hit) {
+                    hit.t = t;
+                    hit.prim = i;
+                    return true;
                 }
-                current = near_child;
-                continue;
+                if (t < nearest || (t == nearest && i < nearest_prim)) {
+                    nearest = t;
+                    nearest_prim = i;
+                }
+                if (primitives[i].p2.w != 0.0 && (t < emitter_t || (t == emitter_t && i < emitter_prim))) {
+                    emitter_t = t;
+                    emitter_prim = i;
+                }
             }
         }
-        // Pop the nearest pending node still in front of the best hit.
-        bool found = false;
+        float reach = any_hit ? limit : nearest * (1.0 + BVH_TIE);
+        ref = BVH_REF_EMPTY;
         while (sp > 0) {
             --sp;
-            if (stack_t[sp] <= best * (1.0 + BVH_TIE)) {
-                current = stack_node[sp];
-                found = true;
+            if (any_hit || stack_t[sp] <= reach) {
+                ref = stack_ref[sp];
                 break;
             }
         }
-        if (!found) {
-            break;
-        }
     }
-    hit.t = best;
+    if (any_hit) {
+        return false;
+    }
+    bool emitter_wins = emitter_prim != BVH_NO_HIT && emitter_t - nearest <= BVH_TIE * nearest;
+    hit.prim = emitter_wins ? emitter_prim : nearest_prim;
+    hit.t = emitter_wins ? emitter_t : nearest;
     return hit.prim != BVH_NO_HIT;
+}
+
+bool bvh_is_empty() {
+    return nodes[0].children == uvec2(BVH_REF_EMPTY);
+}
+
+// Closest hit with t in (0, tmax); hit.prim indexes primitives[].
+bool trace_closest(vec3 o, vec3 d, float tmax, out Hit hit) {
+    return bvh_traverse(o, d, 0.0, tmax, false, hit);
 }
 
 // Whether anything blocks the segment o -> end, i.e. meets it at a parameter in
 // (BVH_SHADOW_ORIGIN_EPSILON, 1 - BVH_SHADOW_EPSILON) of d = end - o. Stops at the first blocker.
 bool trace_any(vec3 o, vec3 end) {
-    vec3 d = end - o;
-    float tmin = BVH_SHADOW_ORIGIN_EPSILON;
-    float tmax = 1.0 - BVH_SHADOW_EPSILON;  // far below BVH_MISS
-    vec3 inv_d = 1.0 / d;
-    if (bvh_is_empty() || bvh_box_entry(0u, o, inv_d, tmin, tmax) == BVH_MISS) {
-        return false;
-    }
-    uint stack_node[BVH_STACK_SIZE];
-    float stack_t[BVH_STACK_SIZE];
-    int sp = 0;
-    uint current = 0u;
-    while (true) {
-        BvhNode node = nodes[current];
-        if (node.count > 0u) {
-            for (uint i = node.index; i < node.index + node.count; ++i) {
-                float t;
-                if (intersect_primitive(primitives[i], o, d, tmin, tmax, t)) {
-                    return true;
-                }
-            }
-        } else {
-            uint near_child = current + 1u;
-            uint far_child = node.index;
-            float t_near = bvh_box_entry(near_child, o, inv_d, tmin, tmax);
-            float t_far = bvh_box_entry(far_child, o, inv_d, tmin, tmax);
-            if (t_near > t_far) {
-                uint c = near_child; near_child = far_child; far_child = c;
-                float tn = t_near; t_near = t_far; t_far = tn;
-            }
-            if (t_near < BVH_MISS) {
-                if (t_far < BVH_MISS && sp < BVH_STACK_SIZE) {
-                    stack_node[sp] = far_child;
-                    stack_t[sp] = t_far;
-                    ++sp;
-                }
-                current = near_child;
-                continue;
-            }
-        }
-        bool found = false;
-        while (sp > 0) {
-            --sp;
-            if (stack_t[sp] < tmax) {
-                current = stack_node[sp];
-                found = true;
-                break;
-            }
-        }
-        if (!found) {
-            break;
-        }
-    }
-    return false;
+    Hit hit;
+    return bvh_traverse(o, end - o, BVH_SHADOW_ORIGIN_EPSILON, 1.0 - BVH_SHADOW_EPSILON, true, hit);
 }
 
 #endif

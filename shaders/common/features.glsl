@@ -14,6 +14,12 @@ layout(constant_id = 5) const uint INDIRECT_MODE = 0u;
 // --shadow-rays auto: 4 rays first, the full count only in a penumbra
 layout(constant_id = 6) const bool ADAPTIVE_SHADOW_RAYS = false;
 
+// Primitive kinds the scene has, bit (1 << PRIM_*): the BVH's leaf test holds code for
+// these only (bvh.glsl).
+layout(constant_id = 7) const uint PRIMITIVE_KINDS = 63u;
+// Whether any material has a base-colour texture (texture.glsl samples only then).
+layout(constant_id = 8) const bool HAS_TEXTURES = true;
+
 // Read the constants through these functions only. An expression built directly on a
 // specialization constant becomes OpSpecConstantOp, which naga (the layout test's SPIR-V
 // reader) does not parse; a plain load keeps the SPIR-V simple, and the driver still
@@ -25,6 +31,8 @@ bool has_mirrors() { bool v = HAS_MIRRORS; return v; }
 uint form_factor_mode() { uint v = FORM_FACTOR; return v; }
 uint indirect_mode() { uint v = INDIRECT_MODE; return v; }
 bool adaptive_shadow_rays() { bool v = ADAPTIVE_SHADOW_RAYS; return v; }
+uint primitive_kinds() { uint v = PRIMITIVE_KINDS; return v; }
+bool has_textures() { bool v = HAS_TEXTURES; return v; }
 
 #define INDIRECT_FACE 0u
 #define INDIRECT_VERTEX 1u

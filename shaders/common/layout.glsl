@@ -15,15 +15,24 @@
 
 #define MAX_SOURCE_VERTICES 8
 
-// Interior (count == 0): first child = this + 1, second child = index.
-// Leaf: primitives index .. index + count.
+// 64 bytes, both children's boxes (Aila & Laine): xy0 / xy1 = child 0's / 1's
+// (min.x, max.x, min.y, max.y), z01 = (min.z0, max.z0, min.z1, max.z1); children[c]: an
+// interior node's index, or with BVH_REF_LEAF a leaf (first primitive, count - 1 << 26).
 struct BvhNode {
-    vec3 min_corner;
-    uint index;
-    vec3 max_corner;
-    uint count;
+    vec4 xy0;
+    vec4 xy1;
+    vec4 z01;
+    uvec2 children;
+    uint _pad0;
+    uint _pad1;
 };
+#define BVH_REF_LEAF 0x80000000u
+#define BVH_REF_FIRST_MASK 0x03ffffffu
+#define BVH_REF_COUNT_SHIFT 26
+#define BVH_REF_COUNT_MASK 0x1fu
+#define BVH_REF_EMPTY 0xffffffffu
 
+// p2.w = 1.0 for an emitter's primitive (the closest-hit tie rule), else 0.
 struct Primitive {
     vec4 p0;
     vec4 p1;

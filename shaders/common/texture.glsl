@@ -1,6 +1,7 @@
 // Base-colour textures: the diffuse reflectance at a hit, texture included.
 #ifndef RADIORAY_TEXTURE_GLSL
 #define RADIORAY_TEXTURE_GLSL
+#include "features.glsl"
 #include "scene_buffers.glsl"
 
 vec3 srgb_to_linear(vec3 c) {
@@ -30,6 +31,9 @@ vec3 sample_texture(uint index, vec2 uv) {
 // The diffuse reflectance at point x of a primitive: the material's, times its texture
 // at the hit's texture coordinates for a textured triangle.
 vec3 diffuse_reflectance(Primitive prim, Material mat, vec3 x) {
+    if (!has_textures()) {
+        return mat.diffuse.rgb;
+    }
     uint texture_index = uint(mat.diffuse.w);
     uint uv_index = floatBitsToUint(prim.p0.w);
     if (texture_index == 0u || uv_index == 0u || prim.kind != PRIM_TRIANGLE) {

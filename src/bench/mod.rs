@@ -68,6 +68,10 @@ pub struct BenchArgs {
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
     #[arg(long)]
     pub device: Option<String>,
+    /// `--part rays`: rays per scene and query kind. The protocol is 4194304 (2^22); fewer
+    /// only to profile (under callgrind, say).
+    #[arg(long, default_value_t = rays::RAYS as u32, value_parser = clap::value_parser!(u32).range(1..=(1 << 24)))]
+    pub rays: u32,
     /// No progress bar while a reference renders.
     #[arg(short, long)]
     pub quiet: bool,
@@ -452,7 +456,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if matches!(args.part, Part::All | Part::Rays) {
         // The rays bench has its own default scenes; --scene replaces them as for the sweep.
         let scenes: Vec<SceneSpec> = args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect();
-        rays::run(&mut renderer, &scenes, &args.out)?;
+        rays::run(&mut renderer, &scenes, args.rays as usize, &args.out)?;
     }
     println!("radioray bench: done in {:.0} s; results in {}", started.elapsed().as_secs_f64(), args.out.display());
     Ok(())

@@ -241,13 +241,13 @@ struct SceneRays {
     buffer: Buffer,
 }
 
-fn upload_rays(renderer: &Renderer, s: &RaysScene) -> Result<SceneRays> {
+fn upload_rays(renderer: &Renderer, s: &RaysScene, count: usize) -> Result<SceneRays> {
     let bounds = scene_bounds(&s.scene);
     if bounds.is_empty() {
         return Err(Error::Input(format!("{}: the scene has no geometry to cast rays at", s.file.display())));
     }
     let segment = SEGMENT_FRACTION * bounds.extent().length();
-    let rays = random_rays(&bounds, RAYS, SEED);
+    let rays = random_rays(&bounds, count, SEED);
     // The renderer moves a far scene to the origin (scene::recentre); the rays move with it.
     let shift = scene::recentre::far_shift(&s.scene).unwrap_or(Vec3::ZERO);
     let gpu: Vec<GpuBenchRay> = rays
@@ -261,36 +261,52 @@ fn upload_rays(renderer: &Renderer, s: &RaysScene) -> Result<SceneRays> {
     Ok(SceneRays { rays, segment, buffer })
 }
 
+/// CPU time of this process so far (all threads, lavapipe's included), in ms, where Linux's
+/// /proc tells it (clock ticks of 10 ms): printed beside the GPU time, since on a loaded
+/// machine a software driver's CPU time moves less than its elapsed time.
+fn process_cpu_ms() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    Some(ticks * 10.0)
+}
+
 /// FNV-1a of the results, to check that every run returns the same bits.
 fn fingerprint(words: &[u32]) -> u64 {
     words.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, w| (h ^ *w as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// The compute traversal's rows of one scene: per kind, a warm-up and [`TIMED_RUNS`] timed
-/// dispatches. Returns (median ms, fraction of rays that hit) per kind.
-fn cast_bvh(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays) -> Result<Vec<(Kind, f64, f64)>> {
+/// dispatches. Returns (median ms, fraction of rays that hit, median process CPU ms) per kind.
+fn cast_bvh(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays) -> Result<Vec<(Kind, f64, f64, Option<f64>)>> {
     let mut stats = RenderStats::default();
     let prepared = frame::prepare(renderer, &s.scene, &mut stats)?;
     let ctx = &renderer.ctx;
-    let results = Buffer::storage(ctx, "bench results", RAYS as u64 * 8)?;
+    let count = rays.rays.len();
+    let results = Buffer::storage(ctx, "bench results", count as u64 * 8)?;
     let mut bindings: Vec<u32> = binding::SCENE.to_vec();
     bindings.extend([binding::OUTPUT, binding::PROBE]);
     let push_size = std::mem::size_of::<GpuRayBenchParams>() as u32;
     let timestamps = Timestamps::new(ctx, "bench rays timestamps", 2)?;
-    let params = GpuRayBenchParams { count: RAYS as u32, row: ROW, _pad: [0; 2] };
-    let groups = [ROW / 64, (RAYS as u32).div_ceil(ROW), 1];
+    let params = GpuRayBenchParams { count: count as u32, row: ROW, _pad: [0; 2] };
+    let groups = [ROW / 64, (count as u32).div_ceil(ROW), 1];
     let mut out = Vec::new();
     for kind in Kind::ALL {
-        let spec = [(20, kind as u32)];
+        // The scene's primitive kinds, as every renderer kernel gets them (features.rs).
+        let spec = [(7, prepared.arrays.primitive_kinds()), (20, kind as u32)];
         let kernel = renderer.kernels.get(&renderer.ctx, "bench_rays", shaders::BENCH_RAYS, &bindings, push_size, &spec)?;
         let ctx = &renderer.ctx;
         let mut set = prepared.buffers.bindings();
         set.extend([(binding::OUTPUT, &results), (binding::PROBE, &rays.buffer)]);
         kernel.bind(ctx, &set)?;
         let mut times = Vec::new();
+        let mut cpu = Vec::new();
         let mut first: Option<u64> = None;
         let mut hit_fraction = 0.0;
         for run in 0..=TIMED_RUNS {
+            let cpu_before = process_cpu_ms();
             ctx.submit("bench rays", |device, cmd| {
                 timestamps.record_reset(device, cmd);
                 timestamps.record(device, cmd, 0);
@@ -298,6 +314,7 @@ fn cast_bvh(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays) -> Result<
                 timestamps.record(device, cmd, 1);
                 record_compute_barrier(device, cmd);
             })?;
+            let cpu_ms = process_cpu_ms().zip(cpu_before).map(|(a, b)| a - b);
             let ns = timestamps.elapsed_ns(ctx, 0, 1)?.ok_or_else(|| {
                 Error::Gpu(format!("{}: the device has no timestamps on its compute queue; the rays bench needs them", ctx.info.name))
             })?;
@@ -310,7 +327,7 @@ fn cast_bvh(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays) -> Result<
                         Kind::Closest => words.chunks(2).filter(|w| w[0] != u32::MAX).count(),
                         Kind::Any => words.chunks(2).filter(|w| w[0] == 1).count(),
                     };
-                    hit_fraction = hits as f64 / RAYS as f64;
+                    hit_fraction = hits as f64 / count as f64;
                 }
                 Some(f) if f != print => {
                     return Err(Error::Gpu(format!(
@@ -323,9 +340,11 @@ fn cast_bvh(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays) -> Result<
             }
             if run > 0 {
                 times.push(ns * 1e-6);
+                cpu.extend(cpu_ms);
             }
         }
-        out.push((kind, median(&times), hit_fraction));
+        let cpu = (cpu.len() == times.len()).then(|| median(&cpu));
+        out.push((kind, median(&times), hit_fraction, cpu));
     }
     Ok(out)
 }
@@ -444,7 +463,8 @@ fn cast_mitsuba(s: &RaysScene, rays: &SceneRays, out: &Path) -> std::result::Res
 }
 
 /// `radioray bench --part rays`: every scene's rows into `DIR/rays.csv`, one printed line each.
-pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], out: &Path) -> Result<Vec<RaysRow>> {
+/// `count` rays per scene and kind: [`RAYS`] is the protocol; fewer only to profile.
+pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], count: usize, out: &Path) -> Result<Vec<RaysRow>> {
     let specs = if scenes.is_empty() { default_scenes(out)? } else { scenes.to_vec() };
     let mitsuba = mitsuba_unavailable();
     if let Some(why) = &mitsuba {
@@ -459,40 +479,41 @@ pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], out: &Path) -> Result<
     for spec in &specs {
         let s = load(spec, out, &names)?;
         names.push(s.name.clone());
-        let rays = upload_rays(renderer, &s)?;
+        let rays = upload_rays(renderer, &s, count)?;
         println!(
             "rays: {} ({} primitives), {} rays, any-hit segments {:.4} long",
             s.name,
             scene_arrays(&s.scene).primitives.len(),
-            RAYS,
+            count,
             rays.segment
         );
-        let mut scene_rows: Vec<(RaysRow, Option<f64>)> = Vec::new();
-        for (kind, ms, hits) in cast_bvh(renderer, &s, &rays)? {
-            let row = RaysRow { scene: s.name.clone(), accel: "bvh".into(), kind, rays: RAYS as u64, median_ms: ms };
-            scene_rows.push((row, Some(hits)));
+        let mut scene_rows: Vec<(RaysRow, String)> = Vec::new();
+        for (kind, ms, hits, cpu) in cast_bvh(renderer, &s, &rays)? {
+            let row = RaysRow { scene: s.name.clone(), accel: "bvh".into(), kind, rays: count as u64, median_ms: ms };
+            let cpu = cpu.map_or(String::new(), |c| format!(", CPU {c:.0} ms"));
+            scene_rows.push((row, format!("  ({:.1} % hit{cpu})", hits * 100.0)));
         }
         if mitsuba.is_none() {
             match cast_mitsuba(&s, &rays, out) {
                 Ok(m) => {
                     for (kind, ms) in m {
-                        let row = RaysRow { scene: s.name.clone(), accel: "mitsuba".into(), kind, rays: RAYS as u64, median_ms: ms };
-                        scene_rows.push((row, None));
+                        let row = RaysRow { scene: s.name.clone(), accel: "mitsuba".into(), kind, rays: count as u64, median_ms: ms };
+                        scene_rows.push((row, String::new()));
                     }
                 }
                 Err(why) => println!("rays: {}: Mitsuba rows skipped: {why}", s.name),
             }
         }
-        for (row, hits) in scene_rows {
-            let hits = hits.map_or(String::new(), |h| format!("  ({:.1} % hit)", h * 100.0));
+        for (row, note) in scene_rows {
             println!(
-                "  {:<14} {:<9} {:<8} {} rays  {:>9.2} ms  {:>8.3} Mrays/s{hits}",
+                "  {:<14} {:<9} {:<8} {} rays  {:>9.2} ms  {:>8.3} Mrays/s{}",
                 row.scene,
                 row.accel,
                 row.kind.name(),
                 row.rays,
                 row.median_ms,
-                row.mrays_per_s()
+                row.mrays_per_s(),
+                note
             );
             writeln!(csv, "{}", row.csv_line()).map_err(io)?;
             rows.push(row);

@@ -1,8 +1,8 @@
-//! The build's tree laid out for the GPU: depth first, the first child right after its
-//! parent and the second child's position in `index` (see `GpuBvhNode`).
+//! The build's tree laid out for the GPU: 64-byte nodes that hold both children's boxes,
+//! depth first (see `GpuBvhNode`).
 
 use super::{Aabb, BvhStats};
-use crate::gpu::layout::GpuBvhNode;
+use crate::gpu::layout::{bvh_ref, GpuBvhNode};
 
 /// A node of the tree the build makes, before layout. Children are indices into the
 /// build's node list.
@@ -19,28 +19,59 @@ pub enum BuildContent {
     Interior { children: [u32; 2] },
 }
 
-/// The empty scene's only node: `count == 0` with `index == 0` (no interior node has a
-/// second child at 0) and a box collapsed at +∞. An inverted box (min > max) would not do:
-/// the min/max slab test swaps each axis' bounds and would see the box `[max, min]`. At +∞
-/// every slab gives t = ±∞ without NaN (∞ − o is ∞, and ∞·(1/d) is ±∞), so either some axis
-/// exits at −∞ or every axis enters at +∞ beyond any finite tmax: never hit.
+/// A child slot that holds nothing: a box collapsed at +∞ and [`bvh_ref::EMPTY`]. An
+/// inverted box (min > max) would not do: the min/max slab test swaps each axis' bounds and
+/// would see the box `[max, min]`. At +∞ every slab gives t = ±∞ without NaN (∞ − o is ∞,
+/// and ∞·(1/d) is ±∞), so either some axis exits at −∞ or every axis enters at +∞ beyond
+/// any finite tmax: never entered.
+const EMPTY_BOX: Aabb = Aabb { min: glam::Vec3::INFINITY, max: glam::Vec3::INFINITY };
+
+/// The empty scene's only node: both children empty, so traversal ends at the root.
 pub fn empty_root() -> GpuBvhNode {
-    GpuBvhNode { min: [f32::INFINITY; 3], index: 0, max: [f32::INFINITY; 3], count: 0 }
+    let mut node = GpuBvhNode::default();
+    set_child(&mut node, 0, &EMPTY_BOX, bvh_ref::EMPTY);
+    set_child(&mut node, 1, &EMPTY_BOX, bvh_ref::EMPTY);
+    node
 }
 
-/// Lays out the subtree at `root` of `tree` and gathers the figures of [`BvhStats`]
-/// (all but `build_seconds`).
+fn set_child(node: &mut GpuBvhNode, c: usize, b: &Aabb, reference: u32) {
+    let xy = [b.min.x, b.max.x, b.min.y, b.max.y];
+    if c == 0 {
+        node.xy0 = xy;
+    } else {
+        node.xy1 = xy;
+    }
+    node.z01[2 * c] = b.min.z;
+    node.z01[2 * c + 1] = b.max.z;
+    node.children[c] = reference;
+}
+
+/// Lays out the subtree at `root` of `tree` as 64-byte nodes holding their children's boxes
+/// (interior nodes only; leaves live in their parent's child references), depth first with a
+/// node's first child subtree right after it, and gathers the figures of [`BvhStats`] (all
+/// but `build_seconds`; `nodes` counts the tree's nodes, leaves included). A root that is a
+/// leaf becomes node 0 with the leaf in slot 0 and nothing in slot 1.
 pub fn flatten(tree: &[BuildNode], root: u32) -> (Vec<GpuBvhNode>, BvhStats) {
     let mut out = Flattener {
         tree,
-        nodes: Vec::with_capacity(tree.len()),
+        nodes: Vec::with_capacity(tree.len() / 2 + 1),
         stats: BvhStats::default(),
         root_area: tree.get(root as usize).map_or(0.0, |n| area(&n.bounds)),
         weighted_cost: 0.0,
     };
-    out.emit(root, 0);
+    match tree.get(root as usize).map(|n| n.content) {
+        None => out.nodes.push(empty_root()),
+        Some(BuildContent::Leaf { .. }) => {
+            let mut node = empty_root();
+            let reference = out.child(root, 0);
+            set_child(&mut node, 0, &tree[root as usize].bounds, reference);
+            out.nodes.push(node);
+        }
+        Some(BuildContent::Interior { .. }) => {
+            out.child(root, 0);
+        }
+    }
     let mut stats = out.stats;
-    stats.nodes = out.nodes.len();
     stats.sah_cost = if out.root_area > 0.0 { (out.weighted_cost / out.root_area) as f32 } else { 0.0 };
     (out.nodes, stats)
 }
@@ -55,33 +86,37 @@ struct Flattener<'a> {
 }
 
 impl Flattener<'_> {
-    // Recursion depth is the tree's depth, which the build bounds by MAX_DEPTH.
-    fn emit(&mut self, id: u32, depth: usize) {
+    /// Lays out tree node `id` at `depth` and returns its reference: a leaf's range, or the
+    /// index of the interior node written for it. Recursion depth is the tree's depth, which
+    /// the build bounds by MAX_DEPTH.
+    fn child(&mut self, id: u32, depth: usize) -> u32 {
         let Some(node) = self.tree.get(id as usize).copied() else {
-            return;
+            return bvh_ref::EMPTY;
         };
-        let slot = self.nodes.len();
-        self.nodes.push(GpuBvhNode {
-            min: node.bounds.min.to_array(),
-            index: 0,
-            max: node.bounds.max.to_array(),
-            count: 0,
-        });
+        self.stats.nodes += 1;
         let area = area(&node.bounds);
         match node.content {
             BuildContent::Leaf { first, count } => {
-                self.nodes[slot].index = first;
-                self.nodes[slot].count = count;
                 self.stats.leaves += 1;
                 self.stats.max_depth = self.stats.max_depth.max(depth);
                 self.stats.max_leaf_size = self.stats.max_leaf_size.max(count as usize);
                 self.weighted_cost += area * count as f64;
+                assert!(
+                    (1..=32).contains(&count) && first <= bvh_ref::FIRST_MASK,
+                    "BVH leaf of {count} primitives from {first}: a leaf holds 1 to 32 primitives below 2^26"
+                );
+                bvh_ref::leaf(first, count)
             }
-            BuildContent::Interior { children: [first, second] } => {
+            BuildContent::Interior { children } => {
                 self.weighted_cost += area;
-                self.emit(first, depth + 1);
-                self.nodes[slot].index = self.nodes.len() as u32;
-                self.emit(second, depth + 1);
+                let slot = self.nodes.len();
+                self.nodes.push(GpuBvhNode::default());
+                for (c, &child) in children.iter().enumerate() {
+                    let reference = self.child(child, depth + 1);
+                    let bounds = if reference == bvh_ref::EMPTY { EMPTY_BOX } else { self.tree[child as usize].bounds };
+                    set_child(&mut self.nodes[slot], c, &bounds, reference);
+                }
+                slot as u32
             }
         }
     }

@@ -1,7 +1,7 @@
 //! The BVH: binned SAH build on the CPU, flattened depth-first for the GPU.
 //!
 //! - [`build`](build::build) splits the primitives with a binned SAH into a tree,
-//! - [`flatten`] lays that tree out as [`GpuBvhNode`]s (first child right after its parent),
+//! - [`flatten`] lays that tree out as 64-byte [`GpuBvhNode`]s holding both children's boxes,
 //! - [`reference`] is the CPU twin of `shaders/common/bvh.glsl`: the same intersection math and
 //!   the same traversal, used by the tests as ground truth for the shader.
 //!
@@ -9,9 +9,9 @@
 //! - every leaf is at depth ≤ [`MAX_DEPTH`] (root = depth 0), so the traversal stack of
 //!   [`TRAVERSAL_STACK_SIZE`] entries never overflows (one entry is pushed per level at most);
 //! - a leaf holds at most [`MAX_LEAF_SIZE`] primitives;
-//! - the empty scene is a single node with `count == 0` and `index == 0` (an interior node
-//!   never has `index == 0`: its second child comes after it) and a box at +∞ that the slab
-//!   test never hits; traversal stops at the root.
+//! - node 0 is the root; a root that is a leaf sits in node 0's first child slot;
+//! - the empty scene is a single node whose two children are [`bvh_ref::EMPTY`] with boxes at
+//!   +∞ that the slab test never enters; traversal stops at the root.
 
 mod aabb;
 pub mod build;
@@ -21,7 +21,7 @@ pub mod reference;
 pub use aabb::Aabb;
 pub use build::{build, primitive_bounds};
 
-use crate::gpu::layout::{GpuBvhNode, GpuPrimitive};
+use crate::gpu::layout::{bvh_ref, GpuBvhNode, GpuPrimitive};
 
 /// Entries of the shader's traversal stack (`BVH_STACK_SIZE` in bvh.glsl).
 pub const TRAVERSAL_STACK_SIZE: usize = 32;
@@ -59,7 +59,7 @@ impl Bvh {
     pub fn is_empty(&self) -> bool {
         match self.nodes.first() {
             None => true,
-            Some(root) => root.count == 0 && root.index == 0,
+            Some(root) => root.children == [bvh_ref::EMPTY; 2],
         }
     }
 }

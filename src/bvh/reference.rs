@@ -18,7 +18,7 @@
 use glam::{Vec3, Vec4, Vec4Swizzles};
 
 use super::{Bvh, TRAVERSAL_STACK_SIZE};
-use crate::gpu::layout::{kind, GpuBvhNode, GpuPrimitive};
+use crate::gpu::layout::{bvh_ref, kind, GpuBvhNode, GpuPrimitive};
 
 /// Segment parameter margin of shadow rays at their far end (`BVH_SHADOW_EPSILON` in bvh.glsl),
 /// as pbrt's ShadowEpsilon: the end point usually lies on the light's surface, and 1 − ε
@@ -183,17 +183,65 @@ pub fn offset_ray_step(p: Vec3) -> f32 {
     f32::from_bits(m.to_bits() & 0x7f80_0000) * ULP_SCALE
 }
 
-/// Closest hit over all of `prims` in order: (t, index) with t in (0, tmax).
-pub fn closest_hit_brute_force(prims: &[GpuPrimitive], origin: Vec3, dir: Vec3, tmax: f32) -> Option<(f32, usize)> {
-    let mut best = tmax.min(f32::MAX);
-    let mut hit = None;
-    for (i, p) in prims.iter().enumerate() {
-        if let Some(t) = intersect(p, origin, dir, 0.0, best) {
-            best = t;
-            hit = Some(i);
+/// Relative difference of two hit distances below which the closest-hit query calls them a
+/// tie (`BVH_TIE` in bvh.glsl).
+pub const TIE: f32 = 1e-6;
+
+/// Whether `p` is an emitter's primitive (p2.w, set from its material).
+pub fn is_emitter(p: &GpuPrimitive) -> bool {
+    p.p2[3] != 0.0
+}
+
+/// The closest-hit query's choice among the hits seen, whatever their order: the nearest
+/// hit n (the lower index among equal t), unless an emitter's hit lies within [`TIE`] of n
+/// (relative): then the nearest such emitter (the lower index among equal t). A light set into
+/// the ceiling's plane is seen, not the ceiling, however rounding orders the two.
+#[derive(Clone, Copy, Debug)]
+struct ClosestChoice {
+    nearest: (f32, usize),
+    emitter: (f32, usize),
+}
+
+impl ClosestChoice {
+    fn new(limit: f32) -> ClosestChoice {
+        ClosestChoice { nearest: (limit, usize::MAX), emitter: (limit, usize::MAX) }
+    }
+
+    /// How far a hit may be and still matter: a tie with the nearest so far.
+    fn reach(&self) -> f32 {
+        self.nearest.0 * (1.0 + TIE)
+    }
+
+    fn add(&mut self, t: f32, i: usize, emitter: bool) {
+        let before = |a: (f32, usize)| t < a.0 || (t == a.0 && i < a.1);
+        if before(self.nearest) {
+            self.nearest = (t, i);
+        }
+        if emitter && before(self.emitter) {
+            self.emitter = (t, i);
         }
     }
-    hit.map(|i| (best, i))
+
+    fn result(&self) -> Option<(f32, usize)> {
+        let (n, e) = (self.nearest, self.emitter);
+        if e.1 != usize::MAX && e.0 - n.0 <= TIE * n.0 {
+            Some(e)
+        } else {
+            (n.1 != usize::MAX).then_some(n)
+        }
+    }
+}
+
+/// Closest hit over all of `prims`, with the tie rule of the traversal (order-independent,
+/// so brute force and any traversal order agree): (t, index) with t in (0, tmax).
+pub fn closest_hit_brute_force(prims: &[GpuPrimitive], origin: Vec3, dir: Vec3, tmax: f32) -> Option<(f32, usize)> {
+    let mut choice = ClosestChoice::new(tmax.min(f32::MAX));
+    for (i, p) in prims.iter().enumerate() {
+        if let Some(t) = intersect(p, origin, dir, 0.0, choice.reach()) {
+            choice.add(t, i, is_emitter(p));
+        }
+    }
+    choice.result()
 }
 
 /// Whether anything blocks the segment origin → end (parameter in (ε, 1 − ε)).
@@ -205,6 +253,7 @@ pub fn any_hit_brute_force(prims: &[GpuPrimitive], origin: Vec3, end: Vec3) -> b
 /// What a traversal did, for tests and diagnostics.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TraversalStats {
+    /// Interior nodes read (each tests both children's boxes).
     pub nodes_visited: usize,
     pub primitive_tests: usize,
     /// Deepest the stack got (never above the tree's max_depth).
@@ -224,13 +273,15 @@ pub fn any_hit_bvh(bvh: &Bvh, origin: Vec3, end: Vec3) -> bool {
     any_hit_bvh_with_stats(bvh, origin, end, &mut TraversalStats::default())
 }
 
-/// Entry t of the ray into the node's box clipped to [tmin, tmax], or +∞ if it misses.
-/// 1/d is ±∞ for a zero component; the only NaN left, 0·∞ (origin on a slab plane of a ray
-/// parallel to it), either rejects (`<=` is false) or is ignored by min/max (the GPU may
-/// do either): both are right, since boxes are padded strictly around their primitives.
-fn slab_entry(node: &GpuBvhNode, o: Vec3, inv_d: Vec3, tmin: f32, tmax: f32) -> f32 {
-    let t0 = (Vec3::from_array(node.min) - o) * inv_d;
-    let t1 = (Vec3::from_array(node.max) - o) * inv_d;
+/// Entry t of the ray into a child's box of `node` clipped to [tmin, tmax], or +∞ if it
+/// misses. 1/d is ±∞ for a zero component; the only NaN left, 0·∞ (origin on a slab plane of
+/// a ray parallel to it), either rejects (`<=` is false) or is ignored by min/max (the GPU
+/// may do either): both are right, since boxes are padded strictly around their primitives.
+fn child_entry(node: &GpuBvhNode, c: usize, o: Vec3, inv_d: Vec3, tmin: f32, tmax: f32) -> f32 {
+    let xy = if c == 0 { node.xy0 } else { node.xy1 };
+    let (lo, hi) = (Vec3::new(xy[0], xy[2], node.z01[2 * c]), Vec3::new(xy[1], xy[3], node.z01[2 * c + 1]));
+    let t0 = (lo - o) * inv_d;
+    let t1 = (hi - o) * inv_d;
     let near = t0.min(t1);
     let far = t0.max(t1);
     let t_near = near.x.max(near.y).max(near.z.max(tmin));
@@ -242,9 +293,10 @@ fn slab_entry(node: &GpuBvhNode, o: Vec3, inv_d: Vec3, tmin: f32, tmax: f32) -> 
     }
 }
 
-/// Closest hit with the traversal's figures added to `stats`. Same loop as the shader:
-/// both children's boxes are tested, the nearer is visited and the farther pushed with its
-/// entry t, and popped entries beyond the best hit so far are skipped.
+/// Closest hit with the traversal's figures added to `stats`. Same loop as the shader: both
+/// children's boxes of a node are tested, the nearer is visited and the farther pushed with
+/// its entry t, popped entries beyond the reach of the nearest hit so far are skipped, and
+/// the tie rule of [`closest_hit_brute_force`] picks the hit.
 pub fn closest_hit_bvh_with_stats(
     bvh: &Bvh,
     origin: Vec3,
@@ -252,16 +304,14 @@ pub fn closest_hit_bvh_with_stats(
     tmax: f32,
     stats: &mut TraversalStats,
 ) -> Option<(f32, usize)> {
-    let mut best = tmax.min(f32::MAX);
-    let mut hit = None;
-    traverse(bvh, origin, dir, 0.0, best, stats, |i, p| {
-        if let Some(t) = intersect(p, origin, dir, 0.0, best) {
-            best = t;
-            hit = Some(i);
+    let mut choice = ClosestChoice::new(tmax.min(f32::MAX));
+    traverse(bvh, origin, dir, 0.0, choice.reach(), false, stats, |i, p| {
+        if let Some(t) = intersect(p, origin, dir, 0.0, choice.reach()) {
+            choice.add(t, i, is_emitter(p));
         }
-        (false, best)
+        (false, choice.reach())
     });
-    hit.map(|i| (best, i))
+    choice.result()
 }
 
 /// Any hit with the traversal's figures added to `stats`; stops at the first blocker.
@@ -269,83 +319,79 @@ pub fn any_hit_bvh_with_stats(bvh: &Bvh, origin: Vec3, end: Vec3, stats: &mut Tr
     let d = end - origin;
     let (tmin, tmax) = (SHADOW_ORIGIN_EPSILON, 1.0 - SHADOW_EPSILON);
     let mut blocked = false;
-    traverse(bvh, origin, d, tmin, tmax, stats, |_, p| {
+    traverse(bvh, origin, d, tmin, tmax, true, stats, |_, p| {
         blocked = intersect(p, origin, d, tmin, tmax).is_some();
         (blocked, tmax)
     });
     blocked
 }
 
-/// The shader's traversal loop. `visit(index, primitive)` tests one primitive and returns
-/// (stop now, the current tmax); the ray's box tests use that tmax.
+/// The shader's traversal loop (while-while: descend to a leaf, test it, pop).
+/// `visit(index, primitive)` tests one primitive and returns (stop now, the reach of the
+/// box tests from now on). With `any_hit` the stack's entry t are not checked at the pop (the
+/// range never shrinks), as in the shader.
+#[allow(clippy::too_many_arguments)]
 fn traverse(
     bvh: &Bvh,
     o: Vec3,
     d: Vec3,
     tmin: f32,
-    mut tmax: f32,
+    mut reach: f32,
+    any_hit: bool,
     stats: &mut TraversalStats,
     mut visit: impl FnMut(usize, &GpuPrimitive) -> (bool, f32),
 ) {
     let (nodes, prims) = (&bvh.nodes, &bvh.primitives);
-    let Some(root) = nodes.first() else { return };
-    if bvh.is_empty() {
-        return;
-    }
     let inv_d = d.recip();
-    if slab_entry(root, o, inv_d, tmin, tmax) == f32::INFINITY {
-        return;
-    }
-    let mut stack = [(0usize, 0.0f32); TRAVERSAL_STACK_SIZE];
+    let mut stack = [(0u32, 0.0f32); TRAVERSAL_STACK_SIZE];
     let mut sp = 0;
-    let mut current = 0usize;
-    loop {
-        stats.nodes_visited += 1;
-        // A malformed tree (not from `build`) ends the traversal instead of panicking.
-        let Some(node) = nodes.get(current) else { return };
-        if node.count > 0 {
-            for i in node.index as usize..node.index as usize + node.count as usize {
-                let Some(p) = prims.get(i) else { return };
-                stats.primitive_tests += 1;
-                let (stop, t) = visit(i, p);
-                if stop {
-                    return;
-                }
-                tmax = t;
-            }
-        } else {
-            let (mut near, mut far) = (current + 1, node.index as usize);
-            let entry = |i: usize| nodes.get(i).map_or(f32::INFINITY, |n| slab_entry(n, o, inv_d, tmin, tmax));
-            let (mut t_near, mut t_far) = (entry(near), entry(far));
-            if t_near > t_far {
-                (near, far) = (far, near);
-                (t_near, t_far) = (t_far, t_near);
-            }
-            if t_near < f32::INFINITY {
-                if t_far < f32::INFINITY {
-                    if sp < TRAVERSAL_STACK_SIZE {
-                        stack[sp] = (far, t_far);
-                        sp += 1;
-                        stats.max_stack = stats.max_stack.max(sp);
-                    } else {
-                        stats.overflows += 1;
-                    }
-                }
-                current = near;
-                continue;
+    let pop = |stack: &[(u32, f32)], sp: &mut usize, reach: f32| -> u32 {
+        while *sp > 0 {
+            *sp -= 1;
+            let (r, t) = stack[*sp];
+            if any_hit || t <= reach {
+                return r;
             }
         }
-        // Pop the nearest pending node still in front of tmax.
-        loop {
-            if sp == 0 {
+        bvh_ref::EMPTY
+    };
+    let mut r = 0u32;
+    loop {
+        while !bvh_ref::is_leaf(r) {
+            stats.nodes_visited += 1;
+            // A malformed tree (not from `build`) ends the traversal instead of panicking.
+            let Some(node) = nodes.get(r as usize) else { return };
+            let (t0, t1) = (child_entry(node, 0, o, inv_d, tmin, reach), child_entry(node, 1, o, inv_d, tmin, reach));
+            let [c0, c1] = node.children;
+            if t0 < f32::INFINITY && t1 < f32::INFINITY {
+                let swap = t1 < t0;
+                if sp < TRAVERSAL_STACK_SIZE {
+                    stack[sp] = if swap { (c0, t0) } else { (c1, t1) };
+                    sp += 1;
+                    stats.max_stack = stats.max_stack.max(sp);
+                } else {
+                    stats.overflows += 1;
+                }
+                r = if swap { c1 } else { c0 };
+            } else if t0 < f32::INFINITY || t1 < f32::INFINITY {
+                r = if t0 < f32::INFINITY { c0 } else { c1 };
+            } else {
+                r = pop(&stack, &mut sp, reach);
+            }
+        }
+        if r == bvh_ref::EMPTY {
+            return;
+        }
+        let (first, count) = bvh_ref::leaf_range(r);
+        for i in first as usize..first as usize + count as usize {
+            let Some(p) = prims.get(i) else { return };
+            stats.primitive_tests += 1;
+            let (stop, next) = visit(i, p);
+            if stop {
                 return;
             }
-            sp -= 1;
-            let (node, t_entry) = stack[sp];
-            if t_entry < tmax {
-                current = node;
-                break;
-            }
+            reach = next;
         }
+        r = pop(&stack, &mut sp, reach);
     }
 }

@@ -22,19 +22,56 @@ pub mod kind {
     pub const CLIPPED_SPHERE: u32 = 5;
 }
 
-/// One flattened BVH node, 32 bytes. Interior (`count == 0`): the first child is the next
-/// node in the array, `index` is the second child. Leaf: primitives
-/// `index .. index + count` of the (BVH-ordered) primitive array.
+/// One flattened BVH node, 64 bytes, holding both children's boxes (Aila & Laine 2009):
+/// one record read per traversal step tests both children. `xy0` / `xy1` are child 0's /
+/// child 1's (min.x, max.x, min.y, max.y), `z01` = (min.z₀, max.z₀, min.z₁, max.z₁).
+/// `children[c]` is a child reference: an interior node's index, or with [`bvh_ref::LEAF`]
+/// set a leaf of primitives `first .. first + count` (see `bvh_ref`); node 0 is the root.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuBvhNode {
-    pub min: [f32; 3],
-    pub index: u32,
-    pub max: [f32; 3],
-    pub count: u32,
+    pub xy0: [f32; 4],
+    pub xy1: [f32; 4],
+    pub z01: [f32; 4],
+    pub children: [u32; 2],
+    pub _pad: [u32; 2],
 }
 
-/// One intersectable primitive, 64 bytes; see `kind` for the meaning of p0..p2.
+/// Child references of [`GpuBvhNode::children`] (same values in layout.glsl).
+pub mod bvh_ref {
+    /// Set for a leaf; clear for an interior node (the rest is the node's index).
+    pub const LEAF: u32 = 0x8000_0000;
+    /// A leaf's first primitive: bits 0..26.
+    pub const FIRST_MASK: u32 = 0x03ff_ffff;
+    /// A leaf's primitive count minus one: bits 26..31 (1 to 32 primitives).
+    pub const COUNT_SHIFT: u32 = 26;
+    pub const COUNT_MASK: u32 = 0x1f;
+    /// The child of nothing (an empty scene, or the spare slot of a root that is a leaf):
+    /// its box is at +∞, which no ray enters.
+    pub const EMPTY: u32 = 0xffff_ffff;
+
+    /// The reference of a leaf of `count` (1 to 32) primitives from `first` (< 2²⁶).
+    pub fn leaf(first: u32, count: u32) -> u32 {
+        debug_assert!((1..=32).contains(&count) && first <= FIRST_MASK);
+        LEAF | ((count - 1) << COUNT_SHIFT) | first
+    }
+
+    pub fn is_leaf(r: u32) -> bool {
+        r & LEAF != 0
+    }
+
+    /// (first, count) of a leaf reference.
+    pub fn leaf_range(r: u32) -> (u32, u32) {
+        (r & FIRST_MASK, ((r >> COUNT_SHIFT) & COUNT_MASK) + 1)
+    }
+}
+
+/// `GpuPrimitive::p2[3]` of a primitive whose material emits: the closest-hit tie rule
+/// (an emitter wins a coplanar tie) reads it without touching the materials.
+pub const EMITTER_FLAG: f32 = 1.0;
+
+/// One intersectable primitive, 64 bytes; see `kind` for the meaning of p0..p2. p2.w is
+/// [`EMITTER_FLAG`] for an emitter's primitive, else 0 (no kind uses p2.w otherwise).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuPrimitive {

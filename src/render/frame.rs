@@ -302,6 +302,8 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
         form_factor: scene.settings.form_factor,
         indirect: 0,
         adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
+        primitive_kinds: arrays.primitive_kinds(),
+        textures: arrays.has_textures(),
     };
 
     // Pass 1 (vertex radiosity) and the energy reduction: the shot sources and I_i.
@@ -396,6 +398,8 @@ fn render_path(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -
         form_factor: scene.settings.form_factor,
         indirect: 0,
         adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
+        primitive_kinds: arrays.primitive_kinds(),
+        textures: arrays.has_textures(),
     };
     let output = Buffer::storage(&renderer.ctx, "path accumulation", frame.width as u64 * frame.height as u64 * 16)?;
     let progress = progress_bar(options.progress);

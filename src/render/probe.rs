@@ -25,9 +25,10 @@ pub struct ProbeRequest<'a> {
 }
 
 /// Uploads `arrays` (BVH built here) and evaluates every query; one vec4 per query.
+/// The kernel is specialized to the arrays' primitive kinds, as a render's kernels are.
 pub fn run_probe(renderer: &mut Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
     let buffers = upload_arrays(renderer, arrays, request)?;
-    run_probe_on(renderer, &buffers, request)
+    probe(renderer, &buffers, request, arrays.primitive_kinds())
 }
 
 fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<SceneBuffers> {
@@ -47,15 +48,21 @@ fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeReque
     Ok(buffers)
 }
 
-/// Evaluates the queries on scene buffers already uploaded (a solved scene's, say).
+/// Evaluates the queries on scene buffers already uploaded (a solved scene's, say), with
+/// the leaf test of every primitive kind.
 pub fn run_probe_on(renderer: &mut Renderer, buffers: &SceneBuffers, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
+    probe(renderer, buffers, request, crate::render::features::ALL_PRIMITIVE_KINDS)
+}
+
+fn probe(renderer: &mut Renderer, buffers: &SceneBuffers, request: &ProbeRequest, primitive_kinds: u32) -> Result<Vec<[f32; 4]>> {
     let ctx = &renderer.ctx;
     let queries = Buffer::storage_with(ctx, "probe queries", request.queries)?;
     let results = Buffer::storage(ctx, "probe results", request.queries.len() as u64 * 16)?;
 
     let mut bindings: Vec<u32> = binding::SCENE.to_vec();
     bindings.extend([binding::OUTPUT, binding::PROBE]);
-    let features = Features { adaptive_shadow_rays: request.adaptive_shadow_rays, ..Features::all(request.form_factor) };
+    let features =
+        Features { adaptive_shadow_rays: request.adaptive_shadow_rays, primitive_kinds, ..Features::all(request.form_factor) };
     let spec = features.specialization();
     let push_size = std::mem::size_of::<GpuProbeParams>() as u32;
     let kernel = renderer.kernels.get(ctx, "probe", shaders::PROBE, &bindings, push_size, &spec)?;

@@ -5,7 +5,7 @@
 use glam::{Mat3, Vec3};
 
 use crate::gpu::layout::{
-    kind, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv,
+    kind, GpuMaterial, GpuPointLight, EMITTER_FLAG, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv,
 };
 use crate::scene::Texture;
 use crate::scene::{Scene, Shape};
@@ -51,6 +51,21 @@ pub struct SceneArrays {
 impl SceneArrays {
     pub fn has_refraction(&self) -> bool {
         self.materials.iter().any(|m| m.transmission[..3].iter().any(|&t| t > 0.0))
+    }
+
+    /// The kinds among the primitives, bit `1 << kind` (the PRIMITIVE_KINDS constant); at
+    /// least one bit, so an empty scene still compiles a leaf test.
+    pub fn primitive_kinds(&self) -> u32 {
+        let kinds = self.primitives.iter().fold(0u32, |k, p| k | 1u32.checked_shl(p.kind).unwrap_or(0));
+        if kinds == 0 {
+            1 << kind::TRIANGLE
+        } else {
+            kinds
+        }
+    }
+
+    pub fn has_textures(&self) -> bool {
+        !self.textures.is_empty()
     }
 
     pub fn has_mirrors(&self) -> bool {
@@ -105,7 +120,9 @@ impl Builder<'_> {
         self.face(area, material, object, polygon.to_vec(), &samples)
     }
 
-    fn primitive(&mut self, kind: u32, p: [[f32; 4]; 3], face: u32, material: usize, object: usize) {
+    fn primitive(&mut self, kind: u32, mut p: [[f32; 4]; 3], face: u32, material: usize, object: usize) {
+        // The emitter bit of the closest-hit tie rule (bvh.glsl).
+        p[2][3] = if self.scene.materials[material].is_emissive() { EMITTER_FLAG } else { 0.0 };
         self.out.primitives.push(GpuPrimitive {
             p0: p[0],
             p1: p[1],
