@@ -403,6 +403,34 @@ impl GpuContext {
         &self.shared.device
     }
 
+    /// Records commands into a one-time command buffer and submits it without waiting: the
+    /// returned [`Submission`] waits (and frees the buffer) when asked or dropped. Several in
+    /// flight keep the device busy between them; the queue runs them in submission order.
+    pub fn submit_nowait<F>(&self, name: &str, record: F) -> Result<Submission>
+    where
+        F: FnOnce(&ash::Device, vk::CommandBuffer),
+    {
+        let device = self.device();
+        let alloc = vk::CommandBufferAllocateInfo::default()
+            .command_pool(self.shared.command_pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        let cmd = unsafe { device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
+        self.shared.name(cmd, name);
+        let mut pending = Submission { shared: self.shared.clone(), cmd, fence: vk::Fence::null(), submitted: false };
+        let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+        unsafe { device.begin_command_buffer(cmd, &begin) }.vk("vkBeginCommandBuffer")?;
+        record(device, cmd);
+        unsafe { device.end_command_buffer(cmd) }.vk("vkEndCommandBuffer")?;
+        pending.fence = unsafe { device.create_fence(&vk::FenceCreateInfo::default(), None) }.vk("vkCreateFence")?;
+        self.shared.name(pending.fence, name);
+        let cmds = [cmd];
+        let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
+        unsafe { device.queue_submit(self.shared.queue, &submit, pending.fence) }.vk("vkQueueSubmit")?;
+        pending.submitted = true;
+        Ok(pending)
+    }
+
     /// Records commands into a one-time command buffer, submits it and waits for it.
     /// Every submission is short (a tile, an upload), so a desktop watchdog never fires.
     pub fn submit<F>(&self, name: &str, record: F) -> Result<()>
@@ -433,5 +461,46 @@ impl GpuContext {
         })();
         unsafe { device.free_command_buffers(self.shared.command_pool, &[cmd]) };
         result
+    }
+}
+
+/// A command buffer submitted by [`GpuContext::submit_nowait`]; waited for and freed by
+/// [`wait`](Submission::wait) or on drop.
+pub struct Submission {
+    shared: Arc<Shared>,
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    submitted: bool,
+}
+
+impl Submission {
+    /// Waits until the device has run the commands.
+    pub fn wait(mut self) -> Result<()> {
+        self.finish()
+    }
+
+    fn finish(&mut self) -> Result<()> {
+        let device = &self.shared.device;
+        let mut result = Ok(());
+        if self.submitted {
+            result = unsafe { device.wait_for_fences(&[self.fence], true, FENCE_TIMEOUT_NS) }
+                .vk("waiting for the GPU (a hung or lost device?)");
+            self.submitted = false;
+        }
+        if self.fence != vk::Fence::null() {
+            unsafe { device.destroy_fence(self.fence, None) };
+            self.fence = vk::Fence::null();
+        }
+        if self.cmd != vk::CommandBuffer::null() {
+            unsafe { device.free_command_buffers(self.shared.command_pool, &[self.cmd]) };
+            self.cmd = vk::CommandBuffer::null();
+        }
+        result
+    }
+}
+
+impl Drop for Submission {
+    fn drop(&mut self) {
+        let _ = self.finish();
     }
 }

@@ -7,6 +7,7 @@ pub mod pass2_whitted;
 pub mod path;
 pub mod probe;
 pub mod scene_arrays;
+pub mod tiles;
 pub mod upload;
 
 use std::collections::HashMap;

@@ -1,5 +1,5 @@
 //! Pass 2: per-pixel Whitted tracing with ray-traced area-light form factors
-//! (shaders/pass2_whitted.comp), dispatched in tiles.
+//! (shaders/pass2_whitted.comp), dispatched in tiles (tiles.rs).
 
 use indicatif::ProgressBar;
 
@@ -7,27 +7,19 @@ use super::upload::{binding, SceneBuffers};
 use super::Renderer;
 use crate::error::Result;
 use crate::gpu::layout::{GpuFrame, GpuTile};
-use crate::gpu::pipeline::record_compute_barrier;
-use crate::gpu::{shaders, Buffer, Timestamps};
+use super::tiles::{tiles, Dispatch, RAYS_PER_DISPATCH};
+use crate::gpu::{shaders, Buffer};
 
-/// Rays one tile dispatch should trace, roughly: small enough that a desktop GPU's
-/// watchdog never fires and the progress bar moves on lavapipe, large enough to fill a GPU.
-const RAYS_PER_TILE: u64 = 1 << 22;
+pub use super::tiles::PassTiming;
 
-/// Square tiles whose side is a multiple of the 8 × 8 workgroup.
+/// Square tiles whose side is a multiple of the 8 × 8 workgroup, of about
+/// [`RAYS_PER_DISPATCH`] rays each.
 pub fn tile_side(frame: &GpuFrame) -> u32 {
     let rays_per_pixel = frame.spp as u64
         * (1 + frame.max_depth.min(2) as u64)
         * (1 + frame.source_count as u64 * frame.shadow_rays as u64 + frame.point_light_count as u64);
-    let pixels = (RAYS_PER_TILE / rays_per_pixel.max(1)).max(64);
-    let side = ((pixels as f64).sqrt() as u32 / 8 * 8).clamp(8, 1024);
-    side
-}
-
-pub struct PassTiming {
-    /// Sum of the tiles' GPU time (timestamps), if the device has timestamps.
-    pub gpu_ms: Option<f64>,
-    pub wall_ms: f64,
+    let pixels = (RAYS_PER_DISPATCH / rays_per_pixel.max(1)).max(64);
+    ((pixels as f64).sqrt() as u32 / 8 * 8).clamp(8, 1024)
 }
 
 /// Runs pass 2 over the whole image into `output` (one vec4 per pixel).
@@ -39,7 +31,6 @@ pub fn run(
     specialization: &[(u32, u32)],
     progress: &ProgressBar,
 ) -> Result<PassTiming> {
-    let started = std::time::Instant::now();
     let mut bindings: Vec<u32> = binding::SCENE.to_vec();
     bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::STEP_IRRADIANCE, binding::FACES, binding::OUTPUT]);
     let push_size = std::mem::size_of::<GpuTile>() as u32;
@@ -50,27 +41,18 @@ pub fn run(
     set.push((binding::OUTPUT, output));
     kernel.bind(ctx, &set)?;
 
-    let timestamps = Timestamps::new(ctx, "pass2 timestamps", 2)?;
-    let side = tile_side(frame);
-    let mut gpu_ns: Option<f64> = Some(0.0);
     progress.set_length(frame.width as u64 * frame.height as u64);
-    for y0 in (0..frame.height).step_by(side as usize) {
-        for x0 in (0..frame.width).step_by(side as usize) {
-            let tile = GpuTile { x0, y0, width: side.min(frame.width - x0), height: side.min(frame.height - y0) };
-            let groups = [tile.width.div_ceil(8), tile.height.div_ceil(8), 1];
-            ctx.submit("pass2 tile", |device, cmd| {
-                timestamps.record_reset(device, cmd);
-                timestamps.record(device, cmd, 0);
-                kernel.record_dispatch(device, cmd, groups, bytemuck::bytes_of(&tile));
-                timestamps.record(device, cmd, 1);
-                record_compute_barrier(device, cmd);
-            })?;
-            gpu_ns = match (gpu_ns, timestamps.elapsed_ns(ctx, 0, 1)?) {
-                (Some(total), Some(t)) => Some(total + t),
-                _ => None,
-            };
-            progress.inc(tile.width as u64 * tile.height as u64);
-        }
-    }
-    Ok(PassTiming { gpu_ms: gpu_ns.map(|ns| ns * 1e-6), wall_ms: started.elapsed().as_secs_f64() * 1e3 })
+    let dispatches: Vec<Dispatch> = tiles(frame.width, frame.height, tile_side(frame))
+        .into_iter()
+        .map(|(x0, y0, width, height)| {
+            let tile = GpuTile { x0, y0, width, height };
+            Dispatch {
+                groups: [width.div_ceil(8), height.div_ceil(8), 1],
+                push: bytemuck::bytes_of(&tile).to_vec(),
+                items: width as u64 * height as u64,
+                barrier_after: false,
+            }
+        })
+        .collect();
+    super::tiles::run(ctx, kernel, "pass2 tile", &dispatches, progress)
 }
