@@ -42,122 +42,176 @@ int source_of_face(uint face) {
 
 // Solid-angle density of next-event estimation choosing direction w to point y of source s
 // from x: a uniform source, then a uniform point of it.
-float light_pdf(Source s, float r2, float cos_light) {
-    return r2 / (cos_light * s.normal_area.w * float(frame.source_count));
+float light_pdf(uint s, float r2, float cos_light) {
+    return r2 / (cos_light * sources[s].normal_area.w * float(frame.source_count));
 }
 
-vec3 trace_path(vec3 origin, vec3 direction, inout uint rng, inout uint rays) {
-    vec3 radiance = vec3(0.0);
-    vec3 throughput = vec3(1.0);
-    bool specular = true;      // the last bounce was a delta lobe (or the camera)
-    float bsdf_pdf = 1.0;      // solid-angle density of the last diffuse bounce
-    for (int depth = 0; depth < MAX_BOUNCES; ++depth) {
-        rays++;
-        Hit hit;
-        if (!trace_closest(origin, direction, 3.0e38, hit)) {
-            break;  // black background
-        }
-        Primitive prim = primitives[hit.prim];
-        Material mat = materials[prim.material];
-        vec3 x = origin + hit.t * direction;
-        vec3 n_geo = primitive_normal(prim, x);
-        bool front = dot(n_geo, direction) < 0.0;
-        vec3 n = front ? n_geo : -n_geo;
-
-        if (front && any(greaterThan(mat.emission.rgb, vec3(0.0)))) {
-            int s = specular ? -1 : source_of_face(prim.face);
-            float weight = 1.0;
-            if (s >= 0) {
-                float pl = light_pdf(sources[s], hit.t * hit.t, -dot(n_geo, direction));
-                weight = bsdf_pdf * bsdf_pdf / (bsdf_pdf * bsdf_pdf + pl * pl);
-            }
-            radiance += throughput * mat.emission.rgb * weight;
-        }
-
-        vec3 kd = diffuse_reflectance(prim, mat, x);
-        vec3 ks = has_mirrors() ? mat.mirror.rgb : vec3(0.0);
-        vec3 kt = has_refraction() ? mat.transmission.rgb : vec3(0.0);
-        float pd = dot(kd, LUMINANCE);
-        float ps = dot(ks, LUMINANCE);
-        float pt = dot(kt, LUMINANCE);
-        float total = pd + ps + pt;
-        if (!(total > 0.0)) {
-            break;
-        }
-        float pick = next_random(rng) * total;
-        if (pick < pd) {
-            vec3 weight = kd * (total / pd);  // the lobe's reflectance over its choice probability
-            vec3 from = offset_ray_origin(x, n);
-            if (has_area_lights() && frame.source_count > 0u) {
-                uint s = min(uint(next_random(rng) * float(frame.source_count)), frame.source_count - 1u);
-                Source src = sources[s];
-                vec3 y = sample_source(src, vec2(next_random(rng), next_random(rng)));
-                vec3 w = y - x;
-                float r2 = dot(w, w);
-                w *= inversesqrt(r2);
-                float cos_x = dot(n, w);
-                float cos_l = -dot(src.normal_area.xyz, w);
-                if (cos_x > 0.0 && cos_l > 0.0) {
-                    rays++;
-                    if (!trace_any(from, offset_ray_origin(y, src.normal_area.xyz))) {
-                        float pl = light_pdf(src, r2, cos_l);
-                        float pb = cos_x / PI;
-                        float mis = pl * pl / (pl * pl + pb * pb);
-                        vec3 le = src.radiosity.rgb / PI;
-                        radiance += throughput * weight / PI * le * cos_x / pl * mis;
-                    }
-                }
-            }
-            if (has_point_lights()) {
-                for (uint l = 0u; l < frame.point_light_count; ++l) {
-                    vec3 to_light = point_lights[l].position.xyz - x;
-                    float r2 = dot(to_light, to_light);
-                    float cos_x = dot(n, to_light) * inversesqrt(r2);
-                    if (cos_x > 0.0) {
-                        rays++;
-                        if (!trace_any(from, point_lights[l].position.xyz)) {
-                            radiance += throughput * weight / PI * point_lights[l].intensity.rgb * cos_x / r2;
-                        }
-                    }
-                }
-            }
-            direction = sample_cosine_hemisphere(n, vec2(next_random(rng), next_random(rng)));
-            origin = from;
-            throughput *= weight;
-            bsdf_pdf = max(dot(n, direction), 1e-20) / PI;
-            specular = false;
-        } else if (pick < pd + ps) {
-            direction = reflect(direction, n);
-            origin = offset_ray_origin(x, n);
-            throughput *= ks * (total / ps);
-            specular = true;
-        } else {
-            float eta = front ? 1.0 / mat.transmission.w : mat.transmission.w;
-            float cos_t;
-            float fresnel = fresnel_dielectric(-dot(direction, n), eta, cos_t);
-            if (next_random(rng) < fresnel) {
-                direction = reflect(direction, n);
-                origin = offset_ray_origin(x, n);
-            } else {
-                direction = refract_direction(direction, n, eta, cos_t);
-                origin = offset_ray_origin(x, -n);
-                // Radiance scales by eta^2 across the boundary (see pass2_whitted.comp).
-                throughput *= eta * eta;
-            }
-            throughput *= kt * (total / pt);
-            specular = true;
-        }
-        if (depth >= RR_DEPTH) {
-            float keep = min(max(throughput.r, max(throughput.g, throughput.b)), 0.95);
-            if (next_random(rng) >= keep) {
-                break;
-            }
-            throughput /= keep;
-        }
+// sample_source (sampling.glsl) reading the source's vertices where they are: a copy of the
+// 176-byte record per bounce is what llvmpipe would otherwise make (its vertices are indexed).
+vec3 sample_source_at(uint s, vec2 u) {
+    uint n = sources[s].vertex_count;
+    vec3 v0 = sources[s].vertices[0].xyz;
+    float total = 0.0;
+    for (uint i = 1u; i + 1u < n; ++i) {
+        total += length(cross(sources[s].vertices[i].xyz - v0, sources[s].vertices[i + 1u].xyz - v0));
     }
-    return radiance;
+    float target = u.x * total;
+    float acc = 0.0;
+    for (uint i = 1u; i + 1u < n; ++i) {
+        vec3 b = sources[s].vertices[i].xyz;
+        vec3 c = sources[s].vertices[i + 1u].xyz;
+        float area = length(cross(b - v0, c - v0));
+        if (target < acc + area || i + 2u == n) {
+            float local = clamp((target - acc) / max(area, 1e-30), 0.0, 1.0);
+            return sample_triangle(v0, b, c, vec2(local, u.y));
+        }
+        acc += area;
+    }
+    return v0;
 }
 
+// One path's state between bounces.
+struct PathState {
+    vec3 origin;
+    vec3 direction;
+    vec3 radiance;
+    vec3 throughput;
+    bool specular;    // the last bounce was a delta lobe (or the camera)
+    float bsdf_pdf;   // solid-angle density of the last diffuse bounce
+    int depth;
+    uint rng;
+};
+
+// A new path through the pixel: sample `sample_index` of the pixel with key pixel_key.
+PathState start_path(uvec2 pixel, uint pixel_key, uint sample_index) {
+    PathState p;
+    p.rng = hash_combine(pixel_key, sample_index);
+    vec2 jitter = vec2(next_random(p.rng), next_random(p.rng));
+    vec2 ndc = (vec2(pixel) + jitter) / vec2(frame.width, frame.height) * 2.0 - 1.0;
+    p.direction = normalize(frame.forward.xyz + ndc.x * frame.right.xyz - ndc.y * frame.up.xyz);
+    p.origin = frame.eye.xyz;
+    p.radiance = vec3(0.0);
+    p.throughput = vec3(1.0);
+    p.specular = true;
+    p.bsdf_pdf = 1.0;
+    p.depth = 0;
+    return p;
+}
+
+// One bounce of path p; false when the path has ended.
+bool path_bounce(inout PathState p, inout uint rays) {
+    rays++;
+    Hit hit;
+    if (!trace_closest(p.origin, p.direction, 3.0e38, hit)) {
+        return false;  // black background
+    }
+    uint material = primitives[hit.prim].material;
+    uint face = primitives[hit.prim].face;
+    vec3 x = p.origin + hit.t * p.direction;
+    vec3 n_geo = primitive_normal(primitives[hit.prim], x);
+    bool front = dot(n_geo, p.direction) < 0.0;
+    vec3 n = front ? n_geo : -n_geo;
+
+    vec3 emission = materials[material].emission.rgb;
+    if (front && any(greaterThan(emission, vec3(0.0)))) {
+        int s = p.specular ? -1 : source_of_face(face);
+        float weight = 1.0;
+        if (s >= 0) {
+            float pl = light_pdf(uint(s), hit.t * hit.t, -dot(n_geo, p.direction));
+            weight = p.bsdf_pdf * p.bsdf_pdf / (p.bsdf_pdf * p.bsdf_pdf + pl * pl);
+        }
+        p.radiance += p.throughput * emission * weight;
+    }
+
+    vec3 kd = diffuse_reflectance(primitives[hit.prim], materials[material], x);
+    vec3 ks = has_mirrors() ? materials[material].mirror.rgb : vec3(0.0);
+    vec3 kt = has_refraction() ? materials[material].transmission.rgb : vec3(0.0);
+    float pd = dot(kd, LUMINANCE);
+    float ps = dot(ks, LUMINANCE);
+    float pt = dot(kt, LUMINANCE);
+    float total = pd + ps + pt;
+    if (!(total > 0.0)) {
+        return false;
+    }
+    float pick = next_random(p.rng) * total;
+    if (pick < pd) {
+        vec3 weight = kd * (total / pd);  // the lobe's reflectance over its choice probability
+        vec3 from = offset_ray_origin(x, n);
+        if (has_area_lights() && frame.source_count > 0u) {
+            uint s = min(uint(next_random(p.rng) * float(frame.source_count)), frame.source_count - 1u);
+            vec3 y = sample_source_at(s, vec2(next_random(p.rng), next_random(p.rng)));
+            vec3 w = y - x;
+            float r2 = dot(w, w);
+            w *= inversesqrt(r2);
+            vec3 n_s = sources[s].normal_area.xyz;
+            float cos_x = dot(n, w);
+            float cos_l = -dot(n_s, w);
+            if (cos_x > 0.0 && cos_l > 0.0) {
+                rays++;
+                if (!trace_any(from, offset_ray_origin(y, n_s))) {
+                    float pl = light_pdf(s, r2, cos_l);
+                    float pb = cos_x / PI;
+                    float mis = pl * pl / (pl * pl + pb * pb);
+                    vec3 le = sources[s].radiosity.rgb / PI;
+                    p.radiance += p.throughput * weight / PI * le * cos_x / pl * mis;
+                }
+            }
+        }
+        if (has_point_lights()) {
+            for (uint l = 0u; l < frame.point_light_count; ++l) {
+                vec3 to_light = point_lights[l].position.xyz - x;
+                float r2 = dot(to_light, to_light);
+                float cos_x = dot(n, to_light) * inversesqrt(r2);
+                if (cos_x > 0.0) {
+                    rays++;
+                    if (!trace_any(from, point_lights[l].position.xyz)) {
+                        p.radiance += p.throughput * weight / PI * point_lights[l].intensity.rgb * cos_x / r2;
+                    }
+                }
+            }
+        }
+        p.direction = sample_cosine_hemisphere(n, vec2(next_random(p.rng), next_random(p.rng)));
+        p.origin = from;
+        p.throughput *= weight;
+        p.bsdf_pdf = max(dot(n, p.direction), 1e-20) / PI;
+        p.specular = false;
+    } else if (pick < pd + ps) {
+        p.direction = reflect(p.direction, n);
+        p.origin = offset_ray_origin(x, n);
+        p.throughput *= ks * (total / ps);
+        p.specular = true;
+    } else {
+        float ior = materials[material].transmission.w;
+        float eta = front ? 1.0 / ior : ior;
+        float cos_t;
+        float fresnel = fresnel_dielectric(-dot(p.direction, n), eta, cos_t);
+        if (next_random(p.rng) < fresnel) {
+            p.direction = reflect(p.direction, n);
+            p.origin = offset_ray_origin(x, n);
+        } else {
+            p.direction = refract_direction(p.direction, n, eta, cos_t);
+            p.origin = offset_ray_origin(x, -n);
+            // Radiance scales by eta^2 across the boundary (see pass2_whitted.comp).
+            p.throughput *= eta * eta;
+        }
+        p.throughput *= kt * (total / pt);
+        p.specular = true;
+    }
+    if (p.depth >= RR_DEPTH) {
+        float keep = min(max(p.throughput.r, max(p.throughput.g, p.throughput.b)), 0.95);
+        if (next_random(p.rng) >= keep) {
+            return false;
+        }
+        p.throughput /= keep;
+    }
+    p.depth++;
+    return p.depth < MAX_BOUNCES;
+}
+
+// Path regeneration: a lane whose path ends starts its pixel's next sample in the same loop,
+// so the SIMD lanes of a workgroup stay busy until the last lane's last sample, instead of
+// every sample waiting for the longest path of its chunk. Each pixel still adds its samples
+// in order, so the sum's bits do not depend on how the lanes interleave.
 void main() {
     uvec2 local = gl_GlobalInvocationID.xy;
     if (local.x >= params.width || local.y >= params.height) {
@@ -168,13 +222,19 @@ void main() {
     uint pixel_key = hash_combine(frame.seed ^ 0x1b873593u, index);
     uint rays = 0u;
     vec3 sum = vec3(0.0);
-    for (uint k = 0u; k < params.sample_count; ++k) {
-        uint s = params.first_sample + k;
-        uint rng = hash_combine(pixel_key, s);
-        vec2 jitter = vec2(next_random(rng), next_random(rng));
-        vec2 ndc = (vec2(pixel) + jitter) / vec2(frame.width, frame.height) * 2.0 - 1.0;
-        vec3 d = normalize(frame.forward.xyz + ndc.x * frame.right.xyz - ndc.y * frame.up.xyz);
-        sum += trace_path(frame.eye.xyz, d, rng, rays);
+    if (params.sample_count > 0u) {
+        uint started = 1u;
+        PathState p = start_path(pixel, pixel_key, params.first_sample);
+        while (true) {
+            if (!path_bounce(p, rays)) {
+                sum += p.radiance;
+                if (started == params.sample_count) {
+                    break;
+                }
+                p = start_path(pixel, pixel_key, params.first_sample + started);
+                ++started;
+            }
+        }
     }
     vec4 a = accumulation[index];
     accumulation[index] = vec4(a.rgb + sum, uintBitsToFloat(floatBitsToUint(a.w) + rays));
