@@ -79,3 +79,25 @@ pub fn run(ctx: &GpuContext, kernel: &ComputeKernel, name: &str, dispatches: &[D
     }
     Ok(PassTiming { gpu_ms: gpu_ns.map(|ns| ns * 1e-6), wall_ms: started.elapsed().as_secs_f64() * 1e3 })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiles_cover_the_image_once() {
+        // Every pixel in exactly one tile, for sizes that do and do not divide the image.
+        for (w, h, side) in [(256, 256, 64), (100, 37, 16), (5, 3, 8), (1, 1, 1)] {
+            let mut seen = vec![0u32; (w * h) as usize];
+            for (x0, y0, tw, th) in tiles(w, h, side) {
+                assert!(tw >= 1 && th >= 1 && tw <= side && th <= side);
+                for y in y0..y0 + th {
+                    for x in x0..x0 + tw {
+                        seen[(y * w + x) as usize] += 1;
+                    }
+                }
+            }
+            assert!(seen.iter().all(|&c| c == 1), "{w}x{h} by {side}");
+        }
+    }
+}
