@@ -137,7 +137,8 @@ fn scene_of_kinds(rng: &mut SmallRng, kinds: &[u32], count: usize) -> Vec<GpuPri
     let mut prims = random_scene(rng, count, 100.0);
     for (i, p) in prims.iter_mut().enumerate() {
         let k = kinds[i % kinds.len()];
-        let s = 3.0;
+        // Large enough that most of the rays hit something.
+        let s = 8.0;
         let centre = Vec3::new(p.p0[0], p.p0[1], p.p0[2]);
         (p.p0, p.p1, p.p2) = match k {
             kind::TRIANGLE | kind::PARALLELOGRAM => (v4(centre, 0.0), v4(random_unit(rng) * s, 0.0), v4(random_unit(rng) * s, 0.0)),

@@ -126,8 +126,8 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
     let n = arrays.primitives.len() as u64;
     let sizes = [
         ("primitives", n * size_of::<GpuPrimitive>() as u64),
-        // A binary tree over n leaves has at most 2n − 1 nodes.
-        ("bvh nodes", 2 * n.max(1) * size_of::<GpuBvhNode>() as u64),
+        // A node holds both children: at most n − 1 of them over n primitives (one for a lone leaf).
+        ("bvh nodes", n.max(1) * size_of::<GpuBvhNode>() as u64),
         ("source surfaces", (arrays.sources.len() * size_of::<GpuSource>()) as u64),
         ("indirect component", arrays.faces.len() as u64 * 16),
         ("pass2 radiance", camera.width as u64 * camera.height as u64 * 16),
