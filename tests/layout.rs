@@ -17,10 +17,12 @@ fn host_structs() -> Vec<HostStruct> {
             "BvhNode",
             size_of::<GpuBvhNode>(),
             vec![
-                ("min_corner", offset_of!(GpuBvhNode, min)),
-                ("index", offset_of!(GpuBvhNode, index)),
-                ("max_corner", offset_of!(GpuBvhNode, max)),
-                ("count", offset_of!(GpuBvhNode, count)),
+                ("xy0", offset_of!(GpuBvhNode, xy0)),
+                ("xy1", offset_of!(GpuBvhNode, xy1)),
+                ("z01", offset_of!(GpuBvhNode, z01)),
+                ("children", offset_of!(GpuBvhNode, children)),
+                ("_pad0", offset_of!(GpuBvhNode, _pad)),
+                ("_pad1", offset_of!(GpuBvhNode, _pad) + 4),
             ],
         ),
         (
@@ -199,6 +201,21 @@ fn host_structs() -> Vec<HostStruct> {
                 ("sample_count", offset_of!(GpuPathParams, sample_count)),
                 ("_pad0", offset_of!(GpuPathParams, _pad)),
                 ("_pad1", offset_of!(GpuPathParams, _pad) + 4),
+            ],
+        ),
+        (
+            "BenchRay",
+            size_of::<GpuBenchRay>(),
+            vec![("origin", offset_of!(GpuBenchRay, origin)), ("direction", offset_of!(GpuBenchRay, direction))],
+        ),
+        (
+            "RayBenchParams",
+            size_of::<GpuRayBenchParams>(),
+            vec![
+                ("count", offset_of!(GpuRayBenchParams, count)),
+                ("row", offset_of!(GpuRayBenchParams, row)),
+                ("_pad0", offset_of!(GpuRayBenchParams, _pad)),
+                ("_pad1", offset_of!(GpuRayBenchParams, _pad) + 4),
             ],
         ),
         ("ProbeQuery", size_of::<GpuProbeQuery>(), vec![("a", offset_of!(GpuProbeQuery, a)), ("b", offset_of!(GpuProbeQuery, b))]),

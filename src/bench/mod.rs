@@ -9,11 +9,13 @@
 //! - [`chart`]: the PNG charts,
 //! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling,
 //! - [`build`]: BVH build rates per size and thread count (`build.csv`).
+//! - [`rays`]: the traversal alone in rays/s (`--part rays`), against Mitsuba where installed.
 
 pub mod build;
 pub mod chart;
 pub mod metrics;
 pub mod presets;
+pub mod rays;
 pub mod reference;
 pub mod throughput;
 
@@ -35,7 +37,7 @@ pub use presets::{Config, Preset, PresetName, SceneSpec};
 /// What to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Part {
-    /// The error sweep, then the throughput figures.
+    /// The error sweep, the throughput figures, then the rays bench.
     All,
     /// The error sweep only (bench.csv, the charts, pareto.md).
     Sweep,
@@ -43,6 +45,9 @@ pub enum Part {
     Throughput,
     /// The BVH build rates only (build.csv): CPU only, no Vulkan device needed.
     Build,
+    /// The traversal alone: random closest-hit and any-hit rays per second (rays.csv), with
+    /// Mitsuba's on the same rays where it is installed.
+    Rays,
 }
 
 /// `radioray bench`'s options.
@@ -67,6 +72,10 @@ pub struct BenchArgs {
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
     #[arg(long)]
     pub device: Option<String>,
+    /// `--part rays`: rays per scene and query kind. The protocol is 4194304 (2^22); fewer
+    /// only to profile (under callgrind, say).
+    #[arg(long, default_value_t = rays::RAYS as u32, value_parser = clap::value_parser!(u32).range(1..=(1 << 24)))]
+    pub rays: u32,
     /// No progress bar while a reference renders.
     #[arg(short, long)]
     pub quiet: bool,
@@ -445,8 +454,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if args.part == Part::Build {
         return run_build(args, &preset, started);
     }
-    // A missing font fails now, not after minutes of rendering.
-    chart::load_font()?;
+    // A missing font fails now, not after minutes of rendering (the rays part draws no chart).
+    if args.part != Part::Rays {
+        chart::load_font()?;
+    }
     let scenes: Vec<SceneSpec> =
         if args.scenes.is_empty() { preset.scenes.clone() } else { args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect() };
     let runs = args.runs.unwrap_or(preset.runs);
@@ -456,15 +467,20 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",
         presets::value_name(&args.preset),
         renderer.ctx.info.name,
-        if args.part == Part::Throughput { 0 } else { scenes.len() },
+        if matches!(args.part, Part::Throughput | Part::Rays) { 0 } else { scenes.len() },
         preset.configurations().len()
     );
-    if args.part != Part::Throughput {
+    if matches!(args.part, Part::All | Part::Sweep) {
         let rows = sweep(&mut renderer, &preset, &scenes, runs, &args.out, args.quiet)?;
         println!("sweep: {} rows in {}", rows.len(), args.out.join("bench.csv").display());
     }
-    if args.part != Part::Sweep {
+    if matches!(args.part, Part::All | Part::Throughput) {
         throughput::run(&mut renderer, &preset.throughput, runs, &args.out)?;
+    }
+    if matches!(args.part, Part::All | Part::Rays) {
+        // The rays bench has its own default scenes; --scene replaces them as for the sweep.
+        let scenes: Vec<SceneSpec> = args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect();
+        rays::run(&mut renderer, &scenes, args.rays as usize, &args.out)?;
     }
     println!("radioray bench: done in {:.0} s; results in {}", started.elapsed().as_secs_f64(), args.out.display());
     Ok(())

@@ -13,6 +13,7 @@ pub const VERTEX_GATHER: &[u8] = spirv!("vertex_gather");
 pub const PASS1_VERTEX_RADIOSITY: &[u8] = spirv!("pass1_vertex_radiosity");
 pub const REDUCE_ENERGY: &[u8] = spirv!("reduce_energy");
 pub const PASS1_PHOTONS: &[u8] = spirv!("pass1_photons");
+pub const BENCH_RAYS: &[u8] = spirv!("bench_rays");
 
 /// Every module, by name, for the layout test.
 pub const ALL: &[(&str, &[u8])] = &[
@@ -23,4 +24,5 @@ pub const ALL: &[(&str, &[u8])] = &[
     ("probe", PROBE),
     ("path_reference", PATH_REFERENCE),
     ("vertex_gather", VERTEX_GATHER),
+    ("bench_rays", BENCH_RAYS),
 ];

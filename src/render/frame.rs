@@ -126,8 +126,8 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
     let n = arrays.primitives.len() as u64;
     let sizes = [
         ("primitives", n * size_of::<GpuPrimitive>() as u64),
-        // A binary tree over n leaves has at most 2n − 1 nodes.
-        ("bvh nodes", 2 * n.max(1) * size_of::<GpuBvhNode>() as u64),
+        // A node holds both children: at most n − 1 of them over n primitives (one for a lone leaf).
+        ("bvh nodes", n.max(1) * size_of::<GpuBvhNode>() as u64),
         ("source surfaces", (arrays.sources.len() * size_of::<GpuSource>()) as u64),
         ("indirect component", (arrays.faces.len() * size_of::<GpuFaceIndirect>()) as u64),
         ("photon bins", crate::gpu::layout::photon::bin_words(arrays.faces.len() as u32) * 4),
@@ -341,6 +341,8 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
         form_factor: scene.settings.form_factor,
         indirect: 0,
         adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
+        primitive_kinds: arrays.primitive_kinds(),
+        textures: arrays.has_textures(),
     };
 
     // Pass 1 (vertex radiosity) and the energy reduction: the shot sources and I_i.
@@ -425,6 +427,8 @@ fn render_path(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -
         form_factor: scene.settings.form_factor,
         indirect: 0,
         adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
+        primitive_kinds: arrays.primitive_kinds(),
+        textures: arrays.has_textures(),
     };
     let output = Buffer::storage(&renderer.ctx, "path accumulation", frame.width as u64 * frame.height as u64 * 16)?;
     let progress = progress_bar(options.progress);
