@@ -20,3 +20,10 @@ export RADIORAY_CACHE_DIR="$PWD/target/radioray-cache"
 
 cargo build --locked --all-targets
 cargo test --locked --no-fail-fast "$@"
+
+# The render farm through a real single-node Slurm (installs slurm-wlm and munge if missing).
+if [ $# -eq 0 ]; then
+  ci/slurm/test.sh
+else
+  echo "ci/test.sh: arguments given (a filtered run): the Slurm test runs only with none"
+fi

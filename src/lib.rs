@@ -4,6 +4,7 @@
 pub mod bench;
 pub mod bvh;
 pub mod error;
+pub mod farm;
 pub mod gpu;
 pub mod image_io;
 pub mod radiosity;

@@ -22,6 +22,11 @@ struct Cli {
 enum Command {
     /// Render a scene (the built-in Cornell box when no scene is given).
     Render(RenderArgs),
+    /// Pass 1 and the energy reduction only, into --cache FILE: the read-only input every
+    /// render of the scene (every view, every tile of a farm's array job) then shares.
+    Prepare(SceneArgs),
+    /// Put the EXR tiles of `render --tile I/N` back together into one image.
+    Merge(MergeArgs),
     /// List the Vulkan devices and the limits that matter to radioray.
     Info,
     /// Sweep scenes × configurations against path-traced references: CSV, charts, Pareto table.
@@ -30,14 +35,44 @@ enum Command {
 
 #[derive(Args)]
 struct RenderArgs {
+    /// Output image: .png (sRGB, with --exposure) or .exr (linear radiance). A run of `#`
+    /// becomes the view's number, zero-padded (`-o frame_####.exr`).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Render tile I (0-based, as a Slurm array's task id) of N row tiles only, into an EXR
+    /// holding those rows; `radioray merge` puts the tiles together.
+    #[arg(long, value_name = "I/N")]
+    tile: Option<String>,
+    #[command(flatten)]
+    scene: SceneArgs,
+}
+
+#[derive(Args)]
+struct MergeArgs {
+    /// The merged image, .exr (linear radiance, as the tiles).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Every tile of one render, in any order.
+    #[arg(required = true)]
+    tiles: Vec<PathBuf>,
+}
+
+/// The scene, its view and the settings: what `render` and `prepare` share (`prepare` must
+/// see the same pass-1 settings as the renders that read its cache).
+#[derive(Args)]
+struct SceneArgs {
     /// Scene file (.toml, .gltf or .glb); without it, the built-in Cornell box.
     scene: Option<PathBuf>,
     /// glTF scenes: the camera to view from, by its camera or node name (default: the first).
     #[arg(long, value_name = "NAME")]
     camera: Option<String>,
-    /// Output image: .png (sRGB, with --exposure) or .exr (linear radiance).
-    #[arg(short, long)]
-    output: PathBuf,
+    /// The view to render: its index (0 = [camera], then [[cameras]] or the camera path's
+    /// entries in order; a Slurm array's task id) or its name.
+    #[arg(long, value_name = "I|NAME")]
+    view: Option<String>,
+    /// A camera-path file (TOML, [[cameras]] entries only) whose views replace the scene's.
+    #[arg(long, value_name = "FILE")]
+    camera_path: Option<PathBuf>,
     /// Image width in pixels (default: the scene's camera).
     #[arg(long)]
     width: Option<u32>,
@@ -142,6 +177,8 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Prepare(args) => prepare(args),
+        Command::Merge(args) => merge(args),
         Command::Info => info(),
         Command::Bench(args) => radioray::bench::run(&args),
     };
@@ -154,8 +191,9 @@ fn main() -> ExitCode {
     }
 }
 
-/// The scene with the command line's overrides applied, validated again as a whole.
-fn scene_for(args: &RenderArgs) -> Result<Scene> {
+/// The scene with its view chosen and the command line's overrides applied, validated
+/// again as a whole; and the view's index (its frame number).
+fn scene_for(args: &SceneArgs) -> Result<(Scene, usize)> {
     let mut scene = match (&args.scene, &args.camera) {
         (Some(path), camera) if scene::is_gltf_path(path) => {
             let (scene, warnings) = scene::load_gltf(path, &scene::GltfOptions { camera: camera.clone() })?;
@@ -170,6 +208,16 @@ fn scene_for(args: &RenderArgs) -> Result<Scene> {
         (Some(path), None) => scene::load_scene(path)?,
         (None, None) => scene::cornell_box(),
     };
+    if let Some(path) = &args.camera_path {
+        scene.views = scene::views::load_camera_path(path)?;
+        scene.camera = scene.views[0].camera.clone();
+    }
+    let mut frame = 0;
+    if let Some(spec) = &args.view {
+        let (index, view) = scene::views::select(&scene, spec)?;
+        scene.camera = view.camera;
+        frame = index;
+    }
     let c = &mut scene.camera;
     c.width = args.width.unwrap_or(c.width);
     c.height = args.height.unwrap_or(c.height);
@@ -191,13 +239,11 @@ fn scene_for(args: &RenderArgs) -> Result<Scene> {
     }
     s.exposure = args.exposure.unwrap_or(s.exposure);
     scene::validate(&scene)?;
-    Ok(scene)
+    Ok((scene, frame))
 }
 
-fn render(args: RenderArgs) -> Result<()> {
-    image_io::output_format(&args.output)?;
-    let scene = scene_for(&args)?;
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
+/// The frame options of the command line, checked.
+fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
     if args.gather_rays == 0 || args.gather_rays > scene::limits::MAX_SHADOW_RAYS {
         return Err(Error::Input(format!(
             "--gather-rays {}: must be 1 to {}",
@@ -217,7 +263,7 @@ fn render(args: RenderArgs) -> Result<()> {
         (None, false, Some(scene)) => CachePolicy::BesideScene(scene.clone()),
         (None, false, None) => CachePolicy::Off,
     };
-    let options = FrameOptions {
+    Ok(FrameOptions {
         method: args.method,
         progress: !args.quiet,
         radiosity: RadiositySettings {
@@ -229,27 +275,68 @@ fn render(args: RenderArgs) -> Result<()> {
             ..Default::default()
         },
         cache,
-    };
-    let out = frame::render(&mut renderer, &scene, &options)?;
-    image_io::write_image(&args.output, out.width, out.height, &out.pixels, scene.settings.exposure)?;
+        rows: None,
+    })
+}
+
+fn check_validation(renderer: &Renderer) -> Result<()> {
     let messages = gpu::validation_message_count();
     if renderer.ctx.validation && messages > 0 {
         return Err(Error::Gpu(format!("the Vulkan validation layers reported {messages} messages (above)")));
     }
+    Ok(())
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    let (scene, frame_number) = scene_for(&args.scene)?;
+    let output = scene::views::output_name(&args.output, frame_number);
+    let format = image_io::output_format(&output)?;
+    let mut options = frame_options(&args.scene)?;
+    let tile = match &args.tile {
+        Some(text) => {
+            if format != image_io::OutputFormat::Exr {
+                return Err(Error::Input(format!("{}: a tile is written as OpenEXR (its rows and header); give a .exr name", output.display())));
+            }
+            let (i, n) = radioray::farm::parse_tile(text, scene.camera.height)?;
+            options.rows = Some(radioray::farm::tile_rows(i, n, scene.camera.height));
+            Some((i, n))
+        }
+        None => None,
+    };
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.scene.device.clone(), validation: args.scene.validation })?;
+    let out = frame::render(&mut renderer, &scene, &options)?;
+    match tile {
+        Some((index, count)) => {
+            let meta = radioray::farm::TileMeta {
+                index,
+                count,
+                scene: format!("{:016x}", frame::scene_hash(&scene)),
+                settings: format!("{:016x}", frame::settings_hash(&scene, &options)),
+                pass1: format!("{:016x}", out.stats.pass1_key),
+                view: format!("{frame_number}"),
+                version: env!("CARGO_PKG_VERSION").to_string(),
+                width: out.width,
+                height: out.full_height,
+            };
+            radioray::farm::write_tile(&output, &meta, out.y0, &out.pixels)?;
+        }
+        None => image_io::write_image(&output, out.width, out.height, &out.pixels, scene.settings.exposure)?,
+    }
+    check_validation(&renderer)?;
     let s = &out.stats;
-    if args.stats {
+    if args.scene.stats {
         if let Some(report) = &s.energy {
             print!("{}", radioray::radiosity::report::format_report(report));
         }
     }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
-    let pass2 = if args.method == Method::Path { "path tracer" } else { "pass 2" };
+    let pass2 = if args.scene.method == Method::Path { "path tracer" } else { "pass 2" };
     println!(
         "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sample points, {} sources shot, {} BVH nodes \
          (build {:.1} ms) | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, {pass2} {} GPU ({:.1} ms wall), \
          pipelines {:.0} ms | {} {pass2} rays, {:.2} Mrays/s | total {:.0} ms",
-        args.output.display(),
+        output.display(),
         out.width,
         out.height,
         scene.settings.spp,
@@ -270,6 +357,54 @@ fn render(args: RenderArgs) -> Result<()> {
         s.mrays_per_second(),
         s.total_ms
     );
+    Ok(())
+}
+
+
+fn prepare(args: SceneArgs) -> Result<()> {
+    let Some(cache) = args.cache.clone() else {
+        return Err(Error::Input("prepare writes the pass-1 cache: give --cache FILE (the file every render then reads)".into()));
+    };
+    let (scene, _) = scene_for(&args)?;
+    let options = frame_options(&args)?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
+    let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
+    let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
+    check_validation(&renderer)?;
+    if args.stats {
+        print!("{}", radioray::radiosity::report::format_report(&solved.pass1.report));
+    }
+    let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
+    println!(
+        "{}: pass 1 of {} on {} | {} faces, {} sample points, {} sources | BVH {:.1} ms, pass 1 {} GPU, reduction {} GPU, {:.0} ms wall ({})",
+        cache.display(),
+        scene.origin,
+        stats.device,
+        stats.faces,
+        stats.sample_points,
+        stats.sources,
+        stats.bvh_build_ms,
+        ms(stats.pass1_gpu_ms),
+        ms(stats.reduce_gpu_ms),
+        stats.pass1_wall_ms,
+        if stats.cache.is_empty() { "no cache".to_string() } else { stats.cache.clone() }
+    );
+    Ok(())
+}
+
+fn merge(args: MergeArgs) -> Result<()> {
+    let format = image_io::output_format(&args.output)?;
+    let (width, height, pixels, meta) = radioray::farm::merge(&args.tiles)?;
+    match format {
+        image_io::OutputFormat::Exr => image_io::write_image(&args.output, width, height, &pixels, 0.0)?,
+        image_io::OutputFormat::Png => {
+            return Err(Error::Input(format!(
+                "{}: merge writes the tiles' linear radiance as .exr (a PNG would need the scene's exposure; render the PNG from the EXR)",
+                args.output.display()
+            )))
+        }
+    }
+    println!("{}: {width}x{height} from {} tiles (view {}, pass-1 result {})", args.output.display(), meta.count, meta.view, meta.pass1);
     Ok(())
 }
 

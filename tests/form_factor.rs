@@ -37,6 +37,7 @@ fn square_scene() -> Scene {
         }],
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings::default(),
     }
 }

@@ -28,6 +28,7 @@ fn sphere_scene() -> Scene {
         ],
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { spp: 1, shadow_rays: 16, form_factor: FormFactorEstimator::Analytic, ..Default::default() },
     }
 }

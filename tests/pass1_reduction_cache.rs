@@ -62,6 +62,7 @@ fn big_floor(n: usize) -> Scene {
         ],
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { shadow_rays: 4, spp: 1, ..Default::default() },
     }
 }

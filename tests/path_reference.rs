@@ -57,6 +57,7 @@ fn white_furnace_radiance_is_emission_over_one_minus_rho() {
             objects: furnace_walls(),
             point_lights: vec![],
             textures: vec![],
+            views: vec![],
             settings: RenderSettings { spp: 1024, ..Default::default() },
         };
         validate(&scene).expect("valid");
@@ -95,6 +96,7 @@ fn closed_sphere_with_a_small_emitter() {
         ],
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { spp: 256, ..Default::default() },
     };
     let Some(mut renderer) = common::renderer() else { return };
@@ -127,6 +129,7 @@ fn diffuse_plane_under_a_point_light() {
         }],
         point_lights: vec![PointLight { name: "bulb".into(), position: Vec3::new(0.3, height, -0.2), intensity: Vec3::splat(intensity) }],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { spp: 256, ..Default::default() },
     };
     let Some(mut renderer) = common::renderer() else { return };
@@ -195,6 +198,7 @@ fn radiance_scales_by_eta_squared_inside_glass() {
         ],
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { spp: 64, ..Default::default() },
     };
     validate(&scene).expect("valid");

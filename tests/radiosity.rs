@@ -48,6 +48,7 @@ fn sphere_scene(rho: f32, a: f32, radiance: f32) -> Scene {
         ],
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { form_factor: FormFactorEstimator::Analytic, shadow_rays: 16, ..Default::default() },
     }
 }

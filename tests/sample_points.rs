@@ -56,6 +56,7 @@ fn scene() -> Scene {
         ],
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { form_factor: FormFactorEstimator::Analytic, shadow_rays: 16, ..Default::default() },
     }
 }

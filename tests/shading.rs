@@ -25,6 +25,7 @@ fn scene(objects: Vec<Object>, point_lights: Vec<PointLight>) -> Scene {
         objects,
         point_lights,
         textures: vec![],
+        views: vec![],
         settings: RenderSettings::default(),
     }
 }

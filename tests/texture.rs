@@ -25,6 +25,7 @@ fn scene() -> Scene {
         }],
         point_lights: vec![PointLight { name: "flash".into(), position: Vec3::new(0.0, 0.0, -3.0), intensity: Vec3::splat(20.0) }],
         textures: vec![Texture { name: "red-blue".into(), width: 2, height: 1, texels: vec![[255, 0, 0, 255], [0, 0, 255, 255]] }],
+        views: vec![],
         settings: RenderSettings { spp: 1, ..Default::default() },
     }
 }

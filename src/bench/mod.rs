@@ -279,7 +279,7 @@ fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, 
     if let Some(i) = config.indirect {
         radiosity.indirect = i;
     }
-    let options = FrameOptions { method: config.method, progress: false, radiosity, cache: CachePolicy::Off };
+    let options = FrameOptions { method: config.method, progress: false, radiosity, cache: CachePolicy::Off, rows: None };
     let what = format!("{} {}", s.name, config.label());
     let mut image: Option<Vec<[f32; 3]>> = None;
     let mut stats: Vec<RenderStats> = Vec::new();

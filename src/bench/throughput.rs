@@ -105,6 +105,7 @@ fn ray_rates(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32) -> Result
             progress: false,
             radiosity: RadiositySettings { indirect: IndirectMode::None, ..Default::default() },
             cache: CachePolicy::Off,
+            rows: None,
         };
         let stats = repeat(renderer, &scene, &options, runs, &setting)?;
         let ms = median(&stats.iter().map(|s| s.pass2_gpu_ms.unwrap_or(s.pass2_wall_ms)).collect::<Vec<_>>());
@@ -205,6 +206,7 @@ pub fn pass1_scene(k: u32, n: u32, shadow_rays: u32) -> Scene {
         objects,
         point_lights: vec![],
         textures: vec![],
+        views: vec![],
         settings: RenderSettings { spp: 1, shadow_rays, ..Default::default() },
     }
 }

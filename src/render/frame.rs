@@ -37,6 +37,9 @@ pub struct RenderStats {
     pub pass1_wall_ms: f64,
     /// What happened with the pass-1 cache, for the summary.
     pub cache: String,
+    /// The pass-1 result's key (what its cache file is keyed by): renders that share it
+    /// share pass 1.
+    pub pass1_key: u64,
     pub energy: Option<EnergyReport>,
     /// GPU time of pass 2 (sum of its tiles), None without timestamps.
     pub pass2_gpu_ms: Option<f64>,
@@ -59,8 +62,13 @@ impl RenderStats {
 
 pub struct RenderOutput {
     pub width: u32,
+    /// Rows rendered (the image's height, or a band's with `FrameOptions::rows`).
     pub height: u32,
-    /// Linear radiance, row-major from the top-left pixel.
+    /// The band's first row in the full image (0 for a full render).
+    pub y0: u32,
+    /// The full image's height.
+    pub full_height: u32,
+    /// Linear radiance, row-major from the band's top-left pixel.
     pub pixels: Vec<[f32; 3]>,
     pub stats: RenderStats,
 }
@@ -140,6 +148,26 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
     Ok(())
 }
 
+/// A hash of the scene's content (geometry, materials, lights, textures): what a render
+/// farm's tiles must share. Debug formatting of f32 is exact, so equal scenes hash alike.
+pub fn scene_hash(scene: &Scene) -> u64 {
+    let mut h = cache::Fnv1a::default();
+    h.write(format!("{:?}|{:?}|{:?}", scene.materials, scene.objects, scene.point_lights).as_bytes());
+    for t in &scene.textures {
+        h.write(format!("{}|{}x{}", t.name, t.width, t.height).as_bytes());
+        h.write(bytemuck::cast_slice(&t.texels));
+    }
+    h.finish()
+}
+
+/// A hash of everything else a frame depends on: the camera, the render settings and the
+/// frame options that change pixels (not the cache policy, the progress bar or the rows).
+pub fn settings_hash(scene: &Scene, options: &FrameOptions) -> u64 {
+    let mut h = cache::Fnv1a::default();
+    h.write(format!("{:?}|{:?}|{:?}|{:?}", scene.camera, scene.settings, options.method, options.radiosity).as_bytes());
+    h.finish()
+}
+
 /// Where pass 1's result is cached.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub enum CachePolicy {
@@ -178,6 +206,15 @@ pub struct FrameOptions {
     pub progress: bool,
     pub radiosity: RadiositySettings,
     pub cache: CachePolicy,
+    /// Render only these rows (a render farm's tile); every pixel has its own seeds, so
+    /// they are the same bits as in a full render. None: the whole image.
+    pub rows: Option<(u32, u32)>,
+}
+
+impl FrameOptions {
+    fn rows_of(&self, frame: &GpuFrame) -> std::ops::Range<u32> {
+        self.rows.map_or(0..frame.height, |(a, b)| a.min(frame.height)..b.min(frame.height))
+    }
 }
 
 /// The scene flattened, its BVH built and everything uploaded once.
@@ -219,6 +256,7 @@ fn radiosity(
     stats: &mut RenderStats,
 ) -> Result<Pass1Result> {
     let key = cache::cache_key(&prepared.arrays, &scene.settings, &options.radiosity);
+    stats.pass1_key = key;
     let cache_path = options.cache.path();
     if let Some(path) = &cache_path {
         if path.is_dir() {
@@ -395,13 +433,14 @@ pub fn render(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) ->
     let pixel_count = frame.width as u64 * frame.height as u64;
     let output = Buffer::storage(&renderer.ctx, "pass2 radiance", pixel_count * 16)?;
     let progress = progress_bar(options.progress);
-    let timing = pass2_whitted::run(renderer, &prepared.buffers, &output, &frame, &features.specialization(), &progress)?;
+    let rows = options.rows_of(&frame);
+    let timing = pass2_whitted::run(renderer, &prepared.buffers, &output, &frame, rows.clone(), &features.specialization(), &progress)?;
     progress.finish_and_clear();
     stats.pass2_gpu_ms = timing.gpu_ms;
     stats.pass2_wall_ms = timing.wall_ms;
     stats.pipeline_ms = renderer.kernels.take_pipeline_seconds() * 1e3;
 
-    finish(renderer, &output, frame, 1.0, stats, started)
+    finish(renderer, &output, frame, rows, 1.0, stats, started)
 }
 
 /// The reference path tracer over the same scene: no pass 1; the emitters are its lights.
@@ -433,24 +472,31 @@ fn render_path(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -
     let output = Buffer::storage(&renderer.ctx, "path accumulation", frame.width as u64 * frame.height as u64 * 16)?;
     let progress = progress_bar(options.progress);
     progress.set_prefix("path");
-    let timing = path::run(renderer, &prepared.buffers, &output, &frame, &features.specialization(), &progress)?;
+    let rows = options.rows_of(&frame);
+    let timing = path::run(renderer, &prepared.buffers, &output, &frame, rows.clone(), &features.specialization(), &progress)?;
     progress.finish_and_clear();
     stats.pass2_gpu_ms = timing.gpu_ms;
     stats.pass2_wall_ms = timing.wall_ms;
     stats.pipeline_ms = renderer.kernels.take_pipeline_seconds() * 1e3;
-    finish(renderer, &output, frame, 1.0 / frame.spp as f32, stats, started)
+    finish(renderer, &output, frame, rows, 1.0 / frame.spp as f32, stats, started)
 }
 
-/// Reads the image back (scaled), counts the rays, refuses non-finite pixels.
+/// Reads the rendered rows back (scaled), counts the rays, refuses non-finite pixels.
 fn finish(
     renderer: &Renderer,
     output: &Buffer,
     frame: GpuFrame,
+    rows: std::ops::Range<u32>,
     scale: f32,
     mut stats: RenderStats,
     started: std::time::Instant,
 ) -> Result<RenderOutput> {
-    let raw: Vec<[f32; 4]> = output.read_as(&renderer.ctx)?;
+    let row_bytes = frame.width as u64 * 16;
+    let raw: Vec<[f32; 4]> = if rows.is_empty() {
+        Vec::new()
+    } else {
+        bytemuck::pod_collect_to_vec(&output.read_range(&renderer.ctx, rows.start as u64 * row_bytes, rows.len() as u64 * row_bytes)?)
+    };
     stats.rays = raw.iter().map(|p| p[3].to_bits() as u64).sum();
     let pixels: Vec<[f32; 3]> = raw.iter().map(|p| [p[0] * scale, p[1] * scale, p[2] * scale]).collect();
     let bad = pixels.iter().filter(|p| p.iter().any(|c| !c.is_finite())).count();
@@ -461,5 +507,5 @@ fn finish(
         )));
     }
     stats.total_ms = started.elapsed().as_secs_f64() * 1e3;
-    Ok(RenderOutput { width: frame.width, height: frame.height, pixels, stats })
+    Ok(RenderOutput { width: frame.width, height: rows.len() as u32, y0: rows.start, full_height: frame.height, pixels, stats })
 }

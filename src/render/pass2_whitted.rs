@@ -22,12 +22,13 @@ pub fn tile_side(frame: &GpuFrame) -> u32 {
     ((pixels as f64).sqrt() as u32 / 8 * 8).clamp(8, 1024)
 }
 
-/// Runs pass 2 over the whole image into `output` (one vec4 per pixel).
+/// Runs pass 2 over rows `rows` of the image into `output` (one vec4 per pixel).
 pub fn run(
     renderer: &mut Renderer,
     buffers: &SceneBuffers,
     output: &Buffer,
     frame: &GpuFrame,
+    rows: std::ops::Range<u32>,
     specialization: &[(u32, u32)],
     progress: &ProgressBar,
 ) -> Result<PassTiming> {
@@ -41,8 +42,8 @@ pub fn run(
     set.push((binding::OUTPUT, output));
     kernel.bind(ctx, &set)?;
 
-    progress.set_length(frame.width as u64 * frame.height as u64);
-    let dispatches: Vec<Dispatch> = tiles(frame.width, frame.height, tile_side(frame))
+    progress.set_length(frame.width as u64 * rows.len() as u64);
+    let dispatches: Vec<Dispatch> = tiles(frame.width, rows, tile_side(frame))
         .into_iter()
         .map(|(x0, y0, width, height)| {
             let tile = GpuTile { x0, y0, width, height };

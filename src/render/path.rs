@@ -14,7 +14,7 @@ use crate::gpu::{shaders, Buffer};
 const RAYS_PER_PATH: u64 = 12;
 const TILE: u32 = 128;
 
-/// Accumulates `frame.spp` samples per pixel into `output` (rgb sums, w = ray bits): every
+/// Accumulates `frame.spp` samples per pixel of rows `rows` into `output` (rgb sums, w = ray bits): every
 /// tile's first batch of samples, then every tile's second, and so on, a barrier between
 /// batches (a pixel's batches add up in order, so the sum's bits do not depend on the tiling).
 pub fn run(
@@ -22,6 +22,7 @@ pub fn run(
     buffers: &SceneBuffers,
     output: &Buffer,
     frame: &GpuFrame,
+    rows: std::ops::Range<u32>,
     specialization: &[(u32, u32)],
     progress: &ProgressBar,
 ) -> Result<PassTiming> {
@@ -34,8 +35,8 @@ pub fn run(
     set.push((binding::OUTPUT, output));
     kernel.bind(ctx, &set)?;
     let batch = (RAYS_PER_DISPATCH / (TILE as u64 * TILE as u64 * RAYS_PER_PATH)).clamp(1, frame.spp.max(1) as u64) as u32;
-    progress.set_length(frame.width as u64 * frame.height as u64 * frame.spp as u64);
-    let tiles = tiles(frame.width, frame.height, TILE);
+    progress.set_length(frame.width as u64 * rows.len() as u64 * frame.spp as u64);
+    let tiles = tiles(frame.width, rows, TILE);
     let mut dispatches = Vec::new();
     for first_sample in (0..frame.spp).step_by(batch as usize) {
         let sample_count = batch.min(frame.spp - first_sample);

@@ -36,13 +36,14 @@ pub struct Dispatch {
     pub barrier_after: bool,
 }
 
-/// The tiles `(x0, y0, width, height)` of a `width × height` image, `side` square, row by row.
-pub fn tiles(width: u32, height: u32, side: u32) -> Vec<(u32, u32, u32, u32)> {
+/// The tiles `(x0, y0, width, height)` of rows `rows` of an image `width` wide, `side`
+/// square, row by row.
+pub fn tiles(width: u32, rows: std::ops::Range<u32>, side: u32) -> Vec<(u32, u32, u32, u32)> {
     let side = side.max(1);
     let mut out = Vec::new();
-    for y0 in (0..height).step_by(side as usize) {
+    for y0 in rows.clone().step_by(side as usize) {
         for x0 in (0..width).step_by(side as usize) {
-            out.push((x0, y0, side.min(width - x0), side.min(height - y0)));
+            out.push((x0, y0, side.min(width - x0), side.min(rows.end - y0)));
         }
     }
     out
@@ -89,7 +90,7 @@ mod tests {
         // Every pixel in exactly one tile, for sizes that do and do not divide the image.
         for (w, h, side) in [(256, 256, 64), (100, 37, 16), (5, 3, 8), (1, 1, 1)] {
             let mut seen = vec![0u32; (w * h) as usize];
-            for (x0, y0, tw, th) in tiles(w, h, side) {
+            for (x0, y0, tw, th) in tiles(w, 0..h, side) {
                 assert!(tw >= 1 && th >= 1 && tw <= side && th <= side);
                 for y in y0..y0 + th {
                     for x in x0..x0 + tw {
@@ -99,5 +100,16 @@ mod tests {
             }
             assert!(seen.iter().all(|&c| c == 1), "{w}x{h} by {side}");
         }
+        // A band of rows: its pixels once, none outside it.
+        let (w, h) = (100u32, 37u32);
+        let mut seen = vec![0u32; (w * h) as usize];
+        for (x0, y0, tw, th) in tiles(w, 10..23, 8) {
+            for y in y0..y0 + th {
+                for x in x0..x0 + tw {
+                    seen[(y * w + x) as usize] += 1;
+                }
+            }
+        }
+        assert!((0..w * h).all(|i| seen[i as usize] == u32::from((10..23).contains(&(i / w)))));
     }
 }

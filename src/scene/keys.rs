@@ -20,7 +20,7 @@ pub struct Keys {
 pub const TOP: Keys = Keys {
     what: "a scene file",
     required: &["camera"],
-    optional: &["render", "materials", "objects", "point_lights"],
+    optional: &["cameras", "render", "materials", "objects", "point_lights"],
 };
 /// Top-level keys outside `TOP`, because the README's example (which must use every key
 /// of `TOP`, see the test below) is parsed on its own and cannot include a file.
@@ -34,6 +34,12 @@ pub const INCLUDE: Keys = Keys {
 pub const CAMERA: Keys = Keys {
     what: "[camera]",
     required: &["eye", "target", "up", "fov_y_deg", "width", "height"],
+    optional: &[],
+};
+/// A `[[cameras]]` entry: a named view, the keys of `[camera]` and its name.
+pub const NAMED_CAMERA: Keys = Keys {
+    what: "a [[cameras]] view",
+    required: &["name", "eye", "target", "up", "fov_y_deg", "width", "height"],
     optional: &[],
 };
 pub const RENDER: Keys = Keys {
@@ -196,6 +202,7 @@ mod tests {
         let section = |name: &str| top[name].as_table().expect("a table").clone();
         assert_eq!(used(&top), all(&TOP));
         assert_eq!(used(&section("camera")), all(&CAMERA));
+        assert_eq!(used(top["cameras"][0].as_table().expect("a [[cameras]] entry")), all(&NAMED_CAMERA));
         assert_eq!(used(&section("render")), all(&RENDER));
         let mut material_keys: Vec<&str> = Vec::new();
         let materials = section("materials");

@@ -9,6 +9,7 @@ pub mod model;
 pub mod recentre;
 pub mod native;
 pub mod validate;
+pub mod views;
 
 use std::path::Path;
 

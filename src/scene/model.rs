@@ -18,7 +18,29 @@ pub struct Scene {
     pub point_lights: Vec<PointLight>,
     /// Base-colour textures (glTF import); materials refer to them by index.
     pub textures: Vec<Texture>,
+    /// The scene's named viewpoints (`[[cameras]]`, a camera-path file), which
+    /// `radioray render --view` picks from; view 0 is `[camera]` when there is one. Empty:
+    /// `camera` is the only view.
+    pub views: Vec<View>,
     pub settings: RenderSettings,
+}
+
+/// A named viewpoint: one frame of a walkthrough, one job of a render farm's array.
+#[derive(Clone, Debug)]
+pub struct View {
+    pub name: String,
+    pub camera: Camera,
+}
+
+impl Scene {
+    /// Every view: `views`, or `camera` alone as view 0 named "camera".
+    pub fn all_views(&self) -> Vec<View> {
+        if self.views.is_empty() {
+            vec![View { name: "camera".into(), camera: self.camera.clone() }]
+        } else {
+            self.views.clone()
+        }
+    }
 }
 
 /// An RGBA8 texture, sRGB-encoded like glTF's base colour; rows from the top, texture

@@ -17,7 +17,7 @@ use toml::{Table, Value};
 use super::include::{self, Include};
 use super::keys;
 use super::model::{
-    Camera, FormFactorEstimator, Material, Object, PointLight, RenderSettings, Scene, Shape,
+    Camera, FormFactorEstimator, Material, Object, PointLight, RenderSettings, Scene, Shape, View,
 };
 use super::validate::validate;
 use crate::error::{Error, Result};
@@ -65,6 +65,8 @@ type V3 = [f32; 3];
 struct RawScene {
     camera: RawCamera,
     #[serde(default)]
+    cameras: Vec<RawNamedCamera>,
+    #[serde(default)]
     render: RawRender,
     #[serde(default)]
     materials: BTreeMap<String, RawMaterial>,
@@ -100,6 +102,19 @@ impl RawInclude {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCamera {
+    eye: V3,
+    target: V3,
+    up: V3,
+    fov_y_deg: f32,
+    width: u32,
+    height: u32,
+}
+
+/// A `[[cameras]]` entry: a named view.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawNamedCamera {
+    name: String,
     eye: V3,
     target: V3,
     up: V3,
@@ -265,6 +280,13 @@ fn check_keys(table: &Table, file: &str) -> Result<()> {
     if let Some(Value::Table(t)) = table.get("camera") {
         keys::check(t, &keys::CAMERA, &|m| Error::file(file, format!("camera: {m}")))?;
     }
+    for (i, t) in tables(table.get("cameras")) {
+        let name = match t.get("name").and_then(Value::as_str) {
+            Some(n) => format!("view '{n}'"),
+            None => format!("[[cameras]] #{}", i + 1),
+        };
+        keys::check(t, &keys::NAMED_CAMERA, &|m| Error::file(file, format!("{name}: {m}")))?;
+    }
     if let Some(Value::Table(t)) = table.get("render") {
         keys::check(t, &keys::RENDER, &|m| Error::file(file, format!("render settings: {m}")))?;
     }
@@ -366,6 +388,24 @@ fn convert(raw: RawScene, file: &str) -> Result<Scene> {
         width: c.width,
         height: c.height,
     };
+    // View 0 is [camera]; the [[cameras]] follow in file order.
+    let views = if raw.cameras.is_empty() {
+        vec![]
+    } else {
+        std::iter::once(View { name: "camera".into(), camera: camera.clone() })
+            .chain(raw.cameras.into_iter().map(|c| View {
+                name: c.name,
+                camera: Camera {
+                    eye: c.eye.into(),
+                    target: c.target.into(),
+                    up: c.up.into(),
+                    fov_y_deg: c.fov_y_deg,
+                    width: c.width,
+                    height: c.height,
+                },
+            }))
+            .collect()
+    };
 
     let d = RenderSettings::default();
     let r = raw.render;
@@ -379,7 +419,7 @@ fn convert(raw: RawScene, file: &str) -> Result<Scene> {
         ..d
     };
 
-    Ok(Scene { origin: file.to_string(), camera, materials, objects, point_lights, textures: vec![], settings })
+    Ok(Scene { origin: file.to_string(), camera, materials, objects, point_lights, textures: vec![], views, settings })
 }
 
 fn unknown_material(name: &str, materials: &[Material]) -> String {

@@ -67,6 +67,10 @@ pub fn shifted(scene: &Scene, by: Vec3) -> Scene {
     }
     s.camera.eye -= by;
     s.camera.target -= by;
+    for v in &mut s.views {
+        v.camera.eye -= by;
+        v.camera.target -= by;
+    }
     for l in &mut s.point_lights {
         l.position -= by;
     }

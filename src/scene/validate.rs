@@ -24,6 +24,15 @@ type Check = std::result::Result<(), String>;
 pub fn validate(scene: &Scene) -> Result<()> {
     let file = scene.origin.as_str();
     camera(&scene.camera).map_err(|m| Error::file(file, format!("camera: {m}")))?;
+    for (i, v) in scene.views.iter().enumerate() {
+        if v.name.trim().is_empty() {
+            return Err(Error::file(file, format!("view {i}: the name is empty; every [[cameras]] entry needs a name")));
+        }
+        if let Some(j) = scene.views[..i].iter().position(|w| w.name == v.name) {
+            return Err(Error::file(file, format!("view '{}': the name is used by view {j} too; view names must differ", v.name)));
+        }
+        camera(&v.camera).map_err(|m| Error::file(file, format!("view '{}': {m}", v.name)))?;
+    }
     settings(&scene.settings).map_err(|m| Error::file(file, format!("render settings: {m}")))?;
     for m in &scene.materials {
         material(m).map_err(|msg| Error::file(file, format!("material '{}': {msg}", m.name)))?;

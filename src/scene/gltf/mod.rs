@@ -140,6 +140,7 @@ fn import(src: &Source, options: &GltfOptions, view: View, file: &str) -> std::r
         objects,
         point_lights,
         textures: materials.textures,
+        views: vec![],
         settings: RenderSettings::default(),
     };
     Ok((scene, w.finish(file)))
