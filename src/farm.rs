@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use exr::meta::attribute::{AttributeValue, IntegerBounds, Text};
+use exr::meta::attribute::{AttributeValue, Text};
 use exr::prelude::*;
 
 use crate::error::{Error, Result};
@@ -84,26 +84,16 @@ impl TileMeta {
 pub fn write_tile(path: &Path, meta: &TileMeta, y0: u32, pixels: &[[f32; 3]]) -> Result<()> {
     let width = meta.width as usize;
     let rows = pixels.len() / width.max(1);
-    let mut attributes = LayerAttributes::named("radioray");
-    attributes.layer_position = Vec2(0, y0 as i32);
-    for (k, v) in meta.attributes() {
-        attributes.other.insert(Text::from(format!("{PREFIX}{k}").as_str()), AttributeValue::Text(Text::from(v.as_str())));
-    }
-    let layer = Layer::new(
-        (width, rows),
+    let attributes = meta.attributes().into_iter().map(|(k, v)| (format!("{PREFIX}{k}"), v)).collect();
+    crate::image_io::write_exr_window(
+        path,
+        width,
+        rows,
+        (0, y0 as i32),
+        Some((meta.width as usize, meta.height as usize)),
+        pixels,
         attributes,
-        Encoding::FAST_LOSSLESS,
-        SpecificChannels::rgb(|p: Vec2<usize>| {
-            let [r, g, b] = pixels[p.y() * width + p.x()];
-            (r, g, b)
-        }),
-    );
-    let mut image = Image::from_layer(layer);
-    image.attributes.display_window = IntegerBounds::from_dimensions((meta.width as usize, meta.height as usize));
-    image
-        .write()
-        .to_file(path)
-        .map_err(|e| Error::Input(format!("{}: cannot write the tile: {e}", path.display())))
+    )
 }
 
 /// A tile read back: its header and rows.

@@ -1,5 +1,6 @@
-//! Writing renders: linear float radiance to OpenEXR (no tone mapping), or sRGB-encoded
-//! 8-bit PNG after an exposure of 2^stops. Codecs are the `image` crate's.
+//! Writing renders: linear float radiance to OpenEXR (no tone mapping; the exr crate, so
+//! the same pixels give the same bytes), or sRGB-encoded 8-bit PNG after an exposure of
+//! 2^stops (the `image` crate).
 
 use std::path::Path;
 
@@ -54,12 +55,65 @@ pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]], ex
             img.save_with_format(path, image::ImageFormat::Png).map_err(fail)
         }
         OutputFormat::Exr => {
-            let data: Vec<f32> = pixels.iter().flatten().copied().collect();
-            let img = image::Rgb32FImage::from_raw(width, height, data)
-                .ok_or_else(|| Error::Gpu("image size does not match the pixel count".into()))?;
-            img.save_with_format(path, image::ImageFormat::OpenExr).map_err(fail)
+            if pixels.len() != width as usize * height as usize {
+                return Err(Error::Gpu("image size does not match the pixel count".into()));
+            }
+            write_exr(path, width as usize, height as usize, (0, 0), pixels, Vec::new())
         }
     }
+}
+
+/// The EXR encoding of every file radioray writes: scan lines in increasing order,
+/// compressed on one thread. The `image` crate's (and exr's default) parallel encoder writes
+/// blocks in whatever order its threads finish, so two writes of the same pixels differed in
+/// bytes; this one gives the same bytes for the same pixels, run after run.
+const EXR_ENCODING: exr::prelude::Encoding = exr::prelude::Encoding {
+    compression: exr::prelude::Compression::ZIP16,
+    blocks: exr::prelude::Blocks::ScanLines,
+    line_order: exr::prelude::LineOrder::Increasing,
+};
+
+/// Writes `pixels` (rows of `width`) as an RGB float EXR whose data window starts at
+/// `position` inside a display window of `display` (None: the data window), with `attributes`
+/// (name, text) in the layer's header.
+pub fn write_exr_window(
+    path: &Path,
+    width: usize,
+    rows: usize,
+    position: (i32, i32),
+    display: Option<(usize, usize)>,
+    pixels: &[[f32; 3]],
+    attributes: Vec<(String, String)>,
+) -> Result<()> {
+    use exr::meta::attribute::{AttributeValue, IntegerBounds, Text};
+    use exr::prelude::*;
+    let mut layer_attributes = LayerAttributes::named("radioray");
+    layer_attributes.layer_position = Vec2(position.0, position.1);
+    for (k, v) in attributes {
+        layer_attributes.other.insert(Text::from(k.as_str()), AttributeValue::Text(Text::from(v.as_str())));
+    }
+    let layer = Layer::new(
+        (width, rows),
+        layer_attributes,
+        EXR_ENCODING,
+        SpecificChannels::rgb(|p: Vec2<usize>| {
+            let [r, g, b] = pixels[p.y() * width + p.x()];
+            (r, g, b)
+        }),
+    );
+    let mut image = Image::from_layer(layer);
+    if let Some((w, h)) = display {
+        image.attributes.display_window = IntegerBounds::from_dimensions((w, h));
+    }
+    image
+        .write()
+        .non_parallel()
+        .to_file(path)
+        .map_err(|e| crate::error::Error::Input(format!("{}: cannot write the image: {e}", path.display())))
+}
+
+fn write_exr(path: &Path, width: usize, height: usize, position: (i32, i32), pixels: &[[f32; 3]], attributes: Vec<(String, String)>) -> Result<()> {
+    write_exr_window(path, width, height, position, None, pixels, attributes)
 }
 
 /// Reads a PNG or EXR back as linear-agnostic f32 RGB (PNG values are the 8-bit codes / 255).

@@ -46,8 +46,9 @@ fn gpu() -> bool {
 
 const SMALL: [&str; 8] = ["--width", "32", "--height", "24", "--spp", "1", "--shadow-rays", "4"];
 
-/// A copy of the Cornell box with two more views.
-fn cornell_with_views() -> PathBuf {
+/// A copy of the Cornell box with two more views, as `name` (each test its own file: the
+/// tests run in parallel).
+fn cornell_with_views(name: &str) -> PathBuf {
     let text = std::fs::read_to_string(common::repo_path("scenes/cornell.toml")).expect("cornell.toml");
     let views = r#"
 [[cameras]]
@@ -68,7 +69,7 @@ fov_y_deg = 45
 width = 32
 height = 24
 "#;
-    let path = temp("cornell_views.toml");
+    let path = temp(name);
     std::fs::write(&path, format!("{text}\n{views}")).expect("write scene");
     path
 }
@@ -117,7 +118,7 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
     if !gpu() {
         return;
     }
-    let scene = cornell_with_views();
+    let scene = cornell_with_views("views.toml");
     let cache = temp("views.rrcache");
     let _ = std::fs::remove_file(&cache);
     ok(&["prepare", s(&scene), "--cache", s(&cache), "-q", "--spp", "1", "--shadow-rays", "4"]);
@@ -134,7 +135,7 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
 
 #[test]
 fn farm_mistakes_are_input_errors() {
-    let scene = cornell_with_views();
+    let scene = cornell_with_views("mistakes.toml");
     let out = temp("x.exr");
     input_error(&["render", s(&scene), "--view", "3", "-o", s(&out)], &["--view 3", "3 views", "0 'camera'", "1 'closer'", "2 'left'"]);
     input_error(&["render", s(&scene), "--view", "top", "-o", s(&out)], &["--view 'top'", "no view of that name"]);

@@ -12,9 +12,17 @@ dir=$(realpath -m "${2:?usage: cluster.sh start|stop DIR}")
 export SLURM_CONF="$dir/slurm.conf"
 
 if [ "$cmd" = stop ]; then
-  scontrol shutdown >/dev/null 2>&1 || true
+  [ -f "$SLURM_CONF" ] && scontrol shutdown >/dev/null 2>&1 || true
   for pidfile in "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munge/munged.pid"; do
     [ -f "$pidfile" ] && kill "$(cat "$pidfile")" 2>/dev/null || true
+  done
+  # Wait until they are gone, so the ports are free for the next start.
+  for _ in $(seq 20); do
+    pids=$(cat "$dir/slurmd.pid" "$dir/slurmctld.pid" 2>/dev/null || true)
+    alive=0
+    for p in $pids; do kill -0 "$p" 2>/dev/null && alive=1; done
+    [ $alive -eq 0 ] && break
+    sleep 0.5
   done
   echo "ci/slurm/cluster.sh: stopped the cluster in $dir"
   exit 0
@@ -29,6 +37,12 @@ if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
   apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
 fi
 
+for port in 16817 16818; do
+  if (exec 3<>"/dev/tcp/127.0.0.1/$port") 2>/dev/null; then
+    echo "ci/slurm/cluster.sh: port $port is taken (another Slurm running? stop it: ci/slurm/cluster.sh stop ITS_DIR)" >&2
+    exit 1
+  fi
+done
 mkdir -p "$dir"/{state,spool,log,munge}
 chmod 700 "$dir/munge"
 # munged refuses a key anyone but its owner can read.

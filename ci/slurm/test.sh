@@ -10,7 +10,12 @@ cd "$(dirname "$0")/../.."
 bin=$(realpath "${RADIORAY_BIN:-target/debug/radioray}")
 [ -x "$bin" ] || { echo "ci/slurm/test.sh: $bin is missing; build it first (cargo build)" >&2; exit 1; }
 work=$(mktemp -d /tmp/radioray-slurm.XXXXXX)
-cleanup() { ci/slurm/cluster.sh stop "$work/cluster" >/dev/null 2>&1 || true; }
+# The daemons stop on every exit; the work folder stays when a check failed (its logs).
+cleanup() {
+  status=$?
+  ci/slurm/cluster.sh stop "$work/cluster" >/dev/null 2>&1 || true
+  if [ $status -eq 0 ]; then rm -rf "$work"; else echo "ci/slurm/test.sh: logs kept in $work" >&2; fi
+}
 trap cleanup EXIT
 ci/slurm/cluster.sh start "$work/cluster"
 export SLURM_CONF="$work/cluster/slurm.conf"
@@ -54,4 +59,3 @@ for v in 0 1 2; do
   cmp "$out/frame_000$v.exr" "$work/alone_$v.exr" || { echo "ci/slurm/test.sh: view $v from the shared cache differs from view $v alone" >&2; exit 1; }
 done
 echo "ci/slurm/test.sh: merged tiles == single render and 3 views == views alone, bit for bit; pass 1 ran once"
-rm -rf "$work"
