@@ -2,7 +2,7 @@
 //! shapes stay analytic), faces (the unit the indirect component is constant over),
 //! source surfaces, materials and point lights.
 
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 
 use crate::gpu::layout::{
     kind, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv,
@@ -200,21 +200,8 @@ impl Builder<'_> {
                 }
             }
             Shape::Box { min, max, rotate_y_deg } => {
-                let center = (*min + *max) * 0.5;
-                let h = (*max - *min) * 0.5;
-                let r = Mat3::from_rotation_y(rotate_y_deg.to_radians());
-                let (x, y, z) = (Vec3::X * 2.0 * h.x, Vec3::Y * 2.0 * h.y, Vec3::Z * 2.0 * h.z);
-                // Each side as (corner, edge u, edge v) with u × v pointing outwards.
-                let sides = [
-                    (Vec3::new(h.x, -h.y, -h.z), y, z),
-                    (Vec3::new(-h.x, -h.y, -h.z), z, y),
-                    (Vec3::new(-h.x, h.y, -h.z), z, x),
-                    (Vec3::new(-h.x, -h.y, -h.z), x, z),
-                    (Vec3::new(-h.x, -h.y, h.z), x, y),
-                    (Vec3::new(-h.x, -h.y, -h.z), y, x),
-                ];
-                for (corner, u, v) in sides {
-                    self.parallelogram(center + r * corner, r * u, r * v, m, object);
+                for (corner, u, v) in crate::scene::box_faces(*min, *max, *rotate_y_deg) {
+                    self.parallelogram(corner, u, v, m, object);
                 }
             }
         }

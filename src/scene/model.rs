@@ -101,6 +101,25 @@ pub enum Shape {
     Box { min: Vec3, max: Vec3, rotate_y_deg: f32 },
 }
 
+/// The six faces of a `Shape::Box` as parallelograms (corner, edge u, edge v), each with
+/// u × v pointing out of the box: the box's faces for every consumer (the GPU arrays, the
+/// Mitsuba exporter).
+pub fn box_faces(min: Vec3, max: Vec3, rotate_y_deg: f32) -> [(Vec3, Vec3, Vec3); 6] {
+    let center = (min + max) * 0.5;
+    let h = (max - min) * 0.5;
+    let r = glam::Mat3::from_rotation_y(rotate_y_deg.to_radians());
+    let (x, y, z) = (Vec3::X * 2.0 * h.x, Vec3::Y * 2.0 * h.y, Vec3::Z * 2.0 * h.z);
+    let sides = [
+        (Vec3::new(h.x, -h.y, -h.z), y, z),
+        (Vec3::new(-h.x, -h.y, -h.z), z, y),
+        (Vec3::new(-h.x, h.y, -h.z), z, x),
+        (Vec3::new(-h.x, -h.y, -h.z), x, z),
+        (Vec3::new(-h.x, -h.y, h.z), x, y),
+        (Vec3::new(-h.x, -h.y, -h.z), y, x),
+    ];
+    sides.map(|(corner, u, v)| (center + r * corner, r * u, r * v))
+}
+
 #[derive(Clone, Debug)]
 pub struct PointLight {
     pub name: String,
