@@ -6,6 +6,7 @@ pub mod bvh;
 pub mod error;
 pub mod gpu;
 pub mod image_io;
+pub mod peer;
 pub mod radiosity;
 pub mod render;
 pub mod scene;

@@ -26,18 +26,19 @@ enum Command {
     Info,
     /// Sweep scenes × configurations against path-traced references: CSV, charts, Pareto table.
     Bench(radioray::bench::BenchArgs),
+    /// Write the scene (the built-in Cornell box when none is given) as a Mitsuba 3 scene:
+    /// DIR/scene.xml and the meshes and textures it names.
+    ExportMitsuba(ExportArgs),
 }
 
+/// The scene and the overrides every command that reads one accepts.
 #[derive(Args)]
-struct RenderArgs {
+struct SceneArgs {
     /// Scene file (.toml, .gltf or .glb); without it, the built-in Cornell box.
     scene: Option<PathBuf>,
     /// glTF scenes: the camera to view from, by its camera or node name (default: the first).
     #[arg(long, value_name = "NAME")]
     camera: Option<String>,
-    /// Output image: .png (sRGB, with --exposure) or .exr (linear radiance).
-    #[arg(short, long)]
-    output: PathBuf,
     /// Image width in pixels (default: the scene's camera).
     #[arg(long)]
     width: Option<u32>,
@@ -50,6 +51,24 @@ struct RenderArgs {
     /// Seed of every random number.
     #[arg(long)]
     seed: Option<u32>,
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    #[command(flatten)]
+    input: SceneArgs,
+    /// Output folder (created if missing): scene.xml, meshes/, textures/.
+    #[arg(short, long, value_name = "DIR")]
+    output: PathBuf,
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[command(flatten)]
+    input: SceneArgs,
+    /// Output image: .png (sRGB, with --exposure) or .exr (linear radiance).
+    #[arg(short, long)]
+    output: PathBuf,
     /// Depth limit of the Whitted tree (mirror and refraction bounces).
     #[arg(long)]
     max_depth: Option<u32>,
@@ -133,6 +152,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render(args),
         Command::Info => info(),
         Command::Bench(args) => radioray::bench::run(&args),
+        Command::ExportMitsuba(args) => export_mitsuba(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -143,8 +163,8 @@ fn main() -> ExitCode {
     }
 }
 
-/// The scene with the command line's overrides applied, validated again as a whole.
-fn scene_for(args: &RenderArgs) -> Result<Scene> {
+/// The scene with the size, spp and seed overrides applied (not yet validated again).
+fn load_input(args: &SceneArgs) -> Result<Scene> {
     let mut scene = match (&args.scene, &args.camera) {
         (Some(path), camera) if scene::is_gltf_path(path) => {
             let (scene, warnings) = scene::load_gltf(path, &scene::GltfOptions { camera: camera.clone() })?;
@@ -165,6 +185,13 @@ fn scene_for(args: &RenderArgs) -> Result<Scene> {
     let s = &mut scene.settings;
     s.spp = args.spp.unwrap_or(s.spp);
     s.seed = args.seed.unwrap_or(s.seed);
+    Ok(scene)
+}
+
+/// The scene with the command line's overrides applied, validated again as a whole.
+fn scene_for(args: &RenderArgs) -> Result<Scene> {
+    let mut scene = load_input(&args.input)?;
+    let s = &mut scene.settings;
     s.max_depth = args.max_depth.unwrap_or(s.max_depth);
     s.form_factor = args.form_factor.unwrap_or(s.form_factor);
     match args.shadow_rays {
@@ -197,7 +224,7 @@ fn render(args: RenderArgs) -> Result<()> {
     if !(args.unshot_target > 0.0 && args.unshot_target < 1.0) {
         return Err(Error::Input(format!("--unshot-target {}: must be a fraction in (0, 1)", args.unshot_target)));
     }
-    let cache = match (&args.cache, args.no_cache, &args.scene) {
+    let cache = match (&args.cache, args.no_cache, &args.input.scene) {
         (_, true, _) => CachePolicy::Off,
         (Some(path), _, _) => CachePolicy::File(path.clone()),
         (None, false, Some(scene)) => CachePolicy::BesideScene(scene.clone()),
@@ -254,6 +281,24 @@ fn render(args: RenderArgs) -> Result<()> {
         s.rays,
         s.mrays_per_second(),
         s.total_ms
+    );
+    Ok(())
+}
+
+fn export_mitsuba(args: ExportArgs) -> Result<()> {
+    let scene = load_input(&args.input)?;
+    scene::validate(&scene)?;
+    for w in radioray::peer::export_to_dir(&scene, &args.output)? {
+        eprintln!("radioray: warning: {w}");
+    }
+    println!(
+        "{}: Mitsuba 3 scene of {} ({}x{}, {} spp); render it with ci/mitsuba/render_reference.py {} --spp N",
+        args.output.join(radioray::peer::mitsuba::SCENE_FILE).display(),
+        scene.origin,
+        scene.camera.width,
+        scene.camera.height,
+        scene.settings.spp,
+        args.output.display()
     );
     Ok(())
 }
