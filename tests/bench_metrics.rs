@@ -108,6 +108,7 @@ fn row(config: Config, time: f64, relmse: f64) -> Row {
         relmse,
         smape: 0.1,
         flip_mean: 0.05,
+        reference: "mitsuba-3.9.1-llvm_ad_rgb-16384spp".into(),
     }
 }
 
@@ -150,6 +151,7 @@ fn csv_header_has_every_column() {
         "relmse",
         "smape",
         "flip_mean",
+        "reference",
     ] {
         assert!(columns.contains(&c), "bench.csv has no column {c}: {header}");
     }
@@ -166,6 +168,7 @@ fn csv_rows_match_the_header() {
     let fields: Vec<&str> = p.split(',').collect();
     assert_eq!(fields.len(), CSV_COLUMNS.len(), "{p}");
     assert_eq!(&fields[..7], &["cornell", "path", "-", "-", "1", "-", "64"]);
+    assert_eq!(fields.last(), Some(&"mitsuba-3.9.1-llvm_ad_rgb-16384spp"), "the reference it was judged against");
     let pass1 = CSV_COLUMNS.iter().position(|&c| c == "pass1_ms").unwrap();
     assert_eq!(fields[pass1], "", "the path tracer has no pass 1");
 }

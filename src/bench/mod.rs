@@ -1,4 +1,5 @@
-//! `radioray bench`: scenes × configurations against a converged path-traced reference.
+//! `radioray bench`: scenes × configurations against a converged reference: Mitsuba 3's
+//! where the cache has it ([`peer`]), else our path tracer's.
 //! Each configuration is rendered `runs` times (median timings; the images must be
 //! bit-identical), one CSV row each in `DIR/bench.csv`; error-against-time charts with the
 //! Pareto front per scene and metric, `DIR/pareto.md`; then the throughput figures.
@@ -6,11 +7,13 @@
 //! - [`presets`]: what `quick` and `full` sweep,
 //! - [`metrics`]: relMSE, SMAPE, FLIP, the median and the Pareto front,
 //! - [`reference`]: the cached path-traced references,
+//! - [`peer`]: Mitsuba's references and the check of our path tracer against them,
 //! - [`chart`]: the PNG charts,
 //! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling.
 
 pub mod chart;
 pub mod metrics;
+pub mod peer;
 pub mod presets;
 pub mod reference;
 pub mod throughput;
@@ -39,6 +42,10 @@ pub enum Part {
     Sweep,
     /// The throughput figures only (throughput.csv and its charts).
     Throughput,
+    /// Render the Mitsuba references of the preset's scenes that the cache lacks (no GPU).
+    Mitsuba,
+    /// Our path tracer's reference against Mitsuba's (rendered where missing): peer.csv, peer.md.
+    Peer,
 }
 
 /// `radioray bench`'s options.
@@ -60,6 +67,21 @@ pub struct BenchArgs {
     /// Which part to run.
     #[arg(long, value_enum, default_value_t = Part::All)]
     pub part: Part,
+    /// Image width instead of the preset's (the height follows each scene's aspect).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Our path tracer's reference spp instead of the preset's.
+    #[arg(long)]
+    pub reference_spp: Option<u32>,
+    /// Mitsuba's reference spp instead of the preset's.
+    #[arg(long)]
+    pub mitsuba_spp: Option<u32>,
+    /// The cache of Mitsuba references (ci/mitsuba_references.sh fills it).
+    #[arg(long, value_name = "DIR", default_value = peer::DEFAULT_CACHE)]
+    pub mitsuba_cache: PathBuf,
+    /// Judge against our path tracer even where a Mitsuba reference exists.
+    #[arg(long)]
+    pub no_mitsuba: bool,
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
     #[arg(long)]
     pub device: Option<String>,
@@ -90,6 +112,7 @@ pub const CSV_COLUMNS: &[&str] = &[
     "relmse",
     "smape",
     "flip_mean",
+    "reference",
 ];
 
 pub fn csv_header() -> String {
@@ -152,6 +175,8 @@ pub struct Row {
     pub relmse: f64,
     pub smape: f64,
     pub flip_mean: f64,
+    /// What the errors are against: `mitsuba-<version>-<variant>-<spp>spp` or `path-<spp>spp`.
+    pub reference: String,
 }
 
 impl Row {
@@ -197,6 +222,7 @@ impl Row {
             format!("{:.6e}", self.relmse),
             format!("{:.6e}", self.smape),
             format!("{:.6e}", self.flip_mean),
+            csv_name(&self.reference),
         ]
         .join(",")
     }
@@ -247,7 +273,7 @@ fn load(spec: &SceneSpec, width: u32, taken: &[String]) -> Result<BenchScene> {
 }
 
 /// Renders one configuration `runs` times and measures its errors against the reference.
-fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, reference: &reference::Reference) -> Result<Row> {
+fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, reference: &Axis) -> Result<Row> {
     let mut scene = s.scene.clone();
     scene.settings.spp = config.spp;
     if let Some(f) = config.form_factor {
@@ -300,8 +326,15 @@ fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, 
         mrays_per_s: of(&|s| s.mrays_per_second()),
         relmse: metrics::relmse(&image, &reference.pixels),
         smape: metrics::smape(&image, &reference.pixels),
-        flip_mean: metrics::flip_mean(&image, &reference.pixels, w, h),
+        flip_mean: metrics::flip_mean(&image, reference.pixels, w, h),
+        reference: reference.label.clone(),
     })
+}
+
+/// The reference a scene's rows are judged against.
+pub struct Axis<'a> {
+    pub pixels: &'a [[f32; 3]],
+    pub label: String,
 }
 
 /// The curves of one scene and metric: a family's points in order along its parameter.
@@ -348,8 +381,71 @@ fn write_file(path: &Path, text: &str) -> Result<()> {
     std::fs::write(path, text).map_err(|e| Error::Input(format!("{}: cannot write: {e}", path.display())))
 }
 
-/// The error sweep: bench.csv, the charts, pareto.md. Returns the rows.
-fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u32, out: &Path, quiet: bool) -> Result<Vec<Row>> {
+/// Where the Mitsuba references come from, for the sweep and the peer table.
+struct PeerSettings<'a> {
+    cache: &'a Path,
+    spp: u32,
+    /// Render a missing reference (else only look it up).
+    render: bool,
+    /// Never judge against Mitsuba.
+    off: bool,
+}
+
+/// Our path tracer's reference of every scene against Mitsuba's (rendered where missing):
+/// peer.csv and peer.md. Returns the rows.
+fn peer_check(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], out: &Path, peer_settings: &PeerSettings, quiet: bool) -> Result<Vec<peer::PeerRow>> {
+    let mut rows = Vec::new();
+    let mut names: Vec<String> = Vec::new();
+    for spec in scenes {
+        let s = load(spec, preset.width, &names)?;
+        names.push(s.name.clone());
+        let Some(mitsuba) = peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, true)? else {
+            continue;
+        };
+        let ours = reference::reference(renderer, &s.scene, &s.bytes, preset.reference_spp, &out.join("references"), !quiet)?;
+        let row = peer::PeerRow::new(&s.name, ours.width, ours.height, preset.reference_spp, &ours.pixels, &mitsuba);
+        print_peer_row(&row);
+        rows.push(row);
+    }
+    write_peer(out, &rows)?;
+    Ok(rows)
+}
+
+fn print_peer_row(r: &peer::PeerRow) {
+    let d = r.mean_deviation();
+    println!(
+        "  {}: path {} spp against {}: mean {:+.3} % {:+.3} % {:+.3} %, relMSE {:.3e}, FLIP {:.4}",
+        r.scene,
+        r.path_spp,
+        r.mitsuba,
+        100.0 * d[0],
+        100.0 * d[1],
+        100.0 * d[2],
+        r.relmse,
+        r.flip_mean
+    );
+}
+
+fn write_peer(out: &Path, rows: &[peer::PeerRow]) -> Result<()> {
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let mut csv = peer::PEER_COLUMNS.join(",") + "\n";
+    for r in rows {
+        csv += &(r.csv_line() + "\n");
+    }
+    write_file(&out.join("peer.csv"), &csv)?;
+    let md = format!(
+        "# Our path tracer against Mitsuba 3\n\nEach scene's converged path-traced reference (the bench's own) \
+         against Mitsuba's (`ci/mitsuba/render_reference.py`, `path`, max_depth -1, rr_depth 5).\n\n{}",
+        peer::peer_table(rows)
+    );
+    write_file(&out.join("peer.md"), &md)
+}
+
+/// The error sweep: bench.csv, the charts, pareto.md, and peer.csv / peer.md for the
+/// scenes with a Mitsuba reference. Returns the rows.
+fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u32, out: &Path, peer_settings: &PeerSettings, quiet: bool) -> Result<Vec<Row>> {
     let configs = preset.configurations();
     let csv_path = out.join("bench.csv");
     let io = |e: std::io::Error| Error::Input(format!("{}: cannot write: {e}", csv_path.display()));
@@ -358,13 +454,15 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
     let mut md = format!(
         "# Pareto fronts\n\n`radioray bench --preset {}` on {}. Time is pass 1 + reduction + pass 2 GPU time \
          (wall time where the device has no timestamps), the median of {runs} runs; errors against a {}-spp \
-         path-traced reference. Each table lists the configurations no other beats in both time and that \
-         table's metric.\n",
+         Mitsuba 3 reference where the cache has one, else a {}-spp path-traced reference (each table says \
+         which). Each table lists the configurations no other beats in both time and that table's metric.\n",
         presets::value_name(&preset.name),
         renderer.ctx.info.name,
+        peer_settings.spp,
         preset.reference_spp
     );
     let mut all_rows = Vec::new();
+    let mut peer_rows = Vec::new();
     let mut names: Vec<String> = Vec::new();
     for spec in scenes {
         let s = load(spec, preset.width, &names)?;
@@ -372,15 +470,30 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
         let (w, h) = (s.scene.camera.width, s.scene.camera.height);
         let reference = reference::reference(renderer, &s.scene, &s.bytes, preset.reference_spp, &out.join("references"), !quiet)?;
         println!(
-            "{}: {w}x{h}, reference {} ({}, {:.1} s)",
+            "{}: {w}x{h}, path-traced reference {} ({}, {:.1} s)",
             s.name,
             reference.path.display(),
             if reference.rendered { "rendered" } else { "cached" },
             reference.ms / 1e3
         );
+        let mitsuba = if peer_settings.off {
+            None
+        } else {
+            peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, peer_settings.render)?
+        };
+        let axis = match &mitsuba {
+            Some(m) => {
+                println!("  judged against {} ({})", m.label(), m.answer.exr.display());
+                let row = peer::PeerRow::new(&s.name, w, h, preset.reference_spp, &reference.pixels, m);
+                print_peer_row(&row);
+                peer_rows.push(row);
+                Axis { pixels: &m.pixels, label: m.label() }
+            }
+            None => Axis { pixels: &reference.pixels, label: format!("path-{}spp", preset.reference_spp) },
+        };
         let mut rows = Vec::new();
         for (k, config) in configs.iter().enumerate() {
-            let row = measure(renderer, &s, config, runs, &reference)?;
+            let row = measure(renderer, &s, config, runs, &axis)?;
             println!(
                 "  [{:>3}/{}] {:<40} {:>9.2} ms  relMSE {:.3e}  SMAPE {:.4}  FLIP {:.4}",
                 k + 1,
@@ -401,32 +514,70 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
             let front: Vec<(f64, f64)> = metrics::pareto_front(&points).into_iter().map(|i| points[i]).collect();
             chart::log_log_chart(
                 &out.join(format!("{}-{}.png", s.name, metric.name())),
-                &format!("{} {w}x{h}: {} against time (reference: path tracer, {} spp)", s.name, metric.title(), preset.reference_spp),
+                &format!("{} {w}x{h}: {} against time (reference: {})", s.name, metric.title(), axis.label),
                 "pass 1 + reduction + pass 2 GPU ms",
                 metric.title(),
                 &series,
                 Some(&front),
                 "RadioRay: along shadow rays; path: along spp",
             )?;
-            md += &format!("\n## {} ({w}x{h}), {}\n\n{}", s.name, metric.title(), pareto_table(&rows, metric));
+            md += &format!("\n## {} ({w}x{h}), {}, against {}\n\n{}", s.name, metric.title(), axis.label, pareto_table(&rows, metric));
         }
         all_rows.extend(rows);
     }
     write_file(&out.join("pareto.md"), &md)?;
+    write_peer(out, &peer_rows)?;
     Ok(all_rows)
+}
+
+/// `--part mitsuba`: the Mitsuba references the cache lacks, rendered (no Vulkan needed).
+fn mitsuba_references(preset: &Preset, scenes: &[SceneSpec], out: &Path, peer_settings: &PeerSettings) -> Result<()> {
+    let mut names: Vec<String> = Vec::new();
+    for spec in scenes {
+        let s = load(spec, preset.width, &names)?;
+        names.push(s.name.clone());
+        let started = std::time::Instant::now();
+        if let Some(m) = peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, true)? {
+            println!(
+                "{}: {}x{} {} {} ({:.1} s)",
+                s.name,
+                m.answer.width,
+                m.answer.height,
+                m.label(),
+                if m.answer.rendered { format!("rendered into {}", m.answer.exr.display()) } else { "in the cache".into() },
+                started.elapsed().as_secs_f64()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// `radioray bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
     let started = std::time::Instant::now();
-    // A missing font fails now, not after minutes of rendering.
-    chart::load_font()?;
-    let preset = Preset::new(args.preset);
+    let mut preset = Preset::new(args.preset);
+    preset.width = args.width.unwrap_or(preset.width);
+    preset.reference_spp = args.reference_spp.unwrap_or(preset.reference_spp);
+    let peer_settings = PeerSettings {
+        cache: &args.mitsuba_cache,
+        spp: args.mitsuba_spp.unwrap_or(preset.mitsuba_spp),
+        render: matches!(args.part, Part::Mitsuba | Part::Peer),
+        off: args.no_mitsuba,
+    };
     let scenes: Vec<SceneSpec> =
         if args.scenes.is_empty() { preset.scenes.clone() } else { args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect() };
     let runs = args.runs.unwrap_or(preset.runs);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| Error::Input(format!("{}: cannot create the output folder: {e}", args.out.display())))?;
+    if args.part == Part::Mitsuba {
+        mitsuba_references(&preset, &scenes, &args.out, &peer_settings)?;
+        println!("radioray bench: done in {:.0} s; references in {}", started.elapsed().as_secs_f64(), args.mitsuba_cache.display());
+        return Ok(());
+    }
+    // A missing font fails now, not after minutes of rendering.
+    if args.part != Part::Peer {
+        chart::load_font()?;
+    }
     let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false })?;
     println!(
         "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",
@@ -435,12 +586,17 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         if args.part == Part::Throughput { 0 } else { scenes.len() },
         preset.configurations().len()
     );
-    if args.part != Part::Throughput {
-        let rows = sweep(&mut renderer, &preset, &scenes, runs, &args.out, args.quiet)?;
-        println!("sweep: {} rows in {}", rows.len(), args.out.join("bench.csv").display());
-    }
-    if args.part != Part::Sweep {
-        throughput::run(&mut renderer, &preset.throughput, runs, &args.out)?;
+    if args.part == Part::Peer {
+        let rows = peer_check(&mut renderer, &preset, &scenes, &args.out, &peer_settings, args.quiet)?;
+        println!("peer: {} scenes in {}", rows.len(), args.out.join("peer.csv").display());
+    } else {
+        if args.part != Part::Throughput {
+            let rows = sweep(&mut renderer, &preset, &scenes, runs, &args.out, &peer_settings, args.quiet)?;
+            println!("sweep: {} rows in {}", rows.len(), args.out.join("bench.csv").display());
+        }
+        if args.part != Part::Sweep {
+            throughput::run(&mut renderer, &preset.throughput, runs, &args.out)?;
+        }
     }
     println!("radioray bench: done in {:.0} s; results in {}", started.elapsed().as_secs_f64(), args.out.display());
     Ok(())

@@ -103,6 +103,14 @@ impl Config {
     }
 }
 
+/// Mitsuba's reference spp for the quick (64 wide) and stress (48 wide) presets. Two
+/// 16384-spp Mitsuba renders of the Cornell box at 64² with different seeds differ by a
+/// relMSE of about 1e-5 (README, "The peer"), against 6.5e-4 for our 256-spp path tracer,
+/// the smallest error the quick preset measures: the reference's own noise is under 2 % of it.
+pub const MITSUBA_SPP: u32 = 16384;
+/// Mitsuba's reference spp for the full preset (256²), where the errors measured are larger.
+pub const MITSUBA_FULL_SPP: u32 = 8192;
+
 /// Sizes of the throughput figures.
 #[derive(Clone, Debug)]
 pub struct ThroughputPreset {
@@ -125,7 +133,10 @@ pub struct Preset {
     pub scenes: Vec<SceneSpec>,
     /// Every scene is rendered this many pixels wide, its height following its camera's aspect.
     pub width: u32,
+    /// Our path tracer's reference (the error axis where no Mitsuba reference is cached).
     pub reference_spp: u32,
+    /// Mitsuba's reference (`radioray bench --part mitsuba`, ci/mitsuba_references.sh).
+    pub mitsuba_spp: u32,
     /// Renders per configuration (median timings; the images must be bit-identical).
     pub runs: u32,
     pub shadow_rays: Vec<u32>,
@@ -178,6 +189,7 @@ impl Preset {
                     // 1024 rather than 256: the reference's own noise then adds about 1/16 of
                     // the 64-spp path tracer's variance to its error, not 1/4.
                     reference_spp: 1024,
+                    mitsuba_spp: MITSUBA_SPP,
                     runs: 5,
                     // `auto` (first on each curve) against the fixed counts.
                     shadow_rays: vec![AUTO_SHADOW_RAYS, 4, 16],
@@ -199,6 +211,7 @@ impl Preset {
                 scenes: scenes_in(scenes_dir().map(|d| d.join("stress"))),
                 width: 48,
                 reference_spp: 256,
+                mitsuba_spp: MITSUBA_SPP,
                 runs: 3,
                 shadow_rays: vec![4],
                 radioray_spp: vec![1],
@@ -213,6 +226,7 @@ impl Preset {
                     scenes,
                     width: 256,
                     reference_spp: 4096,
+                    mitsuba_spp: MITSUBA_FULL_SPP,
                     runs: 3,
                     shadow_rays: vec![1, 4, 16, 64],
                     radioray_spp: vec![1, 2, 4],
