@@ -1,0 +1,819 @@
+//! The Mitsuba 3 exporter (src/peer/) and the peer itself.
+//!
+//! CPU tests (no GPU, no Mitsuba): the exported XML of every primitive kind, the camera,
+//! lights, material lobes and textures, read back from the element tree and the PLY bytes.
+//!
+//! Mitsuba tests (need Mitsuba through ci/mitsuba_setup.sh, and a Vulkan device): every
+//! convention checked by rendering the exported scene in Mitsuba, and our path tracer
+//! against Mitsuba on the shipped scenes. Without Mitsuba they fail, unless
+//! RADIORAY_SKIP_MITSUBA_TESTS=1 says to skip them; without a Vulkan device the GPU halves
+//! fail as every GPU test does (RADIORAY_SKIP_GPU_TESTS=1 skips them).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use glam::{DVec3, Vec3};
+use radioray::peer::mitsuba::{self, Export, EMITTER_NUDGE};
+use radioray::peer::xml::Element;
+use radioray::scene::{self, parse_scene, Camera, Material, Object, RenderSettings, Scene, Shape, Texture};
+
+const HEADER: &str = r#"
+[camera]
+eye = [0, 1, -5]
+target = [0, 1, 0]
+up = [0, 1, 0]
+fov_y_deg = 40
+width = 64
+height = 48
+
+[materials.white]
+diffuse = [0.7, 0.6, 0.5]
+
+[materials.lamp]
+emission = [10, 8, 6]
+"#;
+
+fn export_text(objects: &str) -> Export {
+    let scene = parse_scene(&format!("{HEADER}{objects}"), "test.toml").expect("a valid scene");
+    mitsuba::export(&scene).expect("export")
+}
+
+fn shapes(e: &Export) -> Vec<&Element> {
+    e.xml.all("shape").collect()
+}
+
+fn vec3(text: &str) -> DVec3 {
+    let v: Vec<f64> = text.split(',').map(|s| s.trim().parse().expect("a number")).collect();
+    DVec3::new(v[0], v[1], v[2])
+}
+
+fn point(e: &Element, name: &str) -> DVec3 {
+    let p = e.property(name).unwrap_or_else(|| panic!("no point '{name}'"));
+    let c = |k: &str| p.get(k).expect("coordinate").parse::<f64>().expect("a number");
+    DVec3::new(c("x"), c("y"), c("z"))
+}
+
+fn number(e: &Element, name: &str) -> f64 {
+    e.property(name).and_then(|p| p.get("value")).unwrap_or_else(|| panic!("no value '{name}'")).parse().expect("a number")
+}
+
+/// The to_world matrix of a shape, applied to a point (w = 1) or a direction (w = 0).
+struct Affine([[f64; 4]; 4]);
+
+impl Affine {
+    fn of(shape: &Element) -> Affine {
+        let t = shape.property("to_world").expect("to_world");
+        let m = t.all("matrix").next().expect("matrix").get("value").expect("value");
+        let v: Vec<f64> = m.split_whitespace().map(|s| s.parse().expect("a number")).collect();
+        assert_eq!(v.len(), 16);
+        let mut rows = [[0.0; 4]; 4];
+        for (i, x) in v.iter().enumerate() {
+            rows[i / 4][i % 4] = *x;
+        }
+        assert_eq!(rows[3], [0.0, 0.0, 0.0, 1.0], "an affine map");
+        Affine(rows)
+    }
+
+    fn apply(&self, p: DVec3, w: f64) -> DVec3 {
+        let r = |i: usize| self.0[i][0] * p.x + self.0[i][1] * p.y + self.0[i][2] * p.z + self.0[i][3] * w;
+        DVec3::new(r(0), r(1), r(2))
+    }
+
+    /// Mitsuba's normal: the inverse transpose applied to local +z, i.e. X × Y / det.
+    fn normal(&self) -> DVec3 {
+        let (x, y, z) = (self.apply(DVec3::X, 0.0), self.apply(DVec3::Y, 0.0), self.apply(DVec3::Z, 0.0));
+        let det = x.cross(y).dot(z);
+        (x.cross(y) / det).normalize()
+    }
+}
+
+/// A PLY file as written by src/peer/ply.rs, read back.
+struct Ply {
+    positions: Vec<[f32; 3]>,
+    normals: Vec<[f32; 3]>,
+    uvs: Vec<[f32; 2]>,
+    triangles: Vec<[u32; 3]>,
+}
+
+fn read_ply(bytes: &[u8]) -> Ply {
+    let end = bytes.windows(11).position(|w| w == b"end_header\n").expect("end_header") + 11;
+    let header = std::str::from_utf8(&bytes[..end]).expect("ascii header");
+    assert!(header.starts_with("ply\nformat binary_little_endian 1.0\n"), "{header}");
+    let count = |element: &str| -> usize {
+        header.lines().find_map(|l| l.strip_prefix(&format!("element {element} "))).expect("element").parse().expect("count")
+    };
+    let (nv, nf) = (count("vertex"), count("face"));
+    let props: Vec<&str> = header.lines().filter_map(|l| l.strip_prefix("property float ")).collect();
+    let mut at = end;
+    let mut f32s = |n: usize| -> Vec<f32> {
+        let v = (0..n).map(|k| f32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap())).collect();
+        at += 4 * n;
+        v
+    };
+    let mut ply = Ply { positions: vec![], normals: vec![], uvs: vec![], triangles: vec![] };
+    for _ in 0..nv {
+        let v = f32s(props.len());
+        ply.positions.push([v[0], v[1], v[2]]);
+        if props.contains(&"nx") {
+            ply.normals.push([v[3], v[4], v[5]]);
+        }
+        if props.contains(&"u") {
+            let k = props.iter().position(|p| *p == "u").unwrap();
+            ply.uvs.push([v[k], v[k + 1]]);
+        }
+    }
+    for _ in 0..nf {
+        assert_eq!(bytes[at], 3, "triangles only");
+        let i = |k: usize| i32::from_le_bytes(bytes[at + 1 + 4 * k..at + 5 + 4 * k].try_into().unwrap()) as u32;
+        ply.triangles.push([i(0), i(1), i(2)]);
+        at += 13;
+    }
+    assert_eq!(at, bytes.len(), "no trailing bytes");
+    ply
+}
+
+fn file<'a>(e: &'a Export, shape: &Element) -> &'a [u8] {
+    let name = shape.property("filename").and_then(|f| f.get("value")).expect("filename");
+    &e.files.iter().find(|(n, _)| n == name).unwrap_or_else(|| panic!("no file {name}")).1
+}
+
+fn bsdf_of<'a>(e: &'a Export, shape: &Element) -> &'a Element {
+    let id = shape.all("ref").next().and_then(|r| r.get("id")).expect("a bsdf ref");
+    e.xml.all("bsdf").find(|b| b.get("id") == Some(id)).unwrap_or_else(|| panic!("no bsdf {id}"))
+}
+
+#[test]
+fn quad_is_a_rectangle_whose_normal_is_edge_u_cross_edge_v() {
+    // A skewed parallelogram: the map must take Mitsuba's [-1, 1]² corners to ours.
+    let e = export_text(
+        r#"
+[[objects]]
+type = "quad"
+material = "white"
+origin = [1, 2, 3]
+edge_u = [2, 0, 0]
+edge_v = [0.5, 0, 1.5]
+"#,
+    );
+    let s = shapes(&e);
+    assert_eq!(s.len(), 1);
+    assert_eq!(s[0].get("type"), Some("rectangle"));
+    let m = Affine::of(s[0]);
+    let (o, u, v) = (DVec3::new(1.0, 2.0, 3.0), DVec3::new(2.0, 0.0, 0.0), DVec3::new(0.5, 0.0, 1.5));
+    for (local, ours) in [((-1.0, -1.0), o), ((1.0, -1.0), o + u), ((1.0, 1.0), o + u + v), ((-1.0, 1.0), o + v)] {
+        let p = m.apply(DVec3::new(local.0, local.1, 0.0), 1.0);
+        assert!((p - ours).length() < 1e-6, "corner {local:?} at {p}, not {ours}");
+    }
+    let n = m.normal();
+    assert!((n - u.cross(v).normalize()).length() < 1e-9, "normal {n}");
+    assert_eq!(bsdf_of(&e, s[0]).get("type"), Some("twosided"), "every surface reflects on both sides");
+}
+
+#[test]
+fn box_is_six_outward_rectangles() {
+    let e = export_text(
+        r#"
+[[objects]]
+type = "box"
+material = "white"
+min = [-1, 0, -2]
+max = [1, 3, 2]
+rotate_y_deg = 30
+"#,
+    );
+    let s = shapes(&e);
+    assert_eq!(s.len(), 6);
+    let centre = DVec3::new(0.0, 1.5, 0.0);
+    let mut area = 0.0;
+    for shape in s {
+        assert_eq!(shape.get("type"), Some("rectangle"));
+        let m = Affine::of(shape);
+        let face_centre = m.apply(DVec3::ZERO, 1.0);
+        assert!(m.normal().dot(face_centre - centre) > 0.0, "face {:?} points into the box", shape.get("id"));
+        area += 4.0 * m.apply(DVec3::X, 0.0).cross(m.apply(DVec3::Y, 0.0)).length();
+    }
+    assert!((area - 2.0 * (2.0 * 3.0 + 2.0 * 4.0 + 3.0 * 4.0)).abs() < 1e-4, "surface area {area}");
+}
+
+#[test]
+fn sphere_stays_analytic() {
+    let e = export_text(
+        r#"
+[[objects]]
+type = "sphere"
+material = "white"
+center = [1, 2, 3]
+radius = 0.25
+"#,
+    );
+    let s = shapes(&e);
+    assert_eq!(s.len(), 1);
+    assert_eq!(s[0].get("type"), Some("sphere"));
+    assert_eq!(point(s[0], "center"), DVec3::new(1.0, 2.0, 3.0));
+    assert_eq!(number(s[0], "radius"), 0.25);
+    assert!(e.warnings.is_empty());
+}
+
+#[test]
+fn cylinder_is_open_with_disk_caps_facing_out() {
+    let e = export_text(
+        r#"
+[[objects]]
+name = "post"
+type = "cylinder"
+material = "white"
+base = [0, 0, 0]
+top = [0, 2, 1]
+radius = 0.3
+
+[[objects]]
+name = "tube"
+type = "cylinder"
+material = "white"
+base = [2, 0, 0]
+top = [2, 1, 0]
+radius = 0.1
+caps = false
+"#,
+    );
+    let s = shapes(&e);
+    let kinds: Vec<&str> = s.iter().filter_map(|e| e.get("type")).collect();
+    assert_eq!(kinds, ["cylinder", "disk", "disk", "cylinder"], "caps only where caps = true");
+    assert_eq!(point(s[0], "p0"), DVec3::ZERO);
+    assert_eq!(point(s[0], "p1"), DVec3::new(0.0, 2.0, 1.0));
+    assert!((number(s[0], "radius") - 0.3).abs() < 1e-7);
+    let axis = DVec3::new(0.0, 2.0, 1.0).normalize();
+    for (disk, centre, normal) in [(s[1], DVec3::ZERO, -axis), (s[2], DVec3::new(0.0, 2.0, 1.0), axis)] {
+        let m = Affine::of(disk);
+        assert!((m.apply(DVec3::ZERO, 1.0) - centre).length() < 1e-6);
+        assert!((m.normal() - normal).length() < 1e-6, "cap normal {} not {normal}", m.normal());
+        // Mitsuba's disk has unit radius: the map scales it by r in the plane.
+        for d in [DVec3::X, DVec3::Y] {
+            let r = m.apply(d, 0.0);
+            assert!((r.length() - 0.3).abs() < 1e-6 && r.dot(axis).abs() < 1e-6);
+        }
+    }
+}
+
+#[test]
+fn clipped_sphere_is_a_tessellation_of_the_kept_part_with_a_warning() {
+    let e = export_text(
+        r#"
+[[objects]]
+name = "dome"
+type = "sphere"
+material = "white"
+center = [0, 1, 0]
+radius = 0.5
+clip_normal = [0, -1, 0]
+clip_offset = 0.1
+"#,
+    );
+    let s = shapes(&e);
+    assert_eq!(s[0].get("type"), Some("ply"));
+    assert_eq!(s[0].property("face_normals").and_then(|p| p.get("value")), Some("false"), "smooth: the sphere's normals");
+    assert!(e.warnings.len() == 1 && e.warnings[0].contains("'dome'") && e.warnings[0].contains("tessellation"), "{:?}", e.warnings);
+    let ply = read_ply(file(&e, s[0]));
+    let c = Vec3::new(0.0, 1.0, 0.0);
+    let n = Vec3::new(0.0, -1.0, 0.0);
+    let mut area = 0.0f64;
+    let mut rim = 0;
+    for p in &ply.positions {
+        let d = Vec3::from(*p) - c;
+        assert!((d.length() - 0.5).abs() < 1e-5, "vertex off the sphere");
+        assert!(d.dot(n) <= 0.1 + 1e-5, "vertex in the cut-away part");
+        rim += ((d.dot(n) - 0.1).abs() < 1e-5) as usize;
+    }
+    assert!(rim >= 360, "the rim lies exactly on the cut ({rim} vertices)");
+    for t in &ply.triangles {
+        let [a, b, d] = t.map(|i| Vec3::from(ply.positions[i as usize]).as_dvec3());
+        let cross = (b - a).cross(d - a);
+        assert!(cross.dot((a + b + d) / 3.0 - c.as_dvec3()) > 0.0, "a triangle faces the centre");
+        area += 0.5 * cross.length();
+    }
+    // The kept zone's area 2πr(h + r), h = 0.1: the tessellation is within 0.1 % of it.
+    let exact = std::f64::consts::TAU * 0.5 * (0.1 + 0.5);
+    assert!((area / exact - 1.0).abs() < 1e-3, "area {area} against {exact}");
+}
+
+#[test]
+fn meshes_and_polygons_are_flat_shaded_ply_in_our_winding() {
+    let e = export_text(
+        r#"
+[[objects]]
+name = "tetra"
+type = "mesh"
+material = "white"
+vertices = [[1.2, 0, 0], [1.8, 0, 0], [1.5, 0, 0.5], [1.5, 0.6, 0.2]]
+triangles = [[0, 3, 1], [1, 3, 2], [2, 3, 0], [0, 1, 2]]
+
+[[objects]]
+name = "hexagon"
+type = "polygon"
+material = "white"
+vertices = [[-1, 0, 2], [-1.5, 1, 2], [-1, 2, 2], [1, 2, 2], [1.5, 1, 2], [1, 0, 2]]
+"#,
+    );
+    let s = shapes(&e);
+    for shape in &s {
+        assert_eq!(shape.get("type"), Some("ply"));
+        assert_eq!(shape.property("face_normals").and_then(|p| p.get("value")), Some("true"));
+    }
+    let tetra = read_ply(file(&e, s[0]));
+    assert_eq!(tetra.positions, vec![[1.2, 0.0, 0.0], [1.8, 0.0, 0.0], [1.5, 0.0, 0.5], [1.5, 0.6, 0.2]]);
+    assert_eq!(tetra.triangles, vec![[0, 3, 1], [1, 3, 2], [2, 3, 0], [0, 1, 2]], "the same triangles in the same order");
+    assert!(tetra.normals.is_empty() && tetra.uvs.is_empty());
+    let hexagon = read_ply(file(&e, s[1]));
+    assert_eq!(hexagon.triangles.len(), 4, "fanned from the first vertex");
+    for t in &hexagon.triangles {
+        let [a, b, c] = t.map(|i| Vec3::from(hexagon.positions[i as usize]));
+        // Counter-clockwise seen from -z (the camera side): front = -z.
+        assert!((b - a).cross(c - a).z < 0.0, "a fan triangle turned over");
+    }
+}
+
+#[test]
+fn emitters_are_one_sided_area_lights_moved_off_coplanar_surfaces() {
+    let e = export_text(
+        r#"
+[[objects]]
+name = "ceiling"
+type = "quad"
+material = "white"
+origin = [-2, 2.5, -2]
+edge_u = [4, 0, 0]
+edge_v = [0, 0, 4]
+
+[[objects]]
+name = "lamp"
+type = "quad"
+material = "lamp"
+origin = [-0.5, 2.5, -0.5]
+edge_u = [1, 0, 0]
+edge_v = [0, 0, 1]
+
+[[objects]]
+name = "panel"
+type = "mesh"
+material = "lamp"
+vertices = [[0, 0, 1], [1, 0, 1], [0, 1, 1]]
+triangles = [[0, 1, 2]]
+"#,
+    );
+    let s = shapes(&e);
+    assert!(s[0].all("emitter").next().is_none(), "the ceiling does not emit");
+    let emitter = s[1].all("emitter").next().expect("the lamp emits");
+    assert_eq!(emitter.get("type"), Some("area"));
+    assert_eq!(emitter.property("radiance").and_then(|r| r.get("value")), Some("10, 8, 6"), "radiance L_e");
+    // The scene's size: the bounding box of the objects and the eye (0, 1, -5).
+    let size = (DVec3::new(2.0, 2.5, 2.0) - DVec3::new(-2.0, 0.0, -5.0)).length();
+    let lamp = Affine::of(s[1]);
+    assert!((lamp.normal() - DVec3::NEG_Y).length() < 1e-9, "front (0, -1, 0)");
+    let y = lamp.apply(DVec3::ZERO, 1.0).y;
+    assert!((y - (2.5 - EMITTER_NUDGE * size)).abs() < 1e-9, "lamp at y = {y}: moved along its front by 1e-5 of the size");
+    let panel = read_ply(file(&e, s[2]));
+    assert!(panel.positions.iter().all(|p| (p[2] as f64 - (1.0 + EMITTER_NUDGE * size)).abs() < 1e-6), "{:?}", panel.positions);
+    assert_eq!(panel.triangles, vec![[0, 1, 2]], "the winding, hence the front, is kept");
+}
+
+#[test]
+fn camera_film_integrator_and_point_lights() {
+    let e = export_text(
+        r#"
+[render]
+spp = 8
+seed = 3
+
+[[objects]]
+type = "quad"
+material = "white"
+origin = [-2, 0, -2]
+edge_u = [0, 0, 4]
+edge_v = [4, 0, 0]
+
+[[point_lights]]
+position = [1, 2, 3]
+intensity = [10, 20, 30]
+"#,
+    );
+    let sensor = e.xml.all("sensor").next().expect("sensor");
+    assert_eq!(sensor.get("type"), Some("perspective"));
+    assert_eq!(sensor.property("fov_axis").and_then(|p| p.get("value")), Some("y"), "full vertical fov");
+    assert_eq!(number(sensor, "fov"), 40.0);
+    let lookat = sensor.property("to_world").and_then(|t| t.all("lookat").next()).expect("lookat");
+    assert_eq!(vec3(lookat.get("origin").unwrap()), DVec3::new(0.0, 1.0, -5.0));
+    assert_eq!(vec3(lookat.get("target").unwrap()), DVec3::new(0.0, 1.0, 0.0));
+    assert_eq!(vec3(lookat.get("up").unwrap()), DVec3::Y);
+    let film = sensor.all("film").next().expect("film");
+    assert_eq!((number(film, "width"), number(film, "height")), (64.0, 48.0));
+    assert_eq!(film.all("rfilter").next().and_then(|f| f.get("type")), Some("box"));
+    let sampler = sensor.all("sampler").next().expect("sampler");
+    assert_eq!((number(sampler, "sample_count"), number(sampler, "seed")), (8.0, 3.0));
+    let integrator = e.xml.all("integrator").next().expect("integrator");
+    assert_eq!(integrator.get("type"), Some("path"));
+    assert_eq!((number(integrator, "max_depth"), number(integrator, "rr_depth")), (-1.0, 5.0));
+    let lights: Vec<&Element> = e.xml.all("emitter").collect();
+    assert_eq!(lights.len(), 1, "a point light and no environment: the background is black");
+    assert_eq!(lights[0].get("type"), Some("point"));
+    assert_eq!(point(lights[0], "position"), DVec3::new(1.0, 2.0, 3.0));
+    assert_eq!(lights[0].property("intensity").and_then(|i| i.get("value")), Some("10, 20, 30"), "I in W/sr");
+}
+
+/// The bsdf types of a material's export, depth first.
+fn types(b: &Element) -> Vec<String> {
+    b.descendants().iter().filter(|e| e.name == "bsdf").filter_map(|e| e.get("type").map(String::from)).collect()
+}
+
+fn rgb(e: &Element, name: &str) -> DVec3 {
+    vec3(e.property(name).and_then(|p| p.get("value")).unwrap_or_else(|| panic!("no rgb '{name}'")))
+}
+
+#[test]
+fn material_lobes_sum_exactly() {
+    let m = |diffuse: [f32; 3], mirror: [f32; 3], transmission: [f32; 3]| Material {
+        name: "m".into(),
+        diffuse: diffuse.into(),
+        mirror: mirror.into(),
+        transmission: transmission.into(),
+        ior: 1.33,
+        ..Default::default()
+    };
+    assert_eq!(types(&mitsuba::bsdf(&m([0.5; 3], [0.0; 3], [0.0; 3]), None)), ["twosided", "diffuse"]);
+    let mirror = mitsuba::bsdf(&m([0.0; 3], [0.9, 0.8, 0.7], [0.0; 3]), None);
+    assert_eq!(types(&mirror), ["twosided", "conductor"]);
+    let conductor = &mirror.children[0];
+    assert_eq!(conductor.property("material").and_then(|p| p.get("value")), Some("none"), "a perfect mirror, no Fresnel");
+    assert!((rgb(conductor, "specular_reflectance") - DVec3::new(0.9, 0.8, 0.7)).length() < 1e-6);
+    let glass = mitsuba::bsdf(&m([0.0; 3], [0.0; 3], [0.9, 0.95, 1.0]), None);
+    assert_eq!(types(&glass), ["dielectric"], "the dielectric is two-sided itself: not wrapped");
+    assert!((number(&glass, "int_ior") - 1.33).abs() < 1e-6 && number(&glass, "ext_ior") == 1.0);
+    for k in ["specular_reflectance", "specular_transmittance"] {
+        assert!((rgb(&glass, k) - DVec3::new(0.9, 0.95, 1.0)).length() < 1e-6, "k_t scales {k}");
+    }
+    // All three: the lobe sum, each lobe with its own reflectance (nothing rescaled, so
+    // nothing above 1 for Mitsuba to refuse), chosen with probability ∝ luminance.
+    let (kd, ks, kt) = ([0.4, 0.06, 0.05], [0.45, 0.45, 0.45], [0.1, 0.3, 0.2]);
+    let mix = mitsuba::bsdf(&m(kd, ks, kt), None);
+    assert_eq!(types(&mix), ["radioray_lobes", "twosided", "diffuse", "twosided", "conductor", "dielectric"]);
+    let lobe = |i: usize| mix.property(&format!("lobe_{i}")).unwrap_or_else(|| panic!("lobe_{i}"));
+    assert!((rgb(&lobe(0).children[0], "reflectance") - Vec3::from(kd).as_dvec3()).length() < 1e-6);
+    assert!((rgb(&lobe(1).children[0], "specular_reflectance") - Vec3::from(ks).as_dvec3()).length() < 1e-6);
+    assert!((rgb(lobe(2), "specular_transmittance") - Vec3::from(kt).as_dvec3()).length() < 1e-6);
+    let lum = |k: [f32; 3]| 0.2126 * k[0] as f64 + 0.7152 * k[1] as f64 + 0.0722 * k[2] as f64;
+    for (i, k) in [kd, ks, kt].into_iter().enumerate() {
+        assert!((number(&mix, &format!("p_{i}")) - lum(k)).abs() < 1e-6, "p_{i}");
+    }
+}
+
+/// A scene with one textured mesh quad (2×2 texture) and a plain quad of the same material.
+fn textured_scene() -> Scene {
+    let white = Material { name: "tex".into(), diffuse: Vec3::new(0.5, 1.0, 0.8), ior: 1.5, texture: Some(0), ..Default::default() };
+    let lamp = Material { name: "lamp".into(), emission: Vec3::splat(5.0), ior: 1.5, ..Default::default() };
+    let quad = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]].map(Vec3::from);
+    Scene {
+        origin: "textured".into(),
+        camera: Camera { eye: Vec3::new(0.0, 0.0, -3.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0, width: 16, height: 16 },
+        materials: vec![white, lamp],
+        objects: vec![
+            Object {
+                name: "picture".into(),
+                material: 0,
+                // Front -z, towards the camera; uv (0, 0) at the top-left as the camera sees it.
+                shape: Shape::Mesh {
+                    vertices: quad.to_vec(),
+                    triangles: vec![[0, 2, 1], [0, 3, 2]],
+                    uvs: vec![[1.0, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]],
+                },
+                source: None,
+            },
+            Object {
+                name: "plain".into(),
+                material: 0,
+                shape: Shape::Quad { origin: Vec3::new(-3.0, -1.2, -3.0), edge_u: Vec3::new(0.0, 0.0, 6.0), edge_v: Vec3::new(6.0, 0.0, 0.0) },
+                source: None,
+            },
+            Object {
+                name: "lamp".into(),
+                material: 1,
+                shape: Shape::Quad { origin: Vec3::new(-1.0, 0.5, -3.0), edge_u: Vec3::new(2.0, 0.0, 0.0), edge_v: Vec3::new(0.0, 1.0, 0.0) },
+                source: None,
+            },
+        ],
+        point_lights: vec![],
+        textures: vec![Texture {
+            name: "checker".into(),
+            width: 2,
+            height: 2,
+            // Top-left red, top-right green, bottom-left blue, bottom-right white.
+            texels: vec![[255, 0, 0, 255], [0, 255, 0, 255], [0, 0, 255, 255], [255, 255, 255, 255]],
+        }],
+        settings: RenderSettings::default(),
+    }
+}
+
+#[test]
+fn textures_are_baked_linear_and_sampled_bilinearly_with_repeat() {
+    let scene = textured_scene();
+    scene::validate(&scene).expect("valid");
+    let e = mitsuba::export(&scene).expect("export");
+    let s = shapes(&e);
+    let textured = bsdf_of(&e, s[0]);
+    let plain = bsdf_of(&e, s[1]);
+    assert_ne!(textured.get("id"), plain.get("id"), "only meshes with texture coordinates use the texture");
+    assert!(plain.descendants().iter().all(|e| e.get("type") != Some("bitmap")));
+    let bitmap = *textured.descendants().iter().find(|e| e.get("type") == Some("bitmap")).expect("a bitmap");
+    let prop = |k: &str| bitmap.property(k).and_then(|p| p.get("value")).map(String::from);
+    assert_eq!(prop("filter_type").as_deref(), Some("bilinear"));
+    assert_eq!(prop("wrap_mode").as_deref(), Some("repeat"));
+    assert_eq!(prop("raw").as_deref(), Some("true"), "the texels are linear already");
+    let name = prop("filename").expect("filename");
+    let bytes = &e.files.iter().find(|(n, _)| *n == name).expect("the EXR").1;
+    let img = image::load_from_memory(bytes).expect("an EXR").to_rgb32f();
+    assert_eq!(img.dimensions(), (2, 2));
+    // kd × sRGB-decoded texel: code 255 → 1, 0 → 0, rows from the top.
+    let kd = [0.5, 1.0, 0.8];
+    let expect = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 1.0, 1.0]];
+    for (p, e) in img.pixels().zip(expect) {
+        for c in 0..3 {
+            assert!((p.0[c] - kd[c] * e[c]).abs() < 1e-6, "texel {:?} not kd × {e:?}", p.0);
+        }
+    }
+    assert!((mitsuba::srgb_to_linear(128) - 0.2158605).abs() < 1e-6, "sRGB decode as texture.glsl");
+    let ply = read_ply(file(&e, s[0]));
+    assert_eq!(ply.uvs, vec![[1.0, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]], "uv unchanged");
+}
+
+#[test]
+fn far_scenes_are_moved_to_the_origin_as_the_renderer_does() {
+    let text = std::fs::read_to_string(common::repo_path("scenes/stress/far_from_origin.toml")).expect("scene");
+    let scene = parse_scene(&text, "far_from_origin.toml").expect("valid");
+    let by = scene::recentre::far_shift(&scene).expect("the stress scene is far from the origin");
+    let e = mitsuba::export(&scene).expect("export");
+    let sensor = e.xml.all("sensor").next().expect("sensor");
+    let lookat = sensor.property("to_world").and_then(|t| t.all("lookat").next()).expect("lookat");
+    let eye = vec3(lookat.get("origin").unwrap());
+    assert_eq!(eye, (scene.camera.eye - by).as_dvec3(), "the eye moved by the same whole-number shift");
+}
+
+#[test]
+fn shipped_scenes_export() {
+    // Every shipped scene exports, and the XML names only files the export writes.
+    let mut paths = vec![];
+    for dir in ["scenes", "scenes/paper", "scenes/stress"] {
+        for entry in std::fs::read_dir(common::repo_path(dir)).expect("scenes") {
+            let p = entry.expect("entry").path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                paths.push(p);
+            }
+        }
+    }
+    assert!(paths.len() >= 20);
+    for p in paths {
+        let scene = scene::load_scene(&p).expect("loads");
+        let e = mitsuba::export(&scene).unwrap_or_else(|err| panic!("{}: {err}", p.display()));
+        for f in e.xml.descendants().into_iter().filter(|x| x.get("name") == Some("filename")) {
+            let name = f.get("value").unwrap();
+            assert!(e.files.iter().any(|(n, _)| n == name), "{}: {name} is not written", p.display());
+        }
+        let xml = e.xml.to_xml();
+        assert!(xml.starts_with("<?xml") && xml.contains("<scene version=\"3.0.0\">"), "{}", p.display());
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// With Mitsuba
+// ---------------------------------------------------------------------------------------
+
+/// The Mitsuba scripts, or None where RADIORAY_SKIP_MITSUBA_TESTS=1 says to skip; a
+/// missing Mitsuba fails loudly.
+fn mitsuba_scripts() -> Option<radioray::peer::Mitsuba> {
+    if std::env::var("RADIORAY_SKIP_MITSUBA_TESTS").is_ok_and(|v| v == "1") {
+        eprintln!("RADIORAY_SKIP_MITSUBA_TESTS=1: skipping a Mitsuba test");
+        return None;
+    }
+    let m = radioray::peer::Mitsuba::locate();
+    let probe = std::process::Command::new(&m.python)
+        .args(["-c", "import sys; sys.path.insert(0, sys.argv[1]); import radioray_mitsuba as r; print(r.import_mitsuba()[1])"])
+        .arg(&m.scripts)
+        .output();
+    match probe {
+        Ok(out) if out.status.success() => Some(m),
+        Ok(out) => panic!(
+            "the Mitsuba tests need Mitsuba 3 ({} cannot import it: {}); run ci/mitsuba_setup.sh, or set \
+             RADIORAY_SKIP_MITSUBA_TESTS=1 to skip them",
+            m.python.display(),
+            String::from_utf8_lossy(&out.stderr).lines().last().unwrap_or("")
+        ),
+        Err(e) => panic!(
+            "the Mitsuba tests need Python with Mitsuba 3 ({}: {e}); run ci/mitsuba_setup.sh, or set \
+             RADIORAY_SKIP_MITSUBA_TESTS=1 to skip them",
+            m.python.display()
+        ),
+    }
+}
+
+/// Where the tests export scenes and cache Mitsuba's renders (keyed by the script).
+fn work_dir(what: &str) -> PathBuf {
+    common::repo_path("target/peer-test").join(what)
+}
+
+/// Mitsuba's render of `scene` at `spp` (rendered once, then from the cache).
+fn mitsuba_image(m: &radioray::peer::Mitsuba, scene: &Scene, name: &str, spp: u32) -> Vec<[f32; 3]> {
+    let dir = work_dir(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    radioray::peer::export_to_dir(scene, &dir).expect("export");
+    let answer = m
+        .reference(&dir, spp, 0, &common::repo_path("target/peer-test/cache"), false)
+        .unwrap_or_else(|e| panic!("{name}: Mitsuba: {e}"));
+    let (w, h, pixels) = radioray::image_io::read_rgb(&answer.exr).expect("the EXR");
+    assert_eq!((w, h), (scene.camera.width, scene.camera.height));
+    pixels
+}
+
+fn mean(pixels: &[[f32; 3]]) -> DVec3 {
+    pixels.iter().map(|p| Vec3::from(*p).as_dvec3()).sum::<DVec3>() / pixels.len() as f64
+}
+
+fn region_mean(pixels: &[[f32; 3]], width: u32, cols: std::ops::Range<u32>, rows: std::ops::Range<u32>) -> DVec3 {
+    let mut sum = DVec3::ZERO;
+    let mut n = 0;
+    for y in rows {
+        for x in cols.clone() {
+            sum += Vec3::from(pixels[(y * width + x) as usize]).as_dvec3();
+            n += 1;
+        }
+    }
+    sum / n as f64
+}
+
+fn ours(scene: &Scene, spp: u32) -> Option<Vec<[f32; 3]>> {
+    let mut renderer = common::renderer()?;
+    let mut scene = scene.clone();
+    scene.settings.spp = spp;
+    let options = radioray::render::frame::FrameOptions { method: radioray::render::frame::Method::Path, ..Default::default() };
+    let out = radioray::render::frame::render(&mut renderer, &scene, &options).expect("render");
+    common::assert_no_validation_messages();
+    Some(out.pixels)
+}
+
+
+fn quad(name: &str, material: usize, origin: [f32; 3], u: [f32; 3], v: [f32; 3]) -> Object {
+    Object { name: name.into(), material, shape: Shape::Quad { origin: origin.into(), edge_u: u.into(), edge_v: v.into() }, source: None }
+}
+
+fn small_scene(name: &str, materials: Vec<Material>, objects: Vec<Object>, width: u32, height: u32) -> Scene {
+    Scene {
+        origin: name.into(),
+        camera: Camera { eye: Vec3::new(0.0, 0.0, -3.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 40.0, width, height },
+        materials,
+        objects,
+        point_lights: vec![],
+        textures: vec![],
+        settings: RenderSettings::default(),
+    }
+}
+
+#[test]
+fn mitsuba_renders_the_exported_conventions() {
+    let Some(m) = mitsuba_scripts() else { return };
+    // (a) The Cornell box: red wall on the image's left, green on the right, the light at
+    // the top. Measured (1024 spp): left columns red/green = 14, right columns 0.48.
+    let cornell = {
+        let mut s = scene::cornell_box();
+        (s.camera.width, s.camera.height) = (32, 32);
+        s
+    };
+    let img = mitsuba_image(&m, &cornell, "cornell-32", 1024);
+    let left = region_mean(&img, 32, 0..4, 8..24);
+    let right = region_mean(&img, 32, 28..32, 8..24);
+    eprintln!("cornell: left columns {left}, right columns {right}");
+    assert!(left.x > 2.0 * left.y && right.y > 2.0 * right.x, "red must be on the left: left {left}, right {right}");
+    let brightest = (0..img.len()).max_by(|&a, &b| img[a][1].total_cmp(&img[b][1])).unwrap();
+    // The light (y = 548.7 mm, seen 0.71 of the half-height above the centre) is at row 4-5.
+    assert!(brightest / 32 < 8, "the light is in the top quarter (row 0 is the top): brightest row {}", brightest / 32);
+
+    // (b) Emitters are one-sided: a lamp facing the camera is L_e exactly, one facing away
+    // is black (it reflects nothing), and the background is black.
+    let lamp = Material { name: "lamp".into(), emission: Vec3::new(3.0, 2.0, 1.0), ior: 1.5, ..Default::default() };
+    let lamps = small_scene(
+        "one-sided lamps",
+        vec![lamp],
+        vec![
+            // Front -z (towards the camera): (0, 1, 0) × (1, 0, 0) = (0, 0, -1); x > 0 is the image's left.
+            quad("front", 0, [0.1, -0.5, 0.0], [0.0, 1.0, 0.0], [0.8, 0.0, 0.0]),
+            // Front +z (away).
+            quad("back", 0, [-0.9, -0.5, 0.0], [0.8, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        ],
+        32,
+        16,
+    );
+    let img = mitsuba_image(&m, &lamps, "one-sided-lamps", 16);
+    let front = region_mean(&img, 32, 11..14, 6..10);
+    let back = region_mean(&img, 32, 18..21, 6..10);
+    let corner = region_mean(&img, 32, 0..2, 0..2);
+    eprintln!("lamps: front {front}, back {back}, background {corner}");
+    assert!((front - DVec3::new(3.0, 2.0, 1.0)).abs().max_element() < 1e-5, "the front shows L_e: {front}");
+    assert_eq!(back, DVec3::ZERO, "an emitter seen from its back is black");
+    assert_eq!(corner, DVec3::ZERO, "the background is black");
+
+    // (c) Both sides reflect, and a point light gives radiant intensity I: a diffuse wall
+    // whose front faces away from the camera, lit by a point light beside the camera. The
+    // wall's centre pixel sees radiance ρ/π · I cos θ / r², with r = 3, θ ≈ 0.
+    let wall = Material { name: "wall".into(), diffuse: Vec3::splat(0.5), ior: 1.5, ..Default::default() };
+    let mut backlit = small_scene("backlit wall", vec![wall], vec![quad("wall", 0, [-2.0, -2.0, 0.0], [4.0, 0.0, 0.0], [0.0, 4.0, 0.0])], 33, 33);
+    backlit.point_lights.push(radioray::scene::PointLight { name: "bulb".into(), position: Vec3::new(0.0, 0.0, -3.0), intensity: Vec3::splat(9.0) });
+    let img = mitsuba_image(&m, &backlit, "backlit-wall", 64);
+    let centre = Vec3::from(img[16 * 33 + 16]).as_dvec3();
+    let expected = 0.5 / std::f64::consts::PI * 9.0 / 9.0;
+    eprintln!("backlit wall: centre {centre}, analytic {expected:.6}");
+    assert!((centre / expected - DVec3::ONE).abs().max_element() < 2e-3, "the wall's back is lit: {centre} against {expected}");
+    if let Some(ours) = ours(&backlit, 64) {
+        let o = Vec3::from(ours[16 * 33 + 16]).as_dvec3();
+        assert!((o / expected - DVec3::ONE).abs().max_element() < 2e-3, "ours: {o} against {expected}");
+    }
+
+    // (d) Textures: the 2×2 texture's quadrants where ours has them (uv (0, 0) at the
+    // top-left, rows from the top, sRGB decoded, kd applied, bilinear between texel centres).
+    let textured = textured_scene();
+    let theirs = mitsuba_image(&m, &textured, "textured", 16384);
+    let Some(ours) = ours(&textured, 4096) else { return };
+    for (name, cols, rows) in [("top-left", 3..6, 3..6), ("top-right", 10..13, 3..6), ("bottom-left", 3..6, 10..13), ("bottom-right", 10..13, 10..13)] {
+        let (a, b) = (region_mean(&ours, 16, cols.clone(), rows.clone()), region_mean(&theirs, 16, cols, rows));
+        eprintln!("texture {name}: ours {a}, Mitsuba {b}");
+        assert!((a - b).abs().max_element() < 0.02 * b.max_element(), "texture {name}: ours {a}, Mitsuba {b}");
+    }
+}
+
+/// The shipped scenes our path tracer is checked on in CI, 32 pixels wide. The others
+/// (scenes/paper/*, lamp_shade_room, and the stress scenes facing_mirrors, glass_tir,
+/// grazing_light, nested_glass, rho_098) need 10-100× more paths from our path tracer on
+/// lavapipe before their FLIP is down to the reference's noise; they are measured by
+/// `radioray bench --part peer` (README, "The peer: Mitsuba 3").
+const CHECKED: &[&str] = &[
+    "builtin",
+    "scenes/mirror_glass.toml",
+    "scenes/primitives.toml",
+    "scenes/soft_shadow.toml",
+    "scenes/stress/box_on_floor.toml",
+    "scenes/stress/camera_inside.toml",
+    "scenes/stress/coplanar_light.toml",
+    "scenes/stress/far_from_origin.toml",
+    "scenes/stress/floating_1e-4.toml",
+    "scenes/stress/leg_through_floor.toml",
+    "scenes/stress/many_sources.toml",
+    "scenes/stress/near_small_source.toml",
+    "scenes/stress/slivers.toml",
+];
+/// The issue's thresholds (not to be widened).
+const MEAN_TOLERANCE: f64 = 0.005;
+const FLIP_LIMIT: f64 = 0.02;
+/// Below this a channel's mean is black (sRGB code 0): both must be, and no ratio is taken.
+const BLACK: f64 = 1e-4;
+const WIDTH: u32 = 32;
+const OURS_SPP: u32 = 2048;
+const MITSUBA_SPP: u32 = 16384;
+
+#[test]
+fn path_tracer_agrees_with_mitsuba_on_the_shipped_scenes() {
+    let Some(m) = mitsuba_scripts() else { return };
+    if common::renderer().is_none() {
+        return;
+    }
+    let mut report = Vec::new();
+    let mut failures = Vec::new();
+    for spec in CHECKED {
+        let mut s = if *spec == "builtin" { scene::cornell_box() } else { scene::load_scene(&common::repo_path(spec)).expect("scene") };
+        let height = ((WIDTH as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
+        (s.camera.width, s.camera.height) = (WIDTH, height);
+        let name = Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned();
+        let theirs = mitsuba_image(&m, &s, &format!("shipped-{name}"), MITSUBA_SPP);
+        let Some(ours) = ours(&s, OURS_SPP) else { return };
+        let (a, b) = (mean(&ours), mean(&theirs));
+        let mut deviation = [0.0; 3];
+        for c in 0..3 {
+            if b[c] < BLACK {
+                if a[c] >= BLACK {
+                    failures.push(format!("{name}: channel {c}: ours {:.3e}, Mitsuba black ({:.3e})", a[c], b[c]));
+                }
+            } else {
+                deviation[c] = a[c] / b[c] - 1.0;
+                if deviation[c].abs() > MEAN_TOLERANCE {
+                    failures.push(format!("{name}: channel {c}: mean {:.5} against Mitsuba {:.5} ({:+.2} %)", a[c], b[c], 100.0 * deviation[c]));
+                }
+            }
+        }
+        let flip = radioray::bench::metrics::flip_mean(&ours, &theirs, WIDTH, height);
+        if flip > FLIP_LIMIT {
+            failures.push(format!("{name}: mean FLIP {flip:.4} (limit {FLIP_LIMIT})"));
+        }
+        report.push(format!(
+            "{name:<20} {WIDTH}x{height}  mean {:+.3} % {:+.3} % {:+.3} %  FLIP {flip:.4}",
+            100.0 * deviation[0],
+            100.0 * deviation[1],
+            100.0 * deviation[2]
+        ));
+    }
+    eprintln!("our path tracer ({OURS_SPP} spp) against Mitsuba ({MITSUBA_SPP} spp):\n{}", report.join("\n"));
+    assert!(failures.is_empty(), "our path tracer disagrees with Mitsuba:\n{}", failures.join("\n"));
+}
