@@ -5,6 +5,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 ci/setup.sh
+# Mitsuba 3, the peer the path tracer is checked against (tests/peer_mitsuba.rs), unless
+# its tests are skipped explicitly.
+if [ "${RADIORAY_SKIP_MITSUBA_TESTS:-0}" != 1 ]; then
+  ci/mitsuba_setup.sh
+fi
 
 # Force the software driver, so results do not depend on which GPU the machine has.
 icd=$(ls /usr/share/vulkan/icd.d/lvp_icd*.json 2>/dev/null | head -n 1 || true)

@@ -581,6 +581,31 @@ fn shipped_scenes_export() {
     }
 }
 
+#[test]
+fn export_mitsuba_command() {
+    let dir = std::env::temp_dir().join(format!("radioray-peer-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |args: &[&str]| std::process::Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray");
+    let out = run(&["export-mitsuba", "-o", dir.to_str().unwrap(), "--width", "40", "--height", "30", "--spp", "16"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let xml = std::fs::read_to_string(dir.join("scene.xml")).expect("scene.xml");
+    assert!(xml.contains("<integer name=\"width\" value=\"40\"/>") && xml.contains("<integer name=\"sample_count\" value=\"16\"/>"));
+    let meshes = std::fs::read_dir(dir.join("meshes")).expect("meshes").count();
+    assert_eq!(meshes, 7, "the Cornell box's 7 meshes (walls, floor, ceiling, blocks); its light is a rectangle");
+    // Bad input: exit 1 with a message naming the problem, never a panic.
+    for (args, expect) in [
+        (vec!["export-mitsuba", "-o", dir.join("scene.xml").to_str().unwrap(), "--spp", "4"], "cannot write"),
+        (vec!["export-mitsuba", "-o", dir.to_str().unwrap(), "--width", "0"], "width"),
+        (vec!["export-mitsuba", "/nonexistent.toml", "-o", dir.to_str().unwrap()], "/nonexistent.toml"),
+    ] {
+        let out = run(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains(expect) && !stderr.contains("panicked"), "{args:?}: {stderr}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 // ---------------------------------------------------------------------------------------
 // With Mitsuba
 // ---------------------------------------------------------------------------------------

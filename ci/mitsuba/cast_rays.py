@@ -111,8 +111,8 @@ def main():
     preliminary_runs, _ = timed(preliminary)
     any_runs, any_hits = timed(any_hit)
     if not variant.startswith("scalar"):
-        closest_hits = int(dr.count(state["closest"]))
-        any_hits = int(dr.count(state["any"]))
+        closest_hits = int(dr.count(state["closest"])[0])
+        any_hits = int(dr.count(state["any"])[0])
     closest_ms, any_ms = statistics.median(closest_runs), statistics.median(any_runs)
     result = {
         "variant": variant,

@@ -88,6 +88,9 @@ def register_lobe_sum(mi):
     (twosided diffuse, twosided conductor, dielectric)."""
     import drjit as dr
 
+    # The largest float32 below 1: a rescaled lobe sample stays in [0, 1).
+    ONE_MINUS_EPSILON = 1.0 - 2.0**-24
+
     class LobeSum(mi.BSDF):
         def __init__(self, props):
             mi.BSDF.__init__(self, props)
@@ -114,10 +117,11 @@ def register_lobe_sum(mi):
             for i, (lobe, p) in enumerate(zip(self.lobes, self.p)):
                 last = i == len(self.lobes) - 1
                 chosen = active & (sample1 >= low) & (True if last else sample1 < low + p)
-                u = dr.minimum((sample1 - low) / p, dr.one_minus_epsilon(mi.Float))
+                u = dr.minimum((sample1 - low) / p, ONE_MINUS_EPSILON)
                 bs_i, w_i = lobe.sample(ctx, si, u, sample2, chosen)
                 delta = mi.has_flag(bs_i.sampled_type, mi.BSDFFlags.Delta)
-                value, pdf = self.eval_pdf(ctx, si, bs_i.wo, chosen & ~delta)
+                # (dr.select rather than ~: in scalar variants the masks are Python bools.)
+                value, pdf = self.eval_pdf(ctx, si, bs_i.wo, dr.select(delta, False, chosen))
                 w_mis = dr.select(pdf > 0.0, value / dr.select(pdf > 0.0, pdf, 1.0), 0.0)
                 bs_i.pdf = dr.select(delta, bs_i.pdf * p, pdf)
                 w_i = dr.select(delta, w_i / p, w_mis)
