@@ -105,10 +105,11 @@ impl Config {
 
 /// Mitsuba's reference spp for the quick (64 wide) and stress (48 wide) presets. Two
 /// 16384-spp Mitsuba renders of the Cornell box at 64² with different seeds differ by a
-/// relMSE of about 1e-5 (README, "The peer"), against 6.5e-4 for our 256-spp path tracer,
-/// the smallest error the quick preset measures: the reference's own noise is under 2 % of it.
+/// relMSE of 1.35e-5, so each is about 6.7e-6 from the converged image: 1 % of the 6.5e-4
+/// of our 256-spp path tracer, the smallest error the quick preset measures.
 pub const MITSUBA_SPP: u32 = 16384;
-/// Mitsuba's reference spp for the full preset (256²), where the errors measured are larger.
+/// Mitsuba's reference spp for the full preset (256²): half the quick preset's, so about
+/// 1.3e-5 from the converged image, 2 % of the 256-spp path tracer's error.
 pub const MITSUBA_FULL_SPP: u32 = 8192;
 
 /// Sizes of the throughput figures.
