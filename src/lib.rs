@@ -7,6 +7,7 @@ pub mod error;
 pub mod farm;
 pub mod gpu;
 pub mod image_io;
+pub mod peer;
 pub mod radiosity;
 pub mod render;
 pub mod scene;

@@ -31,6 +31,18 @@ enum Command {
     Info,
     /// Sweep scenes × configurations against path-traced references: CSV, charts, Pareto table.
     Bench(radioray::bench::BenchArgs),
+    /// Write the scene (the built-in Cornell box when none is given) as a Mitsuba 3 scene:
+    /// DIR/scene.xml and the meshes and textures it names.
+    ExportMitsuba(ExportArgs),
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// Output folder (created if missing): scene.xml, meshes/, textures/.
+    #[arg(short, long, value_name = "DIR")]
+    output: PathBuf,
+    #[command(flatten)]
+    input: SceneArgs,
 }
 
 #[derive(Args)]
@@ -181,6 +193,7 @@ fn main() -> ExitCode {
         Command::Merge(args) => merge(args),
         Command::Info => info(),
         Command::Bench(args) => radioray::bench::run(&args),
+        Command::ExportMitsuba(args) => export_mitsuba(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -388,6 +401,23 @@ fn prepare(args: SceneArgs) -> Result<()> {
         ms(stats.reduce_gpu_ms),
         stats.pass1_wall_ms,
         if stats.cache.is_empty() { "no cache".to_string() } else { stats.cache.clone() }
+    );
+    Ok(())
+}
+
+fn export_mitsuba(args: ExportArgs) -> Result<()> {
+    let (scene, _) = scene_for(&args.input)?;
+    for w in radioray::peer::export_to_dir(&scene, &args.output)? {
+        eprintln!("radioray: warning: {w}");
+    }
+    println!(
+        "{}: Mitsuba 3 scene of {} ({}x{}, {} spp); render it with ci/mitsuba/render_reference.py {} --spp N",
+        args.output.join(radioray::peer::mitsuba::SCENE_FILE).display(),
+        scene.origin,
+        scene.camera.width,
+        scene.camera.height,
+        scene.settings.spp,
+        args.output.display()
     );
     Ok(())
 }
