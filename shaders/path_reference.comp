@@ -19,8 +19,11 @@ layout(std430, set = 0, binding = BINDING_OUTPUT) buffer AccumulationBuffer { ve
 layout(push_constant) uniform PathConstants { PathParams params; };
 
 #define RR_DEPTH 5
-// Russian roulette ends paths long before; this only bounds a pathological loop.
-#define MAX_BOUNCES 256
+// Russian roulette ends paths long before (it keeps at most 0.95 a bounce), but it weights
+// the survivors up, so a cap is a bias of the light beyond it: rho^cap. At 256, a closed
+// room of rho = 0.98 lost 0.57 % (measured against Mitsuba: -0.76 %); at 4096 it is nothing,
+// and a path that long has probability 0.95^4091 (about 1e-91).
+#define MAX_BOUNCES 4096
 
 const vec3 LUMINANCE = vec3(0.2126, 0.7152, 0.0722);
 
