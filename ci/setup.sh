@@ -20,8 +20,10 @@ pinned="mesa-vulkan-drivers mesa-libgallium libegl-mesa0 libgbm1 libgl1-mesa-dri
 sources_file=/etc/apt/sources.list.d/radioray-bookworm-backports.sources
 pin_file=/etc/apt/preferences.d/radioray-mesa-backports
 
+# Prints the installed version of a package, or nothing (never fails: under pipefail a
+# missing package would otherwise end the script before it installs anything).
 installed_version() {
-  dpkg-query -W -f='${Status} ${Version}' "$1" 2>/dev/null | sed -n 's/^install ok installed //p'
+  { dpkg-query -W -f='${Status} ${Version}' "$1" 2>/dev/null || true; } | sed -n 's/^install ok installed //p'
 }
 
 codename=""
