@@ -1,0 +1,80 @@
+#!/usr/bin/env bash
+# The accuracy tables of the README: every indirect mode and the path tracer against a
+# converged Mitsuba 3 reference on the shipped scenes (and the stress suite with --stress).
+#
+#   ci/accuracy.sh [--stress] [--width W] [--mitsuba-spp N] [--out DIR] [SCENE ...]
+#
+# For each scene: `radioray export-mitsuba` at W pixels wide (height by the camera's
+# aspect), the Mitsuba reference rendered once into target/mitsuba-references (cached by
+# the exported files' hash, ci/mitsuba/render_reference.py), then radioray at the default
+# settings (--spp 4 --shadow-rays 16) with --indirect face, paper, vertex, gather, none;
+# `face` with 2^22 photons (the best a constant per face and side can do: the photons'
+# exact face means); and the path tracer at 16 and 256 spp. Writes DIR/accuracy.csv
+# (scene, config, relMSE, SMAPE, FLIP, mean r/g/b as test/reference − 1, ms) and
+# DIR/accuracy.md. Not a test: nothing is judged here.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+width=96 spp=16384 out=target/accuracy stress=0 scenes=()
+while [ $# -gt 0 ]; do
+  case $1 in
+    --stress) stress=1; shift ;;
+    --width) width=$2; shift 2 ;;
+    --mitsuba-spp) spp=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    *) scenes+=("$1"); shift ;;
+  esac
+done
+if [ ${#scenes[@]} -eq 0 ]; then
+  if [ $stress = 1 ]; then scenes=(scenes/stress/*.toml); else scenes=(builtin scenes/*.toml scenes/paper/*.toml); fi
+fi
+ci/mitsuba_setup.sh >/dev/null
+python=${RADIORAY_MITSUBA_PYTHON:-target/mitsuba-venv/bin/python}
+cargo build --release --locked --quiet --example compare
+bin=target/release/radioray
+compare=target/release/examples/compare
+mkdir -p "$out"
+csv="$out/accuracy.csv"
+echo "scene,config,relmse,smape,flip,mean_r,mean_g,mean_b,ms" > "$csv"
+for scene in "${scenes[@]}"; do
+  [ "$scene" = scenes/cornell.toml ] && continue  # it is the built-in box
+  name=$(basename "$scene" .toml)
+  arg=()
+  [ "$scene" != builtin ] && arg=("$scene") || name=cornell
+  # The scene's own aspect at the chosen width: its camera's size from a first export.
+  read -r cw ch < <("$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" | sed -E 's/.*\(([0-9]+)x([0-9]+),.*/\1 \2/')
+  w=$width
+  h=$(( (width * ch + cw / 2) / cw ))
+  "$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" --width "$w" --height "$h" >/dev/null
+  ref=$("$python" ci/mitsuba/render_reference.py "$out/$name.mitsuba" --spp "$spp" | python3 -c 'import json,sys; print(json.load(sys.stdin)["exr"])')
+  run() {
+    local label=$1; shift
+    local started ended
+    started=$(date +%s%N)
+    "$bin" render "${arg[@]}" --width "$w" --height "$h" --no-cache -q -o "$out/$name.$label.exr" "$@" >/dev/null
+    ended=$(date +%s%N)
+    echo "$name,$label,$("$compare" "$ref" "$out/$name.$label.exr" | tr ' ' ','),$(( (ended - started) / 1000000 ))" >> "$csv"
+  }
+  for mode in face paper vertex gather none; do
+    run "$mode" --spp 4 --shadow-rays 16 --indirect "$mode"
+  done
+  run face-exact --spp 4 --shadow-rays 16 --indirect face --photons 4194304
+  run path16 --method path --spp 16
+  run path256 --method path --spp 256
+  echo "ci/accuracy.sh: $name done" >&2
+done
+python3 - "$csv" "$out/accuracy.md" <<'PY'
+import csv, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+configs = ["face", "paper", "vertex", "gather", "none", "face-exact", "path16", "path256"]
+by = {}
+for r in rows:
+    by.setdefault(r["scene"], {})[r["config"]] = r
+with open(sys.argv[2], "w") as f:
+    f.write("| scene | " + " | ".join(configs) + " | face mean (g) |\n")
+    f.write("|---|" + "---:|" * (len(configs) + 1) + "\n")
+    for scene, c in by.items():
+        cells = [f"{float(c[k]['relmse']):.4f} / {float(c[k]['flip']):.3f}" if k in c else "-" for k in configs]
+        mean = f"{float(c['face']['mean_g']) * 100:+.1f} %" if "face" in c else "-"
+        f.write(f"| {scene} | " + " | ".join(cells) + f" | {mean} |\n")
+print(open(sys.argv[2]).read())
+PY
