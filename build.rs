@@ -26,19 +26,27 @@ fn main() {
     let mut failed = false;
     for path in entries.iter().filter(|p| p.extension().is_some_and(|e| e == "comp")) {
         println!("cargo:rerun-if-changed={}", path.display());
-        match compile(compiler, path) {
-            Ok(words) => {
-                let name = path.file_stem().unwrap().to_string_lossy().to_string();
-                let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-                std::fs::write(out_dir.join(format!("{name}.spv")), bytes).expect("write SPIR-V");
-            }
-            Err(message) => {
-                // One line per diagnostic, in the `file:line: message` form editors understand.
-                for line in message.lines().filter(|l| !l.trim().is_empty()) {
-                    println!("cargo:warning={line}");
+        let name = path.file_stem().unwrap().to_string_lossy().to_string();
+        // Every kernel that traces rays (includes bvh.glsl) also gets a `NAME_rq.spv` whose
+        // trace_closest / trace_any are VK_KHR_ray_query (rayquery.glsl), for `--accel rayquery`.
+        let variants = match expand(path) {
+            Ok((_, traces)) if traces => vec![(name.clone(), false), (format!("{name}_rq"), true)],
+            _ => vec![(name.clone(), false)],
+        };
+        for (out_name, ray_query) in variants {
+            match compile(compiler, path, ray_query) {
+                Ok(words) => {
+                    let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+                    std::fs::write(out_dir.join(format!("{out_name}.spv")), bytes).expect("write SPIR-V");
                 }
-                eprintln!("{message}");
-                failed = true;
+                Err(message) => {
+                    // One line per diagnostic, in the `file:line: message` form editors understand.
+                    for line in message.lines().filter(|l| !l.trim().is_empty()) {
+                        println!("cargo:warning={out_name}: {line}");
+                    }
+                    eprintln!("{message}");
+                    failed = true;
+                }
             }
         }
     }
@@ -47,8 +55,13 @@ fn main() {
     }
 }
 
-fn compile(compiler: &glslang::Compiler, path: &Path) -> Result<Vec<u32>, String> {
-    let source = expand(path)?;
+fn compile(compiler: &glslang::Compiler, path: &Path, ray_query: bool) -> Result<Vec<u32>, String> {
+    let (mut source, _) = expand(path)?;
+    if ray_query {
+        // After the #version line (and the line-directive extension expand() puts second).
+        let at = source.match_indices('\n').nth(1).map_or(source.len(), |(i, _)| i + 1);
+        source.insert_str(at, "#extension GL_EXT_ray_query : require\n#define ACCEL_RAYQUERY 1\n");
+    }
     let source = glslang::ShaderSource::from(source);
     let options = glslang::CompilerOptions {
         source_language: glslang::SourceLanguage::GLSL,
@@ -56,6 +69,8 @@ fn compile(compiler: &glslang::Compiler, path: &Path) -> Result<Vec<u32>, String
             version: glslang::VulkanVersion::Vulkan1_2,
             // SPIR-V 1.3: from 1.4 on glslang copies structs out of buffers with OpCopyLogical,
             // which naga (the layout test's reader) does not parse; nothing here needs 1.4.
+            // The ray-query variants stay at 1.3 too: SPV_KHR_ray_query is an extension of
+            // SPIR-V 1.0 on (naga cannot read them anyway: it has no ray-query instructions).
             spirv_version: glslang::SpirvVersion::SPIRV1_3,
         },
         version_profile: None,
@@ -73,9 +88,10 @@ fn compile(compiler: &glslang::Compiler, path: &Path) -> Result<Vec<u32>, String
     shader.compile().map_err(|e| format!("{e}"))
 }
 
-/// The shader with its includes expanded in place. The first line must be `#version`;
-/// every file is preceded by `#line 1 "path"` and followed by a `#line` back into its includer.
-fn expand(path: &Path) -> Result<String, String> {
+/// The shader with its includes expanded in place, and whether it includes bvh.glsl (traces
+/// rays). The first line must be `#version`; every file is preceded by `#line 1 "path"` and
+/// followed by a `#line` back into its includer.
+fn expand(path: &Path) -> Result<(String, bool), String> {
     let text = read(path)?;
     let mut lines = text.lines();
     let version = lines.next().unwrap_or_default();
@@ -88,7 +104,8 @@ fn expand(path: &Path) -> Result<String, String> {
     let mut seen = HashSet::new();
     let rest: Vec<&str> = lines.collect();
     expand_lines(path, &rest, 2, &mut seen, &mut out)?;
-    Ok(out)
+    let traces = seen.contains(Path::new("shaders/common/bvh.glsl"));
+    Ok((out, traces))
 }
 
 fn expand_lines(

@@ -145,6 +145,11 @@ struct SceneArgs {
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
     #[arg(long)]
     device: Option<String>,
+    /// Ray traversal: `bvh` (compute shaders, any device), `rayquery` (VK_KHR_ray_query,
+    /// driver-built acceleration structures) or `auto` (rayquery where the device has it);
+    /// also RADIORAY_ACCEL.
+    #[arg(long, value_enum)]
+    accel: Option<gpu::Accel>,
     /// Enable the Vulkan validation layers.
     #[arg(long)]
     validation: bool,
@@ -316,7 +321,11 @@ fn render(args: RenderArgs) -> Result<()> {
         }
         None => None,
     };
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.scene.device.clone(), validation: args.scene.validation })?;
+    let mut renderer = Renderer::new(&DeviceRequest {
+        device: args.scene.device.clone(),
+        validation: args.scene.validation,
+        accel: args.scene.accel,
+    })?;
     let out = frame::render(&mut renderer, &scene, &options)?;
     match tile {
         Some((index, count)) => {
@@ -380,7 +389,7 @@ fn prepare(args: SceneArgs) -> Result<()> {
     };
     let (scene, _) = scene_for(&args)?;
     let options = frame_options(&args)?;
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation, accel: args.accel })?;
     let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
     let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
     check_validation(&renderer)?;
@@ -460,6 +469,10 @@ fn info() -> Result<()> {
         match d.compute_queue_family {
             Some(f) => println!("  compute queue family:   {f}"),
             None => println!("  compute queue family:   none (unusable)"),
+        }
+        match &d.ray_query_missing {
+            None => println!("  ray queries:            yes (--accel auto uses them)"),
+            Some(missing) => println!("  ray queries:            no, lacks {missing} (--accel auto uses bvh)"),
         }
     }
     Ok(())

@@ -276,6 +276,12 @@ float bvh_child_entry(vec4 xy, vec2 z, vec3 o, vec3 inv_d, float tmin, float tma
     return t_near <= t_far ? t_near : BVH_MISS;
 }
 
+#ifdef ACCEL_RAYQUERY
+// `--accel rayquery`: the same two queries through VK_KHR_ray_query (build.rs compiles every
+// tracing kernel a second time with ACCEL_RAYQUERY defined).
+#include "rayquery.glsl"
+#else
+
 // The one traversal of both queries; any_hit is a constant at every call, so the driver
 // keeps only its policy's code.
 // - Closest hit (any_hit false): hits in (tmin, tmax); the nearer child first, the farther
@@ -388,5 +394,7 @@ bool trace_any(vec3 o, vec3 end) {
     Hit hit;
     return bvh_traverse(o, end - o, BVH_SHADOW_ORIGIN_EPSILON, 1.0 - BVH_SHADOW_EPSILON, true, hit);
 }
+
+#endif  // ACCEL_RAYQUERY
 
 #endif

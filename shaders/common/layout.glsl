@@ -157,6 +157,10 @@ struct ProbeParams {
 #define BINDING_TEXELS      16
 #define BINDING_TEXTURES    17
 #define BINDING_UVS         18
+// `--accel rayquery` only (rayquery.glsl): the scene's TLAS, and the primitive index of
+// every BLAS entry, per instance from its custom index on.
+#define BINDING_TLAS        19
+#define BINDING_ACCEL_PRIMS 20
 
 #endif
 

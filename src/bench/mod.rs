@@ -94,6 +94,10 @@ pub struct BenchArgs {
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
     #[arg(long)]
     pub device: Option<String>,
+    /// Ray traversal of the renders (`--part rays` casts with `bvh` and, where the device has
+    /// ray queries and this is not `bvh`, with `rayquery` too).
+    #[arg(long, value_enum)]
+    pub accel: Option<crate::gpu::Accel>,
     /// `--part rays`: rays per scene and query kind. The protocol is 4194304 (2^22); fewer
     /// only to profile (under callgrind, say).
     #[arg(long, default_value_t = rays::RAYS as u32, value_parser = clap::value_parser!(u32).range(1..=(1 << 24)))]
@@ -611,7 +615,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !matches!(args.part, Part::Rays | Part::Peer) {
         chart::load_font()?;
     }
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false })?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false, accel: args.accel })?;
     println!(
         "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",
         presets::value_name(&args.preset),

@@ -27,7 +27,7 @@ use crate::bvh::{self, Aabb};
 use crate::error::{Error, Result};
 use crate::gpu::layout::{GpuBenchRay, GpuRayBenchParams};
 use crate::gpu::pipeline::record_compute_barrier;
-use crate::gpu::{shaders, Buffer, Timestamps};
+use crate::gpu::{shaders, AccelKind, Buffer, Timestamps};
 use crate::render::frame::{self, RenderStats};
 use crate::render::scene_arrays::scene_arrays;
 use crate::render::upload::binding;
@@ -278,9 +278,12 @@ fn fingerprint(words: &[u32]) -> u64 {
     words.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, w| (h ^ *w as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
-/// The compute traversal's rows of one scene: per kind, a warm-up and [`TIMED_RUNS`] timed
+/// One traversal's rows of one scene: per kind, a warm-up and [`TIMED_RUNS`] timed
 /// dispatches. Returns (median ms, fraction of rays that hit, median process CPU ms) per kind.
-fn cast_bvh(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays) -> Result<Vec<(Kind, f64, f64, Option<f64>)>> {
+/// The scene is prepared under `accel` (which builds the acceleration structures for
+/// `rayquery`), and the kernel is that traversal's variant of bench_rays.comp.
+fn cast(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays, accel: AccelKind) -> Result<Vec<(Kind, f64, f64, Option<f64>)>> {
+    renderer.ctx.set_accel(accel)?;
     let mut stats = RenderStats::default();
     let prepared = frame::prepare(renderer, &s.scene, &mut stats)?;
     let ctx = &renderer.ctx;
@@ -331,8 +334,9 @@ fn cast_bvh(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays) -> Result<
                 }
                 Some(f) if f != print => {
                     return Err(Error::Gpu(format!(
-                        "bench rays: {} bvh {}: run {run} returned other results than the warm-up; traversal must be deterministic",
+                        "bench rays: {} {} {}: run {run} returned other results than the warm-up; traversal must be deterministic",
                         s.name,
+                        accel.name(),
                         kind.name()
                     )))
                 }
@@ -470,6 +474,15 @@ pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], count: usize, out: &Pa
     if let Some(why) = &mitsuba {
         println!("rays: Mitsuba rows skipped: {why}");
     }
+    // The compute traversal always; ray queries where the renderer was created with them.
+    let initial = renderer.ctx.accel();
+    let mut accels = vec![AccelKind::Bvh];
+    if renderer.ctx.ray_query_enabled() {
+        accels.push(AccelKind::RayQuery);
+    } else {
+        let why = renderer.ctx.info.ray_query_missing.clone().unwrap_or_else(|| "--accel bvh was given".into());
+        println!("rays: rayquery rows skipped: {why}");
+    }
     let csv_path = out.join("rays.csv");
     let io = |e: std::io::Error| Error::Input(format!("{}: cannot write: {e}", csv_path.display()));
     let mut csv = std::fs::File::create(&csv_path).map_err(io)?;
@@ -488,10 +501,12 @@ pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], count: usize, out: &Pa
             rays.segment
         );
         let mut scene_rows: Vec<(RaysRow, String)> = Vec::new();
-        for (kind, ms, hits, cpu) in cast_bvh(renderer, &s, &rays)? {
-            let row = RaysRow { scene: s.name.clone(), accel: "bvh".into(), kind, rays: count as u64, median_ms: ms };
-            let cpu = cpu.map_or(String::new(), |c| format!(", CPU {c:.0} ms"));
-            scene_rows.push((row, format!("  ({:.1} % hit{cpu})", hits * 100.0)));
+        for &accel in &accels {
+            for (kind, ms, hits, cpu) in cast(renderer, &s, &rays, accel)? {
+                let row = RaysRow { scene: s.name.clone(), accel: accel.name().into(), kind, rays: count as u64, median_ms: ms };
+                let cpu = cpu.map_or(String::new(), |c| format!(", CPU {c:.0} ms"));
+                scene_rows.push((row, format!("  ({:.1} % hit{cpu})", hits * 100.0)));
+            }
         }
         if mitsuba.is_none() {
             match cast_mitsuba(&s, &rays, out) {
@@ -520,6 +535,7 @@ pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], count: usize, out: &Pa
         }
         csv.flush().map_err(io)?;
     }
+    renderer.ctx.set_accel(initial)?;
     println!("rays: {} rows in {}", rows.len(), csv_path.display());
     Ok(rows)
 }

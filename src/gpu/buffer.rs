@@ -16,6 +16,9 @@ pub struct Buffer {
     allocation: Option<Allocation>,
     pub size: u64,
     pub name: String,
+    /// For the ray-query primitive map: the TLAS it indexes (bound with it; see
+    /// ComputeKernel::bind). Null otherwise.
+    pub(crate) attached_tlas: vk::AccelerationStructureKHR,
 }
 
 impl Buffer {
@@ -51,7 +54,40 @@ impl Buffer {
             return Err(Error::Gpu(format!("binding memory of buffer '{name}' failed: {e}")));
         }
         ctx.shared.name(raw, name);
-        Ok(Buffer { shared: ctx.shared.clone(), raw, allocation: Some(allocation), size, name: name.to_string() })
+        Ok(Buffer {
+            shared: ctx.shared.clone(),
+            raw,
+            allocation: Some(allocation),
+            size,
+            name: name.to_string(),
+            attached_tlas: vk::AccelerationStructureKHR::null(),
+        })
+    }
+
+    /// A buffer with the given usage and memory (acceleration-structure inputs and storage).
+    pub(crate) fn with_usage(
+        ctx: &GpuContext,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Buffer> {
+        Self::new(ctx, name, size, usage, location)
+    }
+
+    /// The buffer's device address (needs SHADER_DEVICE_ADDRESS usage).
+    pub(crate) fn device_address(&self, ctx: &GpuContext) -> u64 {
+        unsafe { ctx.device().get_buffer_device_address(&vk::BufferDeviceAddressInfo::default().buffer(self.raw)) }
+    }
+
+    /// Writes `bytes` at the start of a host-visible buffer.
+    pub(crate) fn write_mapped(&mut self, bytes: &[u8]) -> Result<()> {
+        let slice = self.mapped_mut()?;
+        if bytes.len() > slice.len() {
+            return Err(Error::Gpu(format!("write of {} bytes past the end of buffer '{}'", bytes.len(), self.name)));
+        }
+        slice[..bytes.len()].copy_from_slice(bytes);
+        Ok(())
     }
 
     /// Checks a storage buffer's size against the device limit before creating it, so an

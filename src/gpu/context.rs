@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 use ash::{ext::debug_utils, vk};
 use gpu_allocator::vulkan::{Allocator, AllocatorCreateDesc};
 
+use super::accel::{Accel, AccelKind};
 use crate::error::{Error, Result, VkContext};
 
 const INSTALL_HINT: &str = "install a Vulkan driver: Mesa's lavapipe (`ci/setup.sh`, Debian \
@@ -35,6 +36,8 @@ pub struct DeviceRequest {
     pub device: Option<String>,
     /// Enable VK_LAYER_KHRONOS_validation (also on when `RADIORAY_VALIDATION=1`).
     pub validation: bool,
+    /// Which traversal traces rays (`--accel`); None: `RADIORAY_ACCEL`, else `auto`.
+    pub accel: Option<Accel>,
 }
 
 /// The properties of a physical device that matter to radioray.
@@ -58,6 +61,10 @@ pub struct DeviceInfo {
     pub compute_queue_family: Option<u32>,
     /// Valid bits of the compute queue's timestamps (0: no timestamps).
     pub timestamp_valid_bits: u32,
+    /// What `--accel rayquery` lacks on this device (extensions, features), or None if it has
+    /// everything: VK_KHR_ray_query, VK_KHR_acceleration_structure (and its
+    /// VK_KHR_deferred_host_operations), bufferDeviceAddress.
+    pub ray_query_missing: Option<String>,
 }
 
 impl DeviceInfo {
@@ -94,11 +101,14 @@ pub(crate) struct Shared {
     debug: Option<(debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
     pub debug_device: Option<debug_utils::Device>,
     pub device: ash::Device,
+    pub physical: vk::PhysicalDevice,
     pub allocator: ManuallyDrop<Mutex<Allocator>>,
     pub queue: vk::Queue,
     pub command_pool: vk::CommandPool,
     pub pipeline_cache: vk::PipelineCache,
     pub pipeline_cache_path: Option<std::path::PathBuf>,
+    /// VK_KHR_acceleration_structure's functions, where the device was created with ray queries.
+    pub accel_loader: Option<ash::khr::acceleration_structure::Device>,
 }
 
 impl Shared {
@@ -138,6 +148,9 @@ pub struct GpuContext {
     pub(crate) shared: Arc<Shared>,
     pub info: DeviceInfo,
     pub validation: bool,
+    /// The traversal kernels use: `--accel` resolved against the device (see
+    /// [`GpuContext::set_accel`]).
+    pub(crate) accel: AccelKind,
 }
 
 fn load_entry() -> Result<ash::Entry> {
@@ -231,6 +244,7 @@ fn query_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, De
             .min_by_key(|(_, f)| f.queue_flags.contains(vk::QueueFlags::GRAPHICS))
             .map(|(i, f)| (i as u32, f.timestamp_valid_bits));
         let text = |s: std::result::Result<&CStr, ()>| s.map(|c| c.to_string_lossy().into_owned()).unwrap_or_default();
+        let ray_query_missing = ray_query_missing(instance, pd, props.api_version);
         out.push((
             pd,
             DeviceInfo {
@@ -249,10 +263,45 @@ fn query_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, De
                 timestamp_period: limits.timestamp_period,
                 compute_queue_family: compute.map(|c| c.0),
                 timestamp_valid_bits: compute.map(|c| c.1).unwrap_or(0),
+                ray_query_missing,
             },
         ));
     }
     Ok(out)
+}
+
+/// The device extensions `--accel rayquery` enables.
+const RAY_QUERY_EXTENSIONS: [&CStr; 3] =
+    [ash::khr::ray_query::NAME, ash::khr::acceleration_structure::NAME, ash::khr::deferred_host_operations::NAME];
+
+/// What the device lacks for ray queries, in words, or None if it has it all.
+fn ray_query_missing(instance: &ash::Instance, pd: vk::PhysicalDevice, api_version: u32) -> Option<String> {
+    if api_version < vk::API_VERSION_1_2 {
+        return Some("Vulkan 1.2".into());
+    }
+    let extensions = unsafe { instance.enumerate_device_extension_properties(pd) }.unwrap_or_default();
+    let mut missing: Vec<String> = RAY_QUERY_EXTENSIONS
+        .iter()
+        .filter(|name| !extensions.iter().any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == **name)))
+        .map(|name| name.to_string_lossy().into_owned())
+        .collect();
+    if missing.is_empty() {
+        let mut accel = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default();
+        let mut query = vk::PhysicalDeviceRayQueryFeaturesKHR::default();
+        let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
+        let mut features = vk::PhysicalDeviceFeatures2::default().push_next(&mut accel).push_next(&mut query).push_next(&mut v12);
+        unsafe { instance.get_physical_device_features2(pd, &mut features) };
+        for (have, name) in [
+            (accel.acceleration_structure, "the accelerationStructure feature"),
+            (query.ray_query, "the rayQuery feature"),
+            (v12.buffer_device_address, "the bufferDeviceAddress feature"),
+        ] {
+            if have == vk::FALSE {
+                missing.push(name.into());
+            }
+        }
+    }
+    (!missing.is_empty()).then(|| missing.join(", "))
 }
 
 /// Every Vulkan device the loader reports, for `radioray info`.
@@ -360,9 +409,23 @@ impl GpuContext {
             None
         };
 
+        let accel = super::accel::resolve(request.accel, &info)?;
+        let ray_query = accel == AccelKind::RayQuery;
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
-        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
+        // Ray queries' extensions and features are enabled only where the traversal uses
+        // them, so `--accel bvh` creates the device it always did.
+        let extension_names: Vec<*const std::ffi::c_char> =
+            if ray_query { RAY_QUERY_EXTENSIONS.iter().map(|n| n.as_ptr()).collect() } else { Vec::new() };
+        let mut accel_features = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
+        let mut query_features = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
+        let mut v12_features = vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
+        let mut device_info =
+            vk::DeviceCreateInfo::default().queue_create_infos(&queue_info).enabled_extension_names(&extension_names);
+        if ray_query {
+            device_info =
+                device_info.push_next(&mut accel_features).push_next(&mut query_features).push_next(&mut v12_features);
+        }
         let device = unsafe { instance.create_device(physical, &device_info, None) }.vk("vkCreateDevice")?;
         let queue = unsafe { device.get_device_queue(family, 0) };
         let allocator = Allocator::new(&AllocatorCreateDesc {
@@ -370,7 +433,8 @@ impl GpuContext {
             device: device.clone(),
             physical_device: physical,
             debug_settings: Default::default(),
-            buffer_device_address: false,
+            // Acceleration-structure inputs and storage are addressed by device address.
+            buffer_device_address: ray_query,
             allocation_sizes: Default::default(),
         })
         .map_err(|e| Error::Gpu(format!("creating the memory allocator failed: {e}")))?;
@@ -380,6 +444,7 @@ impl GpuContext {
         let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
         let (pipeline_cache, pipeline_cache_path) = super::pipeline::load_pipeline_cache(&device, &info);
         let debug_device = debug_utils_available.then(|| debug_utils::Device::new(&instance, &device));
+        let accel_loader = ray_query.then(|| ash::khr::acceleration_structure::Device::new(&instance, &device));
 
         let shared = Arc::new(Shared {
             _entry: entry.clone(),
@@ -387,16 +452,42 @@ impl GpuContext {
             debug,
             debug_device,
             device,
+            physical,
             allocator: ManuallyDrop::new(Mutex::new(allocator)),
             queue,
             command_pool,
             pipeline_cache,
             pipeline_cache_path,
+            accel_loader,
         });
         shared.name(shared.queue, "radioray compute queue");
         shared.name(shared.command_pool, "radioray command pool");
         shared.name(shared.pipeline_cache, "radioray pipeline cache");
-        Ok(GpuContext { shared, info, validation })
+        Ok(GpuContext { shared, info, validation, accel })
+    }
+
+    /// Whether the device was created with ray queries (so `set_accel(RayQuery)` works).
+    pub fn ray_query_enabled(&self) -> bool {
+        self.shared.accel_loader.is_some()
+    }
+
+    /// The traversal the kernels use now.
+    pub fn accel(&self) -> AccelKind {
+        self.accel
+    }
+
+    /// Switches the traversal: `bvh` always; `rayquery` only on a context created with it
+    /// (ray queries' extensions are enabled at device creation). Scenes prepared before
+    /// keep the acceleration structures they were built with.
+    pub fn set_accel(&mut self, kind: AccelKind) -> Result<()> {
+        if kind == AccelKind::RayQuery && self.shared.accel_loader.is_none() {
+            return Err(Error::Input(format!(
+                "{}: this context was created without ray queries; create it with --accel rayquery (or auto)",
+                self.info.name
+            )));
+        }
+        self.accel = kind;
+        Ok(())
     }
 
     pub(crate) fn device(&self) -> &ash::Device {

@@ -1,5 +1,6 @@
 //! Vulkan through ash: context, buffers, pipelines, timestamps, and the host/shader layout.
 
+pub mod accel;
 pub mod buffer;
 pub mod context;
 pub mod layout;
@@ -7,6 +8,7 @@ pub mod pipeline;
 pub mod shaders;
 pub mod timestamps;
 
+pub use accel::{Accel, AccelKind, AccelStructure};
 pub use buffer::Buffer;
 pub use context::{enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext, Submission};
 pub use pipeline::ComputeKernel;

@@ -7,6 +7,7 @@ use std::sync::Arc;
 
 use ash::vk;
 
+use super::accel::{ACCEL_PRIMS_BINDING, TLAS_BINDING};
 use super::buffer::Buffer;
 use super::context::{DeviceInfo, GpuContext, Shared};
 use crate::error::{Error, Result, VkContext};
@@ -53,7 +54,8 @@ pub(crate) fn save_pipeline_cache(shared: &Shared) {
     }
 }
 
-/// A compute pipeline with its own descriptor set (storage buffers only).
+/// A compute pipeline with its own descriptor set: storage buffers, and at
+/// [`TLAS_BINDING`](super::accel::TLAS_BINDING) (if listed) the scene's acceleration structure.
 pub struct ComputeKernel {
     shared: Arc<Shared>,
     pub name: String,
@@ -69,7 +71,8 @@ pub struct ComputeKernel {
 }
 
 impl ComputeKernel {
-    /// `spirv`: the module's bytes; `bindings`: the storage-buffer bindings of set 0;
+    /// `spirv`: the module's bytes; `bindings`: the bindings of set 0 (storage buffers, but
+    /// TLAS_BINDING an acceleration structure);
     /// `specialization`: (constant_id, 32-bit value) pairs.
     pub fn new(
         ctx: &GpuContext,
@@ -118,7 +121,7 @@ impl ComputeKernel {
             .map(|&b| {
                 vk::DescriptorSetLayoutBinding::default()
                     .binding(b)
-                    .descriptor_type(vk::DescriptorType::STORAGE_BUFFER)
+                    .descriptor_type(descriptor_type(b))
                     .descriptor_count(1)
                     .stage_flags(vk::ShaderStageFlags::COMPUTE)
             })
@@ -155,7 +158,12 @@ impl ComputeKernel {
             .map_err(|(_, e)| Error::Gpu(format!("creating compute pipeline '{name}' failed: {e}; the driver could not compile the shader (try another device with --device)")))?[0];
         ctx.shared.name(self.pipeline, name);
 
-        let sizes = [vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: self.bindings.len().max(1) as u32 }];
+        let tlas = self.bindings.iter().filter(|&&b| b == TLAS_BINDING).count() as u32;
+        let mut sizes =
+            vec![vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: (self.bindings.len() as u32 - tlas).max(1) }];
+        if tlas > 0 {
+            sizes.push(vk::DescriptorPoolSize { ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR, descriptor_count: tlas });
+        }
         self.pool = unsafe {
             device.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
         }
@@ -169,12 +177,47 @@ impl ComputeKernel {
         Ok(())
     }
 
-    /// Points every binding of the kernel's set at a buffer; each binding must be given.
+    /// Whether the kernel's set has the acceleration-structure binding (a ray-query variant).
+    pub fn uses_tlas(&self) -> bool {
+        self.bindings.contains(&TLAS_BINDING)
+    }
+
+    /// Points the TLAS binding at an acceleration structure.
+    fn write_tlas(&self, ctx: &GpuContext, tlas: vk::AccelerationStructureKHR) {
+        let structures = [tlas];
+        let mut info = vk::WriteDescriptorSetAccelerationStructureKHR::default().acceleration_structures(&structures);
+        let write = vk::WriteDescriptorSet::default()
+            .dst_set(self.set)
+            .dst_binding(TLAS_BINDING)
+            .descriptor_type(vk::DescriptorType::ACCELERATION_STRUCTURE_KHR)
+            .descriptor_count(1)
+            .push_next(&mut info);
+        unsafe { ctx.device().update_descriptor_sets(&[write], &[]) };
+    }
+
+    /// Points every storage-buffer binding of the kernel's set at a buffer; each must be
+    /// given. The primitive map (ACCEL_PRIMS_BINDING) also binds the TLAS it belongs to.
     pub fn bind(&self, ctx: &GpuContext, buffers: &[(u32, &Buffer)]) -> Result<()> {
-        for b in &self.bindings {
+        for b in self.bindings.iter().filter(|&&b| b != TLAS_BINDING) {
             if !buffers.iter().any(|(binding, _)| binding == b) {
+                if *b == ACCEL_PRIMS_BINDING {
+                    return Err(Error::Gpu(format!(
+                        "kernel '{}' traces with ray queries, but the scene was uploaded without acceleration \
+                         structures (prepare it after choosing the traversal)",
+                        self.name
+                    )));
+                }
                 return Err(Error::Gpu(format!("kernel '{}': binding {b} was not given a buffer", self.name)));
             }
+        }
+        // Buffers for bindings the set does not have (the primitive map, for a kernel of the
+        // compute traversal) are left out; the map brings its TLAS along.
+        let buffers: Vec<(u32, &Buffer)> = buffers.iter().copied().filter(|(b, _)| self.bindings.contains(b)).collect();
+        if let Some((_, map)) = buffers.iter().find(|(b, _)| *b == ACCEL_PRIMS_BINDING) {
+            if map.attached_tlas == vk::AccelerationStructureKHR::null() {
+                return Err(Error::Gpu(format!("kernel '{}': the buffer at binding {ACCEL_PRIMS_BINDING} is no primitive map", self.name)));
+            }
+            self.write_tlas(ctx, map.attached_tlas);
         }
         let infos: Vec<[vk::DescriptorBufferInfo; 1]> = buffers
             .iter()
@@ -205,6 +248,14 @@ impl ComputeKernel {
             }
             device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
+    }
+}
+
+fn descriptor_type(binding: u32) -> vk::DescriptorType {
+    if binding == TLAS_BINDING {
+        vk::DescriptorType::ACCELERATION_STRUCTURE_KHR
+    } else {
+        vk::DescriptorType::STORAGE_BUFFER
     }
 }
 

@@ -290,7 +290,7 @@ pub fn run(
     )?;
     let tail32 = tail.map(|t| t as f32);
     let unit32 = pass.unit.map(|u| u as f32);
-    let reducer = renderer.kernels.lookup("reduce_energy", &[])?;
+    let reducer = renderer.kernels.lookup(ctx, "reduce_energy", &[])?;
     let timestamps = Timestamps::new(ctx, "reduction timestamps", 2)?;
     ctx.submit("energy reduction", |device, cmd| {
         timestamps.record_reset(device, cmd);

@@ -117,7 +117,7 @@ pub fn steps(
     let sample_count = (radiosity_buf.size / 32) as u32;
     let auto = settings.sources == SourceLimit::Auto;
     let timestamps = Timestamps::new(ctx, "pass1 timestamps", 2)?;
-    let kernel = renderer.kernels.lookup("pass1_vertex_radiosity", specialization)?;
+    let kernel = renderer.kernels.lookup(ctx, "pass1_vertex_radiosity", specialization)?;
     kernel.bind(ctx, vertex_set)?;
     let mut shot = vec![false; candidates.len()];
     let mut radiosity: Vec<[f32; 4]> = vec![[0.0; 4]; 2 * sample_count as usize];

@@ -13,7 +13,7 @@ pub mod upload;
 use std::collections::HashMap;
 
 use crate::error::Result;
-use crate::gpu::{ComputeKernel, DeviceRequest, GpuContext};
+use crate::gpu::{accel, shaders, ComputeKernel, DeviceRequest, GpuContext};
 
 pub use frame::{RenderOutput, RenderStats};
 
@@ -39,27 +39,36 @@ pub struct KernelCache {
 }
 
 impl KernelCache {
-    /// The kernel for `name` with these specialization constants, created on first use.
+    /// The kernel for `name` with these specialization constants, created on first use. Under
+    /// `--accel rayquery` a kernel that traces rays is its ray-query variant (shaders.rs),
+    /// whose set also has the TLAS and the primitive map: bind the scene's buffers, which
+    /// then hold the map (upload.rs).
     pub fn get(
         &mut self,
         ctx: &GpuContext,
         name: &'static str,
-        spirv: &[u8],
+        spirv: &'static [u8],
         bindings: &[u32],
         push_size: u32,
         specialization: &[(u32, u32)],
     ) -> Result<&ComputeKernel> {
+        let (name, spirv, ray_query) = shaders::variant(name, spirv, ctx.accel());
         let key = (name, specialization.to_vec());
         if !self.kernels.contains_key(&key) {
-            let kernel = ComputeKernel::new(ctx, name, spirv, bindings, push_size, specialization)?;
+            let mut bindings = bindings.to_vec();
+            if ray_query {
+                bindings.extend([accel::TLAS_BINDING, accel::ACCEL_PRIMS_BINDING]);
+            }
+            let kernel = ComputeKernel::new(ctx, name, spirv, &bindings, push_size, specialization)?;
             self.pipeline_seconds += kernel.creation_seconds;
             self.kernels.insert(key.clone(), kernel);
         }
         Ok(&self.kernels[&key])
     }
 
-    /// A kernel created earlier by `get`.
-    pub fn lookup(&self, name: &'static str, specialization: &[(u32, u32)]) -> Result<&ComputeKernel> {
+    /// A kernel created earlier by `get` (its variant for the context's traversal).
+    pub fn lookup(&self, ctx: &GpuContext, name: &'static str, specialization: &[(u32, u32)]) -> Result<&ComputeKernel> {
+        let (name, _, _) = shaders::variant(name, &[], ctx.accel());
         self.kernels
             .get(&(name, specialization.to_vec()))
             .ok_or_else(|| crate::Error::Gpu(format!("kernel '{name}' was used before it was created")))

@@ -5,7 +5,7 @@ use crate::bvh::Bvh;
 use crate::error::Result;
 use super::scene_arrays::SceneArrays;
 use crate::gpu::layout::{GpuFaceIndirect, GpuFrame};
-use crate::gpu::{Buffer, GpuContext};
+use crate::gpu::{AccelKind, AccelStructure, Buffer, GpuContext};
 
 /// Binding numbers of set 0, as in layout.glsl.
 pub mod binding {
@@ -27,6 +27,9 @@ pub mod binding {
     pub const TEXELS: u32 = 16;
     pub const TEXTURES: u32 = 17;
     pub const UVS: u32 = 18;
+    /// `--accel rayquery` kernels only (added by KernelCache::get): the TLAS, the primitive map.
+    pub const TLAS: u32 = crate::gpu::accel::TLAS_BINDING;
+    pub const ACCEL_PRIMS: u32 = crate::gpu::accel::ACCEL_PRIMS_BINDING;
     /// The bindings every ray-tracing kernel reads.
     pub const SCENE: [u32; 10] =
         [FRAME, NODES, PRIMITIVES, MATERIALS, SOURCES, POINT_LIGHTS, INDIRECT, TEXELS, TEXTURES, UVS];
@@ -52,11 +55,19 @@ pub struct SceneBuffers {
     pub sample_unshot: Buffer,
     /// The first-bounce irradiance gathered at each sample point and side (`vertex`).
     pub sample_gathered: Buffer,
+    /// The driver's acceleration structures of the same primitives, under `--accel rayquery`.
+    pub accel: Option<AccelStructure>,
 }
 
 impl SceneBuffers {
+    /// Also builds the acceleration structures where the context traces with ray queries.
     pub fn upload(ctx: &GpuContext, bvh: &Bvh, arrays: &SceneArrays, frame: &GpuFrame) -> Result<SceneBuffers> {
+        let accel = match ctx.accel() {
+            AccelKind::RayQuery => Some(AccelStructure::build(ctx, &bvh.primitives)?),
+            AccelKind::Bvh => None,
+        };
         Ok(SceneBuffers {
+            accel,
             frame: Buffer::storage_with(ctx, "frame", std::slice::from_ref(frame))?,
             nodes: Buffer::storage_with(ctx, "bvh nodes", &bvh.nodes)?,
             primitives: Buffer::storage_with(ctx, "primitives", &bvh.primitives)?,
@@ -88,9 +99,10 @@ impl SceneBuffers {
         ]
     }
 
-    /// (binding, buffer) pairs of the scene bindings.
+    /// (binding, buffer) pairs of the scene bindings (with the ray-query primitive map, which
+    /// brings its TLAS, where there is one).
     pub fn bindings(&self) -> Vec<(u32, &Buffer)> {
-        vec![
+        let mut set = vec![
             (binding::FRAME, &self.frame),
             (binding::NODES, &self.nodes),
             (binding::PRIMITIVES, &self.primitives),
@@ -101,6 +113,10 @@ impl SceneBuffers {
             (binding::TEXELS, &self.texels),
             (binding::TEXTURES, &self.textures),
             (binding::UVS, &self.uvs),
-        ]
+        ];
+        if let Some(accel) = &self.accel {
+            set.push((binding::ACCEL_PRIMS, &accel.prims));
+        }
+        set
     }
 }

@@ -1,0 +1,414 @@
+//! `--accel`: the compute BVH traversal (shaders/common/bvh.glsl) or VK_KHR_ray_query
+//! (shaders/common/rayquery.glsl) over acceleration structures the driver builds from the
+//! same BVH-ordered primitive records, so a hit's primitive index means the same in both.
+//!
+//! The structures (see rayquery.glsl for why three): one BLAS of the non-emitting
+//! triangles and parallelograms (two triangles each) as triangle geometry, one of the other
+//! non-emitting primitives (spheres, clipped spheres, cylinders, discs) as AABBs, one of
+//! every emitting primitive as AABBs; a TLAS with one identity instance of each non-empty
+//! BLAS. `accel_prims` maps instance custom index + primitive index to the record.
+
+use std::sync::Arc;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use super::buffer::Buffer;
+use super::context::{DeviceInfo, GpuContext, Shared};
+use crate::bvh::primitive_bounds;
+use crate::error::{Error, Result, VkContext};
+use crate::gpu::layout::{kind, GpuPrimitive};
+
+/// What the user asks for (`--accel`, `RADIORAY_ACCEL`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Accel {
+    /// Ray queries where the device has them, else the compute BVH.
+    #[default]
+    Auto,
+    /// The compute BVH traversal (any Vulkan 1.2 device).
+    Bvh,
+    /// VK_KHR_ray_query with driver-built acceleration structures; an error where the device lacks it.
+    Rayquery,
+}
+
+/// The traversal kernels use, once resolved against the device.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum AccelKind {
+    Bvh,
+    RayQuery,
+}
+
+impl AccelKind {
+    /// The name in `--accel`, `rays.csv` and the render summary.
+    pub fn name(self) -> &'static str {
+        match self {
+            AccelKind::Bvh => "bvh",
+            AccelKind::RayQuery => "rayquery",
+        }
+    }
+}
+
+/// BINDING_TLAS and BINDING_ACCEL_PRIMS of layout.glsl.
+pub const TLAS_BINDING: u32 = 19;
+pub const ACCEL_PRIMS_BINDING: u32 = 20;
+
+/// Masks of rayquery.glsl's instances.
+const MASK_SURFACES: u32 = 0x01;
+const MASK_EMITTERS: u32 = 0x02;
+/// Instance custom indices have 24 bits.
+const MAX_CUSTOM_INDEX: usize = 1 << 24;
+
+/// `--accel` (or `RADIORAY_ACCEL`, else `auto`) against what the device has.
+pub fn resolve(request: Option<Accel>, info: &DeviceInfo) -> Result<AccelKind> {
+    let requested = match request {
+        Some(a) => a,
+        None => match std::env::var("RADIORAY_ACCEL").ok().filter(|s| !s.is_empty()) {
+            None => Accel::Auto,
+            Some(v) => <Accel as clap::ValueEnum>::from_str(&v, true)
+                .map_err(|_| Error::Input(format!("RADIORAY_ACCEL={v}: expected auto, bvh or rayquery")))?,
+        },
+    };
+    Ok(match (requested, &info.ray_query_missing) {
+        (Accel::Bvh, _) | (Accel::Auto, Some(_)) => AccelKind::Bvh,
+        (Accel::Auto | Accel::Rayquery, None) => AccelKind::RayQuery,
+        (Accel::Rayquery, Some(missing)) => {
+            return Err(Error::NoDevice(format!(
+                "--accel rayquery: device '{}' ({} {}) lacks {missing}; use --accel bvh (or auto, which falls back to \
+                 it), or a driver with ray queries: Mesa 25's lavapipe (ci/setup.sh installs it from Debian's \
+                 bookworm-backports) or a desktop GPU's driver",
+                info.name, info.driver_name, info.driver_info
+            )))
+        }
+    })
+}
+
+/// One BLAS's input: its geometry and the record index of each of its primitives.
+enum Geometry {
+    /// Three vertices per triangle.
+    Triangles(Vec<[f32; 9]>),
+    Aabbs(Vec<vk::AabbPositionsKHR>),
+}
+
+struct BlasInput {
+    geometry: Geometry,
+    prims: Vec<u32>,
+    mask: u32,
+}
+
+/// Sorts the records into the three BLAS inputs (empty ones dropped).
+fn blas_inputs(primitives: &[GpuPrimitive]) -> Vec<BlasInput> {
+    let (mut tris, mut tri_prims) = (Vec::new(), Vec::new());
+    let (mut boxes, mut box_prims) = (Vec::new(), Vec::new());
+    let (mut emitters, mut emitter_prims) = (Vec::new(), Vec::new());
+    for (i, p) in primitives.iter().enumerate() {
+        let i = i as u32;
+        let b = primitive_bounds(p);
+        if !(b.min.cmple(b.max).all()) {
+            continue; // an unknown kind: never hit, as in the compute traversal
+        }
+        let aabb = vk::AabbPositionsKHR {
+            min_x: b.min.x,
+            min_y: b.min.y,
+            min_z: b.min.z,
+            max_x: b.max.x,
+            max_y: b.max.y,
+            max_z: b.max.z,
+        };
+        let a = glam::Vec3::from_slice(&p.p0[..3]);
+        let (e1, e2) = (glam::Vec3::from_slice(&p.p1[..3]), glam::Vec3::from_slice(&p.p2[..3]));
+        let tri = |x: glam::Vec3, y: glam::Vec3, z: glam::Vec3| [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z];
+        if p.p2[3] != 0.0 {
+            emitters.push(aabb);
+            emitter_prims.push(i);
+        } else if p.kind == kind::TRIANGLE {
+            tris.push(tri(a, a + e1, a + e2));
+            tri_prims.push(i);
+        } else if p.kind == kind::PARALLELOGRAM {
+            tris.push(tri(a, a + e1, a + e1 + e2));
+            tris.push(tri(a, a + e1 + e2, a + e2));
+            tri_prims.extend([i, i]);
+        } else {
+            boxes.push(aabb);
+            box_prims.push(i);
+        }
+    }
+    [
+        BlasInput { geometry: Geometry::Triangles(tris), prims: tri_prims, mask: MASK_SURFACES },
+        BlasInput { geometry: Geometry::Aabbs(boxes), prims: box_prims, mask: MASK_SURFACES },
+        BlasInput { geometry: Geometry::Aabbs(emitters), prims: emitter_prims, mask: MASK_EMITTERS },
+    ]
+    .into_iter()
+    .filter(|b| !b.prims.is_empty())
+    .collect()
+}
+
+/// A scene's acceleration structures and the index map; destroyed on drop.
+pub struct AccelStructure {
+    shared: Arc<Shared>,
+    structures: Vec<vk::AccelerationStructureKHR>,
+    /// The TLAS (also the last of `structures`).
+    pub(crate) tlas: vk::AccelerationStructureKHR,
+    /// Backing storage of the structures (kept alive with them).
+    _storage: Vec<Buffer>,
+    /// `accel_prims` of rayquery.glsl.
+    pub prims: Buffer,
+    /// Bytes of acceleration-structure storage (BLASes and TLAS).
+    pub bytes: u64,
+    /// Wall time of the build (inputs, driver build, wait).
+    pub build_ms: f64,
+}
+
+impl AccelStructure {
+    /// Builds the structures of `primitives` (the BVH-ordered records the shaders index) on
+    /// the device. Needs a context created with ray queries.
+    pub fn build(ctx: &GpuContext, primitives: &[GpuPrimitive]) -> Result<AccelStructure> {
+        let started = std::time::Instant::now();
+        let loader = ctx.shared.accel_loader.as_ref().ok_or_else(|| {
+            Error::Gpu(format!("{}: acceleration structures need a context created with --accel rayquery", ctx.info.name))
+        })?;
+        let inputs = blas_inputs(primitives);
+        let map: Vec<u32> = inputs.iter().flat_map(|b| b.prims.iter().copied()).collect();
+        if map.len() >= MAX_CUSTOM_INDEX {
+            return Err(Error::Input(format!(
+                "the scene has {} ray-query primitives, above the {MAX_CUSTOM_INDEX} an instance's custom index can \
+                 address; use --accel bvh",
+                map.len()
+            )));
+        }
+        let scratch_align = scratch_alignment(ctx);
+        let mut accel = AccelStructure {
+            shared: ctx.shared.clone(),
+            structures: Vec::new(),
+            tlas: vk::AccelerationStructureKHR::null(),
+            _storage: Vec::new(),
+            prims: Buffer::storage_with(ctx, "ray-query primitive map", &map)?,
+            bytes: 0,
+            build_ms: 0.0,
+        };
+
+        // Inputs and scratch live until the build has run.
+        let mut keep: Vec<Buffer> = Vec::new();
+        let mut geometries: Vec<vk::AccelerationStructureGeometryKHR> = Vec::new();
+        let mut counts: Vec<u32> = Vec::new();
+        let mut scratch_sizes: Vec<u64> = Vec::new();
+        let mut blases = Vec::new();
+        for (k, input) in inputs.iter().enumerate() {
+            let (geometry, count) = match &input.geometry {
+                Geometry::Triangles(t) => {
+                    let buffer = input_buffer(ctx, "ray-query triangles", bytemuck::cast_slice(t))?;
+                    let data = vk::AccelerationStructureGeometryTrianglesDataKHR::default()
+                        .vertex_format(vk::Format::R32G32B32_SFLOAT)
+                        .vertex_data(vk::DeviceOrHostAddressConstKHR { device_address: buffer.device_address(ctx) })
+                        .vertex_stride(12)
+                        .max_vertex((t.len() * 3 - 1) as u32)
+                        .index_type(vk::IndexType::NONE_KHR);
+                    keep.push(buffer);
+                    let g = vk::AccelerationStructureGeometryKHR::default()
+                        .geometry_type(vk::GeometryTypeKHR::TRIANGLES)
+                        .geometry(vk::AccelerationStructureGeometryDataKHR { triangles: data })
+                        .flags(vk::GeometryFlagsKHR::OPAQUE);
+                    (g, t.len() as u32)
+                }
+                Geometry::Aabbs(b) => {
+                    let bytes: Vec<u8> = b
+                        .iter()
+                        .flat_map(|a| [a.min_x, a.min_y, a.min_z, a.max_x, a.max_y, a.max_z])
+                        .flat_map(f32::to_le_bytes)
+                        .collect();
+                    let buffer = input_buffer(ctx, "ray-query boxes", &bytes)?;
+                    let data = vk::AccelerationStructureGeometryAabbsDataKHR::default()
+                        .data(vk::DeviceOrHostAddressConstKHR { device_address: buffer.device_address(ctx) })
+                        .stride(24);
+                    keep.push(buffer);
+                    // Our exact test runs once per candidate either way; no duplicates keeps the count down.
+                    let g = vk::AccelerationStructureGeometryKHR::default()
+                        .geometry_type(vk::GeometryTypeKHR::AABBS)
+                        .geometry(vk::AccelerationStructureGeometryDataKHR { aabbs: data })
+                        .flags(vk::GeometryFlagsKHR::OPAQUE | vk::GeometryFlagsKHR::NO_DUPLICATE_ANY_HIT_INVOCATION);
+                    (g, b.len() as u32)
+                }
+            };
+            let (handle, scratch) =
+                accel.create(ctx, loader, vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL, geometry, count, &format!("BLAS {k}"))?;
+            geometries.push(geometry);
+            counts.push(count);
+            scratch_sizes.push(scratch);
+            blases.push(handle);
+        }
+
+        // The instances: identity transforms, the map's offset as custom index.
+        let mut instance_bytes = Vec::new();
+        let mut offset = 0u32;
+        for (input, handle) in inputs.iter().zip(&blases) {
+            let address = unsafe {
+                loader.get_acceleration_structure_device_address(
+                    &vk::AccelerationStructureDeviceAddressInfoKHR::default().acceleration_structure(*handle),
+                )
+            };
+            let identity: [f32; 12] = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+            instance_bytes.extend(identity.iter().flat_map(|v| v.to_le_bytes()));
+            instance_bytes.extend((offset | (input.mask << 24)).to_le_bytes());
+            let flags = vk::GeometryInstanceFlagsKHR::TRIANGLE_FACING_CULL_DISABLE.as_raw();
+            instance_bytes.extend((flags << 24).to_le_bytes());
+            instance_bytes.extend(address.to_le_bytes());
+            offset += input.prims.len() as u32;
+        }
+        let instances = input_buffer(ctx, "ray-query instances", &instance_bytes)?;
+        let tlas_geometry = vk::AccelerationStructureGeometryKHR::default()
+            .geometry_type(vk::GeometryTypeKHR::INSTANCES)
+            .geometry(vk::AccelerationStructureGeometryDataKHR {
+                instances: vk::AccelerationStructureGeometryInstancesDataKHR::default()
+                    .array_of_pointers(false)
+                    .data(vk::DeviceOrHostAddressConstKHR { device_address: instances.device_address(ctx) }),
+            });
+        keep.push(instances);
+        let instance_count = blases.len() as u32;
+        let (tlas, tlas_scratch) =
+            accel.create(ctx, loader, vk::AccelerationStructureTypeKHR::TOP_LEVEL, tlas_geometry, instance_count, "TLAS")?;
+        accel.tlas = tlas;
+        accel.prims.attached_tlas = tlas;
+
+        // One scratch buffer per build (the BLAS builds run together).
+        let mut scratch_addresses = Vec::new();
+        for (k, size) in scratch_sizes.iter().chain([&tlas_scratch]).enumerate() {
+            let buffer = Buffer::with_usage(
+                ctx,
+                &format!("acceleration structure scratch {k}"),
+                size + scratch_align,
+                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
+                MemoryLocation::GpuOnly,
+            )?;
+            scratch_addresses.push(buffer.device_address(ctx).next_multiple_of(scratch_align));
+            keep.push(buffer);
+        }
+
+        let blas_infos: Vec<vk::AccelerationStructureBuildGeometryInfoKHR> = blases
+            .iter()
+            .enumerate()
+            .map(|(k, handle)| {
+                build_info(vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL, std::slice::from_ref(&geometries[k]))
+                    .dst_acceleration_structure(*handle)
+                    .scratch_data(vk::DeviceOrHostAddressKHR { device_address: scratch_addresses[k] })
+            })
+            .collect();
+        let blas_ranges: Vec<[vk::AccelerationStructureBuildRangeInfoKHR; 1]> = counts
+            .iter()
+            .map(|&c| [vk::AccelerationStructureBuildRangeInfoKHR::default().primitive_count(c)])
+            .collect();
+        let blas_range_refs: Vec<&[vk::AccelerationStructureBuildRangeInfoKHR]> = blas_ranges.iter().map(|r| &r[..]).collect();
+        let tlas_info = [build_info(vk::AccelerationStructureTypeKHR::TOP_LEVEL, std::slice::from_ref(&tlas_geometry))
+            .dst_acceleration_structure(tlas)
+            .scratch_data(vk::DeviceOrHostAddressKHR { device_address: scratch_addresses[blases.len()] })];
+        let tlas_range = [vk::AccelerationStructureBuildRangeInfoKHR::default().primitive_count(instance_count)];
+        ctx.submit("build acceleration structures", |device, cmd| unsafe {
+            if !blas_infos.is_empty() {
+                loader.cmd_build_acceleration_structures(cmd, &blas_infos, &blas_range_refs);
+            }
+            // The TLAS build reads the BLASes; the kernels read the TLAS.
+            let barrier = [vk::MemoryBarrier::default()
+                .src_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_WRITE_KHR)
+                .dst_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_READ_KHR)];
+            device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
+                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+            loader.cmd_build_acceleration_structures(cmd, &tlas_info, &[&tlas_range]);
+            device.cmd_pipeline_barrier(
+                cmd,
+                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
+                vk::PipelineStageFlags::COMPUTE_SHADER,
+                vk::DependencyFlags::empty(),
+                &barrier,
+                &[],
+                &[],
+            );
+        })?;
+        drop(keep);
+        accel.build_ms = started.elapsed().as_secs_f64() * 1e3;
+        Ok(accel)
+    }
+
+    /// Creates one structure (its storage sized by the driver, kept in `_storage`) and
+    /// returns it and the scratch size its build needs.
+    fn create(
+        &mut self,
+        ctx: &GpuContext,
+        loader: &ash::khr::acceleration_structure::Device,
+        ty: vk::AccelerationStructureTypeKHR,
+        geometry: vk::AccelerationStructureGeometryKHR,
+        count: u32,
+        name: &str,
+    ) -> Result<(vk::AccelerationStructureKHR, u64)> {
+        let info = build_info(ty, std::slice::from_ref(&geometry));
+        let mut sizes = vk::AccelerationStructureBuildSizesInfoKHR::default();
+        unsafe {
+            loader.get_acceleration_structure_build_sizes(vk::AccelerationStructureBuildTypeKHR::DEVICE, &info, &[count], &mut sizes)
+        };
+        let storage = Buffer::with_usage(
+            ctx,
+            &format!("{name} storage"),
+            sizes.acceleration_structure_size.max(256),
+            vk::BufferUsageFlags::ACCELERATION_STRUCTURE_STORAGE_KHR | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
+            MemoryLocation::GpuOnly,
+        )?;
+        let create = vk::AccelerationStructureCreateInfoKHR::default()
+            .buffer(storage.raw)
+            .size(sizes.acceleration_structure_size)
+            .ty(ty);
+        let handle = unsafe { loader.create_acceleration_structure(&create, None) }
+            .vk(&format!("vkCreateAccelerationStructureKHR ({name})"))?;
+        ctx.shared.name(handle, name);
+        self.structures.push(handle);
+        self._storage.push(storage);
+        self.bytes += sizes.acceleration_structure_size;
+        Ok((handle, sizes.build_scratch_size))
+    }
+}
+
+fn build_info<'a>(
+    ty: vk::AccelerationStructureTypeKHR,
+    geometries: &'a [vk::AccelerationStructureGeometryKHR<'a>],
+) -> vk::AccelerationStructureBuildGeometryInfoKHR<'a> {
+    vk::AccelerationStructureBuildGeometryInfoKHR::default()
+        .ty(ty)
+        .flags(vk::BuildAccelerationStructureFlagsKHR::PREFER_FAST_TRACE)
+        .mode(vk::BuildAccelerationStructureModeKHR::BUILD)
+        .geometries(geometries)
+}
+
+/// A host-written buffer the driver's build reads (16 bytes at least, aligned as instances need).
+fn input_buffer(ctx: &GpuContext, name: &str, bytes: &[u8]) -> Result<Buffer> {
+    let mut buffer = Buffer::with_usage(
+        ctx,
+        name,
+        (bytes.len() as u64).max(64),
+        vk::BufferUsageFlags::ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_KHR | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
+        MemoryLocation::CpuToGpu,
+    )?;
+    buffer.write_mapped(bytes)?;
+    Ok(buffer)
+}
+
+/// minAccelerationStructureScratchOffsetAlignment (at least 256, which every driver accepts).
+fn scratch_alignment(ctx: &GpuContext) -> u64 {
+    let mut accel = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
+    let mut props = vk::PhysicalDeviceProperties2::default().push_next(&mut accel);
+    unsafe { ctx.shared.instance.get_physical_device_properties2(ctx.shared.physical, &mut props) };
+    (accel.min_acceleration_structure_scratch_offset_alignment as u64).max(256)
+}
+
+impl Drop for AccelStructure {
+    fn drop(&mut self) {
+        if let Some(loader) = &self.shared.accel_loader {
+            for &s in &self.structures {
+                unsafe { loader.destroy_acceleration_structure(s, None) };
+            }
+        }
+        // The storage buffers go after the structures (fields drop after this body).
+    }
+}
