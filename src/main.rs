@@ -354,9 +354,13 @@ fn render(args: RenderArgs) -> Result<()> {
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
     let pass2 = if args.scene.method == Method::Path { "path tracer" } else { "pass 2" };
+    let accel = match s.accel_build_ms {
+        Some(ms) => format!(", {} (built {ms:.1} ms)", s.accel),
+        None => format!(", {}", s.accel),
+    };
     println!(
         "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sample points, {} sources shot, {} BVH nodes \
-         (build {:.1} ms) | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, {pass2} {} GPU ({:.1} ms wall), \
+         (build {:.1} ms){accel} | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, {pass2} {} GPU ({:.1} ms wall), \
          pipelines {:.0} ms | {} {pass2} rays, {:.2} Mrays/s | total {:.0} ms",
         output.display(),
         out.width,

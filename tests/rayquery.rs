@@ -72,6 +72,8 @@ fn image(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, accel: 
     renderer.ctx.set_accel(accel).expect("switch traversal");
     let out = render(renderer, scene, options).unwrap_or_else(|e| panic!("{}: {e}", accel.name()));
     common::assert_no_validation_messages();
+    assert_eq!(out.stats.accel, accel.name(), "the frame must have been traced by the traversal asked for");
+    assert_eq!(out.stats.accel_build_ms.is_some(), accel == AccelKind::RayQuery, "acceleration structures built");
     to_srgb8(&out.pixels, scene.settings.exposure)
 }
 

@@ -28,6 +28,10 @@ pub struct RenderStats {
     pub sample_points: usize,
     pub bvh_nodes: usize,
     pub bvh_build_ms: f64,
+    /// The traversal that traced the frame (`bvh` or `rayquery`, AccelKind::name).
+    pub accel: &'static str,
+    /// `rayquery`: wall time of the driver's acceleration-structure build (part of the upload).
+    pub accel_build_ms: Option<f64>,
     /// Wall time of the one upload of the scene and BVH.
     pub upload_ms: f64,
     /// GPU time of pass 1's dispatches and of the energy reduction, None without
@@ -243,6 +247,8 @@ pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> R
     let frame = frame_constants(&scene.camera, &scene.settings, arrays.sources.len(), arrays.point_lights.len());
     let buffers = SceneBuffers::upload(&renderer.ctx, &bvh, &arrays, &frame)?;
     stats.upload_ms = upload_started.elapsed().as_secs_f64() * 1e3;
+    stats.accel = renderer.ctx.accel().name();
+    stats.accel_build_ms = buffers.accel.as_ref().map(|a| a.build_ms);
     Ok(PreparedScene { arrays, bvh, buffers, frame })
 }
 
