@@ -475,6 +475,9 @@ fn info() -> Result<()> {
             None => println!("  compute queue family:   none (unusable)"),
         }
         match &d.ray_query_missing {
+            None if d.device_type == ash::vk::PhysicalDeviceType::CPU => {
+                println!("  ray queries:            yes, emulated on the CPU (--accel auto uses bvh, faster here; --accel rayquery works)")
+            }
             None => println!("  ray queries:            yes (--accel auto uses them)"),
             Some(missing) => println!("  ray queries:            no, lacks {missing} (--accel auto uses bvh)"),
         }

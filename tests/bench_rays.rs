@@ -62,6 +62,10 @@ fn mitsuba_json_is_read_by_meaning() {
     // Nested objects with a median.
     let nested = r#"{"variant": "llvm_ad_rgb", "closest": {"median_ms": 3.0, "runs": [3, 4]}, "any": {"median_s": 0.002}}"#;
     assert_eq!(parse_mitsuba_json(nested).unwrap(), (Some(3.0), Some(2.0)));
+    // cast_rays.py's own output: counts are no times, and the traversal-only closest time wins.
+    let script = r#"{"rays": 4194304, "closest_ms": 1352.7, "closest_runs_ms": [1793.6, 1352.7], "closest_preliminary_ms": 916.4,
+        "any_ms": 632.4, "closest_hits": 3605532, "any_hits": 3605532, "closest_mrays_per_s": 3.1}"#;
+    assert_eq!(parse_mitsuba_json(script).unwrap(), (Some(916.4), Some(632.4)));
     // Missing kinds are None; bad text is an error.
     assert_eq!(parse_mitsuba_json(r#"{"closest_ms": 1}"#).unwrap(), (Some(1.0), None));
     assert!(parse_mitsuba_json("[1, 2]").is_err());

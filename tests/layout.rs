@@ -279,3 +279,60 @@ fn host_and_shader_structs_agree() {
         assert!(checked.get(name).copied().unwrap_or(0) > 0, "struct {name} is declared by no shader module");
     }
 }
+
+/// Struct name → [(member, Offset)] from a module's raw SPIR-V (OpName, OpMemberName,
+/// OpMemberDecorate … Offset): enough to compare the ray-query variants, which naga cannot
+/// parse (it has no ray-query instructions), with the modules it checked above.
+fn raw_offsets(spirv: &[u8]) -> HashMap<String, Vec<(String, u32)>> {
+    let words: Vec<u32> = spirv.chunks(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
+    assert_eq!(words.first(), Some(&0x0723_0203), "not SPIR-V");
+    let text = |w: &[u32]| -> String {
+        let bytes: Vec<u8> = w.iter().flat_map(|x| x.to_le_bytes()).take_while(|&b| b != 0).collect();
+        String::from_utf8_lossy(&bytes).into_owned()
+    };
+    let (mut names, mut members, mut offsets) = (HashMap::new(), HashMap::new(), HashMap::<u32, Vec<(u32, u32)>>::new());
+    let mut i = 5;
+    while i < words.len() {
+        let (count, op) = ((words[i] >> 16) as usize, words[i] & 0xffff);
+        let w = &words[i..i + count.max(1)];
+        match op {
+            5 => {
+                names.insert(w[1], text(&w[2..]));
+            }
+            6 => {
+                members.insert((w[1], w[2]), text(&w[3..]));
+            }
+            // OpMemberDecorate target member Offset(35) value
+            72 if w[3] == 35 => offsets.entry(w[1]).or_default().push((w[2], w[4])),
+            _ => {}
+        }
+        i += count.max(1);
+    }
+    offsets
+        .into_iter()
+        .filter_map(|(id, mut list)| {
+            list.sort();
+            let name = names.get(&id)?.clone();
+            Some((name, list.into_iter().map(|(m, o)| (members.get(&(id, m)).cloned().unwrap_or_default(), o)).collect()))
+        })
+        .collect()
+}
+
+#[test]
+fn ray_query_variants_declare_the_same_structs() {
+    // Every `_rq` module is its kernel compiled again with rayquery.glsl in place of the
+    // compute traversal: each struct it shares with its twin has the same member offsets.
+    for (base, rq_name, rq) in shaders::RAYQUERY {
+        let (_, twin) = shaders::ALL.iter().find(|(n, _)| n == base).unwrap_or_else(|| panic!("{rq_name}: no twin {base}"));
+        let (a, b) = (raw_offsets(twin), raw_offsets(rq));
+        let mut shared = 0;
+        for (name, members) in &b {
+            if let Some(theirs) = a.get(name) {
+                assert_eq!(members, theirs, "{rq_name}: struct {name} differs from {base}'s");
+                shared += 1;
+            }
+        }
+        assert!(shared >= 3, "{rq_name}: only {shared} structs in common with {base}");
+        assert!(b.contains_key("Primitive"), "{rq_name}: no Primitive struct");
+    }
+}

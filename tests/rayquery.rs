@@ -317,12 +317,21 @@ fn ray_query_coplanar_emitter_wins() {
 
 #[test]
 fn auto_without_ray_queries_falls_back_and_rayquery_names_what_is_missing() {
-    // On this device `auto` resolves to rayquery; the resolution's other branches are
-    // checked on the device's description with the extension taken away.
+    // The resolution on the test device's description: as it is, as a GPU, and with the
+    // extension taken away.
     let Some(renderer) = renderer() else { return };
     let mut info = renderer.ctx.info.clone();
     assert_eq!(info.ray_query_missing, None, "{}: the test device must have ray queries", info.name);
+    let resolve = |a, info: &radioray::gpu::DeviceInfo| radioray::gpu::accel::resolve(Some(a), info);
+    let cpu = info.device_type == ash::vk::PhysicalDeviceType::CPU;
+    let auto = if cpu { AccelKind::Bvh } else { AccelKind::RayQuery };
+    assert_eq!(resolve(Accel::Auto, &info).expect("auto"), auto, "auto: rayquery on a GPU, bvh on a CPU device");
+    assert_eq!(resolve(Accel::Rayquery, &info).expect("rayquery"), AccelKind::RayQuery);
+    let mut gpu = info.clone();
+    gpu.device_type = ash::vk::PhysicalDeviceType::DISCRETE_GPU;
+    assert_eq!(resolve(Accel::Auto, &gpu).expect("auto"), AccelKind::RayQuery);
     info.ray_query_missing = Some("VK_KHR_ray_query".into());
+    info.device_type = ash::vk::PhysicalDeviceType::DISCRETE_GPU;
     assert_eq!(radioray::gpu::accel::resolve(Some(Accel::Auto), &info).expect("auto"), AccelKind::Bvh);
     assert_eq!(radioray::gpu::accel::resolve(Some(Accel::Bvh), &info).expect("bvh"), AccelKind::Bvh);
     let e = radioray::gpu::accel::resolve(Some(Accel::Rayquery), &info).expect_err("rayquery must fail");

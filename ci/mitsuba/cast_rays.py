@@ -1,13 +1,14 @@
 #!/usr/bin/env python3
 """Casts a file of rays through Mitsuba 3 in an exported scene and times it.
 
-    cast_rays.py SCENE_DIR RAYS.bin OUT.json [--runs 5]
+    cast_rays.py SCENE_DIR RAYS.bin OUT.json [--runs 5] [--maxt L]
 
 SCENE_DIR is a folder written by `radioray export-mitsuba` (scene.xml and its files).
 
 RAYS.bin is a flat array of little-endian float32, six per ray and nothing else (no
 header): origin x, y, z, then direction x, y, z; the ray count is the file size / 24.
-Directions need not be unit length; every ray covers t in [0, inf).
+Directions need not be unit length; every closest-hit ray covers t in [0, inf), every
+any-hit ray t in [0, L] with --maxt L (radioray's bench segments), else [0, inf) too.
 
 Each query runs once as a warm-up (Dr.Jit compiles its kernel) and then --runs times, timed
 from the call to the evaluated result (dr.eval + dr.sync_thread), the median reported:
@@ -17,8 +18,8 @@ from the call to the evaluated result (dr.eval + dr.sync_thread), the median rep
 
 OUT.json: {"variant", "mitsuba_version", "rays", "runs", "closest_ms", "closest_runs_ms",
 "closest_preliminary_ms", "any_ms", "any_runs_ms", "closest_hits", "any_hits",
-"closest_mrays_per_s", "any_mrays_per_s"}. closest_hits and any_hits count the rays that
-hit something (they must be equal). The variant is llvm_ad_rgb where libLLVM loads, else
+"closest_mrays_per_s", "any_mrays_per_s", "any_maxt"}. closest_hits and any_hits count the
+rays that hit something (equal without --maxt). The variant is llvm_ad_rgb where libLLVM loads, else
 scalar_rgb, where every ray is a Python call (slow; the numbers then say little).
 Exit status 1 for bad arguments or input, 2 when Mitsuba cannot be imported.
 """
@@ -40,6 +41,7 @@ def main():
     parser.add_argument("rays")
     parser.add_argument("out")
     parser.add_argument("--runs", type=int, default=5, help="timed runs after the warm-up (median)")
+    parser.add_argument("--maxt", type=float, default=None, help="any-hit rays end at t = MAXT (default: infinite)")
     args = parser.parse_args()
     if args.runs < 1:
         parser.error("--runs must be at least 1")
@@ -71,13 +73,21 @@ def main():
         def preliminary():
             return sum(bool(scene.ray_intersect_preliminary(r).is_valid()) for r in rays)
 
+        if args.maxt is not None:
+            for r in rays:
+                r.maxt = args.maxt
+
         def any_hit():
             return sum(bool(scene.ray_test(r)) for r in rays)
     else:
         o = mi.Point3f(*(mi.Float(np.ascontiguousarray(data[:, k])) for k in range(3)))
         d = mi.Vector3f(*(mi.Float(np.ascontiguousarray(data[:, k])) for k in range(3, 6)))
         ray = mi.Ray3f(o, d)
-        dr.eval(ray)
+        # The any-hit rays: the same, ending at --maxt (the closest-hit ones stay infinite).
+        segment = mi.Ray3f(o, d)
+        if args.maxt is not None:
+            segment.maxt = dr.full(mi.Float, args.maxt, n)
+        dr.eval(ray, segment)
         dr.sync_thread()
         state = {}
 
@@ -93,7 +103,7 @@ def main():
             dr.sync_thread()
 
         def any_hit():
-            hit = scene.ray_test(ray)
+            hit = scene.ray_test(segment)
             dr.eval(hit)
             dr.sync_thread()
             state["any"] = hit
@@ -128,6 +138,7 @@ def main():
         "any_hits": any_hits,
         "closest_mrays_per_s": n / closest_ms / 1e3 if closest_ms > 0 else None,
         "any_mrays_per_s": n / any_ms / 1e3 if any_ms > 0 else None,
+        "any_maxt": args.maxt,
     }
     with open(args.out, "w") as f:
         json.dump(result, f, indent=1)

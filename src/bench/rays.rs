@@ -390,21 +390,31 @@ fn json_ms(key: &str, value: &serde_json::Value) -> Option<f64> {
 
 /// The closest-hit and any-hit median times (ms) in the script's JSON. Keys are matched by
 /// their meaning: `closest…` or `…intersect…` for closest hit, `any…` or `…ray_test…` or
-/// `…occlu…` for any hit.
+/// `…occlu…` for any hit; a plain number counts only under a time's key (`…_ms`, `…_s`,
+/// `…_seconds`: not `closest_hits`), and for closest hit a `…preliminary…` time (the
+/// traversal and the hit distance, as our kernel returns) wins over the full interaction.
 pub fn parse_mitsuba_json(text: &str) -> std::result::Result<(Option<f64>, Option<f64>), String> {
     let value: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
     let map = value.as_object().ok_or("not a JSON object")?;
-    let (mut closest, mut any) = (None, None);
+    let (mut closest, mut preliminary, mut any) = (None, None, None);
     for (key, v) in map {
         let k = key.to_lowercase();
+        let time_key = (k.ends_with("_ms") || k.ends_with("_s") || k.ends_with("_seconds")) && !k.contains("per_s");
+        if v.is_number() && !time_key {
+            continue;
+        }
         let Some(ms) = json_ms(&k, v) else { continue };
         if k.starts_with("closest") || k.contains("intersect") {
-            closest = closest.or(Some(ms));
+            if k.contains("preliminary") {
+                preliminary = preliminary.or(Some(ms));
+            } else {
+                closest = closest.or(Some(ms));
+            }
         } else if k.starts_with("any") || k.contains("ray_test") || k.contains("occlu") {
             any = any.or(Some(ms));
         }
     }
-    Ok((closest, any))
+    Ok((preliminary.or(closest), any))
 }
 
 /// Mitsuba's rows for one scene, or why there are none.

@@ -22,7 +22,9 @@ use crate::gpu::layout::{kind, GpuPrimitive};
 /// What the user asks for (`--accel`, `RADIORAY_ACCEL`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
 pub enum Accel {
-    /// Ray queries where the device has them, else the compute BVH.
+    /// Ray queries where a GPU has them, else the compute BVH. A CPU device (lavapipe)
+    /// emulates ray queries in software, measured 2.4–2.8× slower than the compute BVH
+    /// (README, "Performance"), so there `auto` is `bvh` and `rayquery` must be asked for.
     #[default]
     Auto,
     /// The compute BVH traversal (any Vulkan 1.2 device).
@@ -58,7 +60,7 @@ const MASK_EMITTERS: u32 = 0x02;
 /// Instance custom indices have 24 bits.
 const MAX_CUSTOM_INDEX: usize = 1 << 24;
 
-/// `--accel` (or `RADIORAY_ACCEL`, else `auto`) against what the device has.
+/// `--accel` (or `RADIORAY_ACCEL`, else `auto`) against what the device has (see [`Accel::Auto`]).
 pub fn resolve(request: Option<Accel>, info: &DeviceInfo) -> Result<AccelKind> {
     let requested = match request {
         Some(a) => a,
@@ -68,8 +70,10 @@ pub fn resolve(request: Option<Accel>, info: &DeviceInfo) -> Result<AccelKind> {
                 .map_err(|_| Error::Input(format!("RADIORAY_ACCEL={v}: expected auto, bvh or rayquery")))?,
         },
     };
+    let cpu = info.device_type == vk::PhysicalDeviceType::CPU;
     Ok(match (requested, &info.ray_query_missing) {
         (Accel::Bvh, _) | (Accel::Auto, Some(_)) => AccelKind::Bvh,
+        (Accel::Auto, None) if cpu => AccelKind::Bvh,
         (Accel::Auto | Accel::Rayquery, None) => AccelKind::RayQuery,
         (Accel::Rayquery, Some(missing)) => {
             return Err(Error::NoDevice(format!(
@@ -80,6 +84,15 @@ pub fn resolve(request: Option<Accel>, info: &DeviceInfo) -> Result<AccelKind> {
             )))
         }
     })
+}
+
+/// Whether the device is created with ray queries: where it has them, unless `bvh` was
+/// asked for (`auto` on a CPU device traces with `bvh` but may switch, see
+/// GpuContext::set_accel).
+pub(crate) fn enable_ray_query(request: Option<Accel>, info: &DeviceInfo) -> bool {
+    let bvh = request == Some(Accel::Bvh)
+        || (request.is_none() && std::env::var("RADIORAY_ACCEL").is_ok_and(|v| v.eq_ignore_ascii_case("bvh")));
+    info.ray_query_missing.is_none() && !bvh
 }
 
 /// One BLAS's input: its geometry and the record index of each of its primitives.

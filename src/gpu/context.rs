@@ -410,11 +410,13 @@ impl GpuContext {
         };
 
         let accel = super::accel::resolve(request.accel, &info)?;
-        let ray_query = accel == AccelKind::RayQuery;
+        // Ray queries are enabled wherever the device has them and `bvh` was not asked for
+        // (so `auto` on a CPU device can still switch to them: the rays bench does).
+        let ray_query = super::accel::enable_ray_query(request.accel, &info);
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
-        // Ray queries' extensions and features are enabled only where the traversal uses
-        // them, so `--accel bvh` creates the device it always did.
+        // Ray queries' extensions and features are enabled only where they may be used, so
+        // `--accel bvh` creates the device it always did.
         let extension_names: Vec<*const std::ffi::c_char> =
             if ray_query { RAY_QUERY_EXTENSIONS.iter().map(|n| n.as_ptr()).collect() } else { Vec::new() };
         let mut accel_features = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
@@ -482,8 +484,9 @@ impl GpuContext {
     pub fn set_accel(&mut self, kind: AccelKind) -> Result<()> {
         if kind == AccelKind::RayQuery && self.shared.accel_loader.is_none() {
             return Err(Error::Input(format!(
-                "{}: this context was created without ray queries; create it with --accel rayquery (or auto)",
-                self.info.name
+                "{}: this context was created without ray queries ({}); create it with --accel rayquery or auto on a device that has them",
+                self.info.name,
+                self.info.ray_query_missing.as_deref().unwrap_or("--accel bvh was given")
             )));
         }
         self.accel = kind;
