@@ -164,6 +164,14 @@ fn analytic_primitives_match_bvh() {
 }
 
 #[test]
+fn a_box_on_a_floor_matches_bvh() {
+    // Shadow rays from the floor along the box's base meet its sides at their edges, where the
+    // driver's watertight triangle test and ours may decide otherwise: the images differ
+    // there (a few pixels), within the bound.
+    same_image("soft_shadow", sized(load("scenes/soft_shadow.toml"), 160, 120, 2), with_indirect(IndirectMode::Face));
+}
+
+#[test]
 fn gathered_indirect_light_matches_bvh() {
     // The `vertex` variant's gather kernel and pass 2's per-pixel gathers trace too.
     same_image(
