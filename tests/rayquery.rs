@@ -168,7 +168,11 @@ fn a_box_on_a_floor_matches_bvh() {
     // Shadow rays from the floor along the box's base meet its sides at their edges, where the
     // driver's watertight triangle test and ours may decide otherwise: the images differ
     // there (a few pixels), within the bound.
-    same_image("soft_shadow", sized(load("scenes/soft_shadow.toml"), 160, 120, 2), with_indirect(IndirectMode::Face));
+    same_image(
+        "soft_shadow",
+        sized(load("scenes/soft_shadow.toml"), 160, 120, 2),
+        with_indirect(IndirectMode::Face),
+    );
 }
 
 #[test]
@@ -590,4 +594,64 @@ fn auto_without_ray_queries_falls_back_and_rayquery_names_what_is_missing() {
         assert!(text.contains(part), "the error must name {part}: {text}");
     }
     assert_eq!(e.exit_code(), 2);
+}
+
+#[test]
+fn cli_renders_with_either_traversal_and_says_which() {
+    if renderer().is_none() {
+        return;
+    }
+    let dir = builder::temp_dir("rayquery_cli");
+    let mut images = Vec::new();
+    for accel in ["bvh", "rayquery"] {
+        let png = dir.join(format!("{accel}.png"));
+        let args = [
+            "render",
+            "--accel",
+            accel,
+            "--width",
+            "48",
+            "--height",
+            "48",
+            "--no-cache",
+            "-q",
+            "-o",
+            png.to_str().expect("utf-8"),
+        ];
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_radioray"))
+            .args(args)
+            .output()
+            .expect("run radioray");
+        let (stdout, stderr) = (
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr),
+        );
+        assert!(out.status.success(), "{args:?}: {stderr}");
+        let named = if accel == "rayquery" {
+            "rayquery (built".to_string()
+        } else {
+            format!(", {accel} |")
+        };
+        assert!(
+            stdout.contains(&named),
+            "{args:?}: the summary should name the traversal ({named}): {stdout}"
+        );
+        images.push(std::fs::read(&png).expect("the image"));
+    }
+    assert!(
+        images[0] == images[1],
+        "the Cornell box's PNG differs between the traversals"
+    );
+    // A bad RADIORAY_ACCEL is an input error naming the variable.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_radioray"))
+        .args(["render", "-o", dir.join("x.png").to_str().expect("utf-8")])
+        .env("RADIORAY_ACCEL", "sideways")
+        .output()
+        .expect("run radioray");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("RADIORAY_ACCEL=sideways") && stderr.contains("auto, bvh or rayquery"),
+        "{stderr}"
+    );
 }
