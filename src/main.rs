@@ -145,6 +145,11 @@ struct SceneArgs {
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
     #[arg(long)]
     device: Option<String>,
+    /// Ray traversal: `bvh` (compute shaders, any device), `rayquery` (VK_KHR_ray_query,
+    /// driver-built acceleration structures) or `auto` (rayquery where the device has it);
+    /// also RADIORAY_ACCEL.
+    #[arg(long, value_enum)]
+    accel: Option<gpu::Accel>,
     /// Enable the Vulkan validation layers.
     #[arg(long)]
     validation: bool,
@@ -316,7 +321,11 @@ fn render(args: RenderArgs) -> Result<()> {
         }
         None => None,
     };
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.scene.device.clone(), validation: args.scene.validation })?;
+    let mut renderer = Renderer::new(&DeviceRequest {
+        device: args.scene.device.clone(),
+        validation: args.scene.validation,
+        accel: args.scene.accel,
+    })?;
     let out = frame::render(&mut renderer, &scene, &options)?;
     match tile {
         Some((index, count)) => {
@@ -345,9 +354,13 @@ fn render(args: RenderArgs) -> Result<()> {
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
     let pass2 = if args.scene.method == Method::Path { "path tracer" } else { "pass 2" };
+    let accel = match s.accel_build_ms {
+        Some(ms) => format!(", {} (built {ms:.1} ms)", s.accel),
+        None => format!(", {}", s.accel),
+    };
     println!(
         "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sample points, {} sources shot, {} BVH nodes \
-         (build {:.1} ms) | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, {pass2} {} GPU ({:.1} ms wall), \
+         (build {:.1} ms){accel} | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, {pass2} {} GPU ({:.1} ms wall), \
          pipelines {:.0} ms | {} {pass2} rays, {:.2} Mrays/s | total {:.0} ms",
         output.display(),
         out.width,
@@ -380,7 +393,7 @@ fn prepare(args: SceneArgs) -> Result<()> {
     };
     let (scene, _) = scene_for(&args)?;
     let options = frame_options(&args)?;
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation, accel: args.accel })?;
     let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
     let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
     check_validation(&renderer)?;
@@ -460,6 +473,13 @@ fn info() -> Result<()> {
         match d.compute_queue_family {
             Some(f) => println!("  compute queue family:   {f}"),
             None => println!("  compute queue family:   none (unusable)"),
+        }
+        match &d.ray_query_missing {
+            None if d.device_type == ash::vk::PhysicalDeviceType::CPU => {
+                println!("  ray queries:            yes, emulated on the CPU (--accel auto uses bvh, faster here; --accel rayquery works)")
+            }
+            None => println!("  ray queries:            yes (--accel auto uses them)"),
+            Some(missing) => println!("  ray queries:            no, lacks {missing} (--accel auto uses bvh)"),
         }
     }
     Ok(())
