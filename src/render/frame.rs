@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::features::Features;
 use super::scene_arrays::{scene_arrays, SceneArrays};
 use super::upload::SceneBuffers;
-use super::{pass2_whitted, path, Renderer};
+use super::Renderer;
 use crate::bvh;
 use crate::radiosity::energy::EnergyReport;
 use crate::radiosity::pass1::{self, Pass1Result};
@@ -115,7 +115,7 @@ pub fn frame_constants(camera: &Camera, settings: &RenderSettings, sources: usiz
     }
 }
 
-fn progress_bar(show: bool) -> ProgressBar {
+pub(crate) fn progress_bar(show: bool) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();
     }
@@ -212,7 +212,7 @@ pub struct FrameOptions {
 }
 
 impl FrameOptions {
-    fn rows_of(&self, frame: &GpuFrame) -> std::ops::Range<u32> {
+    pub(crate) fn rows_of(&self, frame: &GpuFrame) -> std::ops::Range<u32> {
         self.rows.map_or(0..frame.height, |(a, b)| a.min(frame.height)..b.min(frame.height))
     }
 }
@@ -247,7 +247,7 @@ pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> R
 }
 
 /// Pass 1 and the reduction, or their cached result.
-fn radiosity(
+pub(crate) fn radiosity(
     renderer: &mut Renderer,
     prepared: &PreparedScene,
     scene: &Scene,
@@ -293,7 +293,7 @@ fn radiosity(
 
 /// The faces as pass 1 left them (what each shot, and from which side), for a result
 /// loaded from the cache.
-fn faces_with_shots(prepared: &PreparedScene, result: &Pass1Result) -> Vec<crate::gpu::layout::GpuFace> {
+pub(crate) fn faces_with_shots(prepared: &PreparedScene, result: &Pass1Result) -> Vec<crate::gpu::layout::GpuFace> {
     let mut faces = pass1::gpu_faces(&prepared.arrays);
     for (f, shot) in faces.iter_mut().zip(&result.face_shot) {
         f.shot = *shot;
@@ -303,7 +303,7 @@ fn faces_with_shots(prepared: &PreparedScene, result: &Pass1Result) -> Vec<crate
 }
 
 /// The indirect component pass 2 reads, per face and side, for the chosen mode.
-fn indirect_for(mode: IndirectMode, pass1: &Pass1Result, faces: usize, scene: &Scene) -> Result<Vec<GpuFaceIndirect>> {
+pub(crate) fn indirect_for(mode: IndirectMode, pass1: &Pass1Result, faces: usize, scene: &Scene) -> Result<Vec<GpuFaceIndirect>> {
     match mode {
         IndirectMode::None => Ok(vec![GpuFaceIndirect::default(); faces]),
         IndirectMode::Paper => {
@@ -332,7 +332,7 @@ fn indirect_for(mode: IndirectMode, pass1: &Pass1Result, faces: usize, scene: &S
 
 /// The `vertex` variant's first-bounce gather at every sample point and side, into
 /// `sample_gathered` (shaders/vertex_gather.comp).
-fn vertex_gather(renderer: &mut Renderer, prepared: &PreparedScene, pass1: &Pass1Result, specialization: &[(u32, u32)]) -> Result<()> {
+pub(crate) fn vertex_gather(renderer: &mut Renderer, prepared: &PreparedScene, pass1: &Pass1Result, specialization: &[(u32, u32)]) -> Result<()> {
     let mut bindings: Vec<u32> = super::upload::binding::SCENE.to_vec();
     use super::upload::binding;
     bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::FACES, binding::OUTPUT]);
@@ -419,70 +419,18 @@ pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, sta
 }
 
 /// Renders a validated scene, the passes in order: BVH build and upload, pass 1 and the
-/// energy reduction (or the cache), pass 2, read back.
+/// energy reduction (or the cache), pass 2 (or the path tracer), read back: one frame of a
+/// [`Session`](super::session::Session) on this renderer.
 pub fn render(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -> Result<RenderOutput> {
-    if options.method == Method::Path {
-        return render_path(renderer, scene, options);
-    }
     let started = std::time::Instant::now();
-    let mut stats = RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
-    let solved = solve(renderer, scene, options, &mut stats)?;
-    let (prepared, frame, features) = (&solved.prepared, solved.frame, solved.features);
-
-    // Pass 2: Whitted tracing with ray-traced form factors.
-    let pixel_count = frame.width as u64 * frame.height as u64;
-    let output = Buffer::storage(&renderer.ctx, "pass2 radiance", pixel_count * 16)?;
-    let progress = progress_bar(options.progress);
-    let rows = options.rows_of(&frame);
-    let timing = pass2_whitted::run(renderer, &prepared.buffers, &output, &frame, rows.clone(), &features.specialization(), &progress)?;
-    progress.finish_and_clear();
-    stats.pass2_gpu_ms = timing.gpu_ms;
-    stats.pass2_wall_ms = timing.wall_ms;
-    stats.pipeline_ms = renderer.kernels.take_pipeline_seconds() * 1e3;
-
-    finish(renderer, &output, frame, rows, 1.0, stats, started)
-}
-
-/// The reference path tracer over the same scene: no pass 1; the emitters are its lights.
-fn render_path(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) -> Result<RenderOutput> {
-    let started = std::time::Instant::now();
-    let mut stats = RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
-    let mut prepared = prepare(renderer, scene, &mut stats)?;
-    let lights: Vec<_> =
-        prepared.arrays.sources.iter().filter(|s| s.radiosity[..3].iter().any(|&b| b > 0.0)).copied().collect();
-    let mut frame = prepared.frame;
-    frame.source_count = lights.len() as u32;
-    if !lights.is_empty() {
-        prepared.buffers.sources = Buffer::storage_with(&renderer.ctx, "path lights", &lights)?;
-    }
-    prepared.buffers.frame.upload(&renderer.ctx, bytemuck::bytes_of(&frame))?;
-    stats.sources = lights.len();
-    let arrays = &prepared.arrays;
-    let features = Features {
-        area_lights: !lights.is_empty(),
-        point_lights: !arrays.point_lights.is_empty(),
-        refraction: arrays.has_refraction(),
-        mirrors: arrays.has_mirrors(),
-        form_factor: scene.settings.form_factor,
-        indirect: 0,
-        adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
-        primitive_kinds: arrays.primitive_kinds(),
-        textures: arrays.has_textures(),
-    };
-    let output = Buffer::storage(&renderer.ctx, "path accumulation", frame.width as u64 * frame.height as u64 * 16)?;
-    let progress = progress_bar(options.progress);
-    progress.set_prefix("path");
-    let rows = options.rows_of(&frame);
-    let timing = path::run(renderer, &prepared.buffers, &output, &frame, rows.clone(), &features.specialization(), &progress)?;
-    progress.finish_and_clear();
-    stats.pass2_gpu_ms = timing.gpu_ms;
-    stats.pass2_wall_ms = timing.wall_ms;
-    stats.pipeline_ms = renderer.kernels.take_pipeline_seconds() * 1e3;
-    finish(renderer, &output, frame, rows, 1.0 / frame.spp as f32, stats, started)
+    let mut session = super::session::Session::new(renderer, scene)?;
+    let mut out = session.render(&scene.camera, &scene.settings, options)?;
+    out.stats.total_ms = started.elapsed().as_secs_f64() * 1e3;
+    Ok(out)
 }
 
 /// Reads the rendered rows back (scaled), counts the rays, refuses non-finite pixels.
-fn finish(
+pub(crate) fn finish(
     renderer: &Renderer,
     output: &Buffer,
     frame: GpuFrame,

@@ -1,5 +1,5 @@
-//! Rendering: the renderer (device + cached pipelines) and the frame, which runs the
-//! passes of the method in order.
+//! Rendering: the renderer (device + cached pipelines), the session (a scene resident on
+//! it, pass 1 kept across frames) and the frame, which runs the passes of the method in order.
 
 pub mod features;
 pub mod frame;
@@ -7,6 +7,7 @@ pub mod pass2_whitted;
 pub mod path;
 pub mod probe;
 pub mod scene_arrays;
+pub mod session;
 pub mod tiles;
 pub mod upload;
 
@@ -16,6 +17,7 @@ use crate::error::Result;
 use crate::gpu::{ComputeKernel, DeviceRequest, GpuContext};
 
 pub use frame::{RenderOutput, RenderStats};
+pub use session::Session;
 
 /// The device and every pipeline created on it so far.
 pub struct Renderer {

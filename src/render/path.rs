@@ -14,7 +14,8 @@ use crate::gpu::{shaders, Buffer};
 const RAYS_PER_PATH: u64 = 12;
 const TILE: u32 = 128;
 
-/// Accumulates `frame.spp` samples per pixel of rows `rows` into `output` (rgb sums, w = ray bits): every
+/// Adds samples `samples` (indices; `0..frame.spp` for one render) of each pixel of rows
+/// `rows` to `output` (rgb sums, w = ray bits): every
 /// tile's first batch of samples, then every tile's second, and so on, a barrier between
 /// batches (a pixel's batches add up in order, so the sum's bits do not depend on the tiling).
 pub fn run(
@@ -23,6 +24,7 @@ pub fn run(
     output: &Buffer,
     frame: &GpuFrame,
     rows: std::ops::Range<u32>,
+    samples: std::ops::Range<u32>,
     specialization: &[(u32, u32)],
     progress: &ProgressBar,
 ) -> Result<PassTiming> {
@@ -34,12 +36,13 @@ pub fn run(
     let mut set = buffers.bindings();
     set.push((binding::OUTPUT, output));
     kernel.bind(ctx, &set)?;
-    let batch = (RAYS_PER_DISPATCH / (TILE as u64 * TILE as u64 * RAYS_PER_PATH)).clamp(1, frame.spp.max(1) as u64) as u32;
-    progress.set_length(frame.width as u64 * rows.len() as u64 * frame.spp as u64);
+    let count = samples.len() as u32;
+    let batch = (RAYS_PER_DISPATCH / (TILE as u64 * TILE as u64 * RAYS_PER_PATH)).clamp(1, count.max(1) as u64) as u32;
+    progress.set_length(frame.width as u64 * rows.len() as u64 * count as u64);
     let tiles = tiles(frame.width, rows, TILE);
     let mut dispatches = Vec::new();
-    for first_sample in (0..frame.spp).step_by(batch as usize) {
-        let sample_count = batch.min(frame.spp - first_sample);
+    for first_sample in samples.clone().step_by(batch as usize) {
+        let sample_count = batch.min(samples.end - first_sample);
         for (k, &(x0, y0, width, height)) in tiles.iter().enumerate() {
             let params = GpuPathParams { x0, y0, width, height, first_sample, sample_count, _pad: [0; 2] };
             dispatches.push(Dispatch {
