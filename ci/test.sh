@@ -22,6 +22,8 @@ export VK_DRIVER_FILES="$icd"
 export RADIORAY_VALIDATION=1
 # Keep the pipeline cache inside the build tree, not in the user's home.
 export RADIORAY_CACHE_DIR="$PWD/target/radioray-cache"
+# tests/view.rs starts its own Xvfb for `radioray view` windows (ci/setup.sh installs it).
+command -v Xvfb >/dev/null || { echo "ci/test.sh: Xvfb is missing; run ci/setup.sh (Debian package xvfb)" >&2; exit 1; }
 
 cargo build --locked --all-targets
 cargo test --locked --no-fail-fast "$@"

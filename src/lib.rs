@@ -11,5 +11,6 @@ pub mod peer;
 pub mod radiosity;
 pub mod render;
 pub mod scene;
+pub mod view;
 
 pub use error::{Error, Result};

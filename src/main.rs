@@ -22,6 +22,10 @@ struct Cli {
 enum Command {
     /// Render a scene (the built-in Cornell box when no scene is given).
     Render(RenderArgs),
+    /// Open a window on a scene (the built-in Cornell box when none is given): orbit and fly
+    /// the camera while the image refines; pass 1 runs once.
+    #[command(after_help = radioray::view::KEYS_HELP)]
+    View(ViewArgs),
     /// Pass 1 and the energy reduction only, into --cache FILE: the read-only input every
     /// render of the scene (every view, every tile of a farm's array job) then shares.
     Prepare(SceneArgs),
@@ -55,6 +59,22 @@ struct RenderArgs {
     /// holding those rows; `radioray merge` puts the tiles together.
     #[arg(long, value_name = "I/N")]
     tile: Option<String>,
+    #[command(flatten)]
+    scene: SceneArgs,
+}
+
+#[derive(Args)]
+struct ViewArgs {
+    /// Render this many progressive frames, then exit (scripted runs, benchmarks).
+    #[arg(long, value_name = "N")]
+    frames: Option<u32>,
+    /// Save the last frame before exiting: .png (sRGB, with --exposure) or .exr (linear).
+    #[arg(long, value_name = "FILE")]
+    screenshot: Option<PathBuf>,
+    /// Camera poses, each held for a number of frames (TOML [[poses]]: frames, eye, target,
+    /// optional up, fov_y_deg, width and height); ends after the last unless --frames says.
+    #[arg(long, value_name = "FILE")]
+    script: Option<PathBuf>,
     #[command(flatten)]
     scene: SceneArgs,
 }
@@ -189,6 +209,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::View(args) => view(args),
         Command::Prepare(args) => prepare(args),
         Command::Merge(args) => merge(args),
         Command::Info => info(),
@@ -316,7 +337,7 @@ fn render(args: RenderArgs) -> Result<()> {
         }
         None => None,
     };
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.scene.device.clone(), validation: args.scene.validation })?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.scene.device.clone(), validation: args.scene.validation, ..Default::default() })?;
     let out = frame::render(&mut renderer, &scene, &options)?;
     match tile {
         Some((index, count)) => {
@@ -373,6 +394,30 @@ fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+fn view(args: ViewArgs) -> Result<()> {
+    let (scene, _) = scene_for(&args.scene)?;
+    let options = frame_options(&args.scene)?;
+    if let Some(path) = &args.screenshot {
+        image_io::output_format(path)?;
+    }
+    if args.frames == Some(0) {
+        return Err(Error::Input("--frames 0: give at least one frame".into()));
+    }
+    let script = args.script.as_deref().map(radioray::view::script::Script::load).transpose()?;
+    let report = radioray::view::run(radioray::view::ViewConfig {
+        scene,
+        options,
+        device: DeviceRequest { device: args.scene.device.clone(), validation: args.scene.validation, ..Default::default() },
+        frames: args.frames,
+        screenshot: args.screenshot.clone(),
+        script,
+    })?;
+    println!("{}", report.summary());
+    if let Some(path) = &args.screenshot {
+        println!("{}: frame {} ({} spp summed)", path.display(), report.frames, report.samples);
+    }
+    Ok(())
+}
 
 fn prepare(args: SceneArgs) -> Result<()> {
     let Some(cache) = args.cache.clone() else {
@@ -380,7 +425,7 @@ fn prepare(args: SceneArgs) -> Result<()> {
     };
     let (scene, _) = scene_for(&args)?;
     let options = frame_options(&args)?;
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation })?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation, ..Default::default() })?;
     let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
     let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
     check_validation(&renderer)?;

@@ -190,6 +190,20 @@ fn host_structs() -> Vec<HostStruct> {
             ],
         ),
         (
+            "ViewPresent",
+            size_of::<GpuViewPresent>(),
+            vec![
+                ("width", offset_of!(GpuViewPresent, width)),
+                ("height", offset_of!(GpuViewPresent, height)),
+                ("restart", offset_of!(GpuViewPresent, restart)),
+                ("bgra", offset_of!(GpuViewPresent, bgra)),
+                ("frame_scale", offset_of!(GpuViewPresent, frame_scale)),
+                ("display_scale", offset_of!(GpuViewPresent, display_scale)),
+                ("_pad0", offset_of!(GpuViewPresent, _pad)),
+                ("_pad1", offset_of!(GpuViewPresent, _pad) + 4),
+            ],
+        ),
+        (
             "PathParams",
             size_of::<GpuPathParams>(),
             vec![

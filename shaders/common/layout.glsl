@@ -109,6 +109,18 @@ struct Tile {
     uint height;
 };
 
+// Push constants of the viewer's accumulation and display (view_present.comp).
+struct ViewPresent {
+    uint width;
+    uint height;
+    uint restart;       // 1: the sum starts again with this frame
+    uint bgra;          // 1: the swapchain's bytes are B, G, R, A
+    float frame_scale;  // the frame's rgb times this is radiance (1 / spp for path sums)
+    float display_scale; // 2^exposure / frames summed
+    uint _pad0;
+    uint _pad1;
+};
+
 struct PathParams {
     uint x0;
     uint y0;

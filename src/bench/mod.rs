@@ -611,7 +611,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if !matches!(args.part, Part::Rays | Part::Peer) {
         chart::load_font()?;
     }
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false })?;
+    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false, ..Default::default() })?;
     println!(
         "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",
         presets::value_name(&args.preset),

@@ -35,6 +35,17 @@ pub struct DeviceRequest {
     pub device: Option<String>,
     /// Enable VK_LAYER_KHRONOS_validation (also on when `RADIORAY_VALIDATION=1`).
     pub validation: bool,
+    /// A window to present to (`radioray view`): the instance gets the surface extensions
+    /// of its display, the device VK_KHR_swapchain and a queue family that both computes
+    /// and presents to it; only devices that can are chosen.
+    pub window: Option<WindowHandles>,
+}
+
+/// The raw handles of a window (from winit), for its Vulkan surface.
+#[derive(Clone, Copy, Debug)]
+pub struct WindowHandles {
+    pub display: raw_window_handle::RawDisplayHandle,
+    pub window: raw_window_handle::RawWindowHandle,
 }
 
 /// The properties of a physical device that matter to radioray.
@@ -99,6 +110,9 @@ pub(crate) struct Shared {
     pub command_pool: vk::CommandPool,
     pub pipeline_cache: vk::PipelineCache,
     pub pipeline_cache_path: Option<std::path::PathBuf>,
+    /// The window's surface, with `DeviceRequest::window`; `queue` can present to it.
+    pub surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
+    pub physical: vk::PhysicalDevice,
 }
 
 impl Shared {
@@ -124,6 +138,9 @@ impl Drop for Shared {
             self.device.destroy_command_pool(self.command_pool, None);
             ManuallyDrop::drop(&mut self.allocator);
             self.device.destroy_device(None);
+            if let Some((loader, surface)) = self.surface.take() {
+                loader.destroy_surface(surface, None);
+            }
             if let Some((loader, messenger)) = self.debug.take() {
                 loader.destroy_debug_utils_messenger(messenger, None);
             }
@@ -149,7 +166,7 @@ fn validation_wanted(request: &DeviceRequest) -> bool {
     request.validation || std::env::var("RADIORAY_VALIDATION").is_ok_and(|v| v == "1")
 }
 
-fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance> {
+fn create_instance(entry: &ash::Entry, validation: bool, window: Option<&WindowHandles>) -> Result<ash::Instance> {
     let version = unsafe { entry.try_enumerate_instance_version() }.vk("vkEnumerateInstanceVersion")?;
     let version = version.unwrap_or(vk::API_VERSION_1_0);
     if version < vk::API_VERSION_1_2 {
@@ -181,6 +198,12 @@ fn create_instance(entry: &ash::Entry, validation: bool) -> Result<ash::Instance
     let mut names = Vec::new();
     if has_debug_utils {
         names.push(debug_utils::NAME.as_ptr());
+    }
+    if let Some(w) = window {
+        let surface = ash_window::enumerate_required_extensions(w.display).map_err(|e| {
+            Error::NoDevice(format!("this display has no Vulkan surface extension ({e}); render to a file with `radioray render`"))
+        })?;
+        names.extend_from_slice(surface);
     }
     let info = vk::InstanceCreateInfo::default()
         .application_info(&app)
@@ -258,7 +281,7 @@ fn query_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, De
 /// Every Vulkan device the loader reports, for `radioray info`.
 pub fn enumerate_devices() -> Result<Vec<DeviceInfo>> {
     let entry = load_entry()?;
-    let instance = create_instance(&entry, false)?;
+    let instance = create_instance(&entry, false, None)?;
     let devices = query_devices(&instance);
     unsafe { instance.destroy_instance(None) };
     Ok(devices?.into_iter().map(|(_, info)| info).collect())
@@ -313,16 +336,56 @@ fn choose_device(
     Ok(chosen.clone())
 }
 
+/// The window's surface; destroyed by `Shared` (or by `GpuContext::new` if it fails).
+fn create_surface(
+    entry: &ash::Entry,
+    instance: &ash::Instance,
+    w: &WindowHandles,
+) -> Result<(ash::khr::surface::Instance, vk::SurfaceKHR)> {
+    let surface = unsafe { ash_window::create_surface(entry, instance, w.display, w.window, None) }
+        .map_err(|e| Error::NoDevice(format!("creating the window's Vulkan surface failed ({e}); render to a file with `radioray render`")))?;
+    Ok((ash::khr::surface::Instance::new(entry, instance), surface))
+}
+
+/// The queue family (and its timestamp bits) that computes and presents to `surface`, if
+/// the device has VK_KHR_swapchain and one.
+fn present_family(
+    instance: &ash::Instance,
+    loader: &ash::khr::surface::Instance,
+    surface: vk::SurfaceKHR,
+    pd: vk::PhysicalDevice,
+) -> Option<(u32, u32)> {
+    let extensions = unsafe { instance.enumerate_device_extension_properties(pd) }.ok()?;
+    if !extensions.iter().any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == ash::khr::swapchain::NAME)) {
+        return None;
+    }
+    let families = unsafe { instance.get_physical_device_queue_family_properties(pd) };
+    families.iter().enumerate().find_map(|(i, f)| {
+        let presents = unsafe { loader.get_physical_device_surface_support(pd, i as u32, surface) }.unwrap_or(false);
+        (f.queue_flags.contains(vk::QueueFlags::COMPUTE) && presents).then_some((i as u32, f.timestamp_valid_bits))
+    })
+}
+
 impl GpuContext {
     pub fn new(request: &DeviceRequest) -> Result<GpuContext> {
         let validation = validation_wanted(request);
         let entry = load_entry()?;
-        let instance = create_instance(&entry, validation)?;
+        let instance = create_instance(&entry, validation, request.window.as_ref())?;
         // From here on, errors must destroy the instance, while the loader (`entry`) is
         // still loaded: calling into an unloaded loader crashes.
-        match Self::with_instance(&entry, instance.clone(), request, validation) {
+        let surface = match request.window.map(|w| create_surface(&entry, &instance, &w)).transpose() {
+            Ok(s) => s,
+            Err(e) => {
+                unsafe { instance.destroy_instance(None) };
+                return Err(e);
+            }
+        };
+        match Self::with_instance(&entry, instance.clone(), request, validation, surface.clone()) {
             Ok(ctx) => Ok(ctx),
             Err(e) => {
+                if let Some((loader, surface)) = surface {
+                    unsafe { loader.destroy_surface(surface, None) };
+                }
                 unsafe { instance.destroy_instance(None) };
                 Err(e)
             }
@@ -334,11 +397,24 @@ impl GpuContext {
         instance: ash::Instance,
         request: &DeviceRequest,
         validation: bool,
+        surface: Option<(ash::khr::surface::Instance, vk::SurfaceKHR)>,
     ) -> Result<GpuContext> {
         let env_device = std::env::var("RADIORAY_DEVICE").ok().filter(|s| !s.is_empty());
         let wanted = request.device.clone().or(env_device);
-        let devices = query_devices(&instance)?;
-        let (physical, info) = choose_device(&devices, wanted.as_deref())?;
+        let mut devices = query_devices(&instance)?;
+        if let Some((loader, surface)) = &surface {
+            for (pd, info) in devices.iter_mut() {
+                let family = present_family(&instance, loader, *surface, *pd);
+                info.compute_queue_family = family.map(|f| f.0);
+                info.timestamp_valid_bits = family.map_or(0, |f| f.1);
+            }
+        }
+        let (physical, info) = choose_device(&devices, wanted.as_deref()).map_err(|e| match (&surface, e) {
+            (Some(_), Error::NoDevice(why)) => Error::NoDevice(format!(
+                "no Vulkan device can present to the window ({why}); render to a file with `radioray render`"
+            )),
+            (_, e) => e,
+        })?;
         let family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
 
         let debug_utils_available = has_debug_utils(entry);
@@ -362,7 +438,9 @@ impl GpuContext {
 
         let priorities = [1.0f32];
         let queue_info = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
-        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
+        let swapchain = [ash::khr::swapchain::NAME.as_ptr()];
+        let extensions: &[*const std::ffi::c_char] = if surface.is_some() { &swapchain } else { &[] };
+        let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info).enabled_extension_names(extensions);
         let device = unsafe { instance.create_device(physical, &device_info, None) }.vk("vkCreateDevice")?;
         let queue = unsafe { device.get_device_queue(family, 0) };
         let allocator = Allocator::new(&AllocatorCreateDesc {
@@ -392,6 +470,8 @@ impl GpuContext {
             command_pool,
             pipeline_cache,
             pipeline_cache_path,
+            surface,
+            physical,
         });
         shared.name(shared.queue, "radioray compute queue");
         shared.name(shared.command_pool, "radioray command pool");

@@ -205,6 +205,23 @@ pub struct GpuPathParams {
     pub _pad: [u32; 2],
 }
 
+/// Push constants of the viewer's accumulation and display (shaders/view_present.comp).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuViewPresent {
+    pub width: u32,
+    pub height: u32,
+    /// 1: the running sum starts again with this frame (the camera moved).
+    pub restart: u32,
+    /// 1: the swapchain image's bytes are B, G, R, A (else R, G, B, A).
+    pub bgra: u32,
+    /// The frame's rgb times this is radiance (1 for RadioRay, 1 / spp for path sums).
+    pub frame_scale: f32,
+    /// 2^exposure / frames summed: the sum times this is what the screen shows.
+    pub display_scale: f32,
+    pub _pad: [u32; 2],
+}
+
 /// One query of the probe kernel (tests and diagnostics call the shaders' own functions
 /// through it): meaning of a and b depends on the probe mode.
 #[repr(C)]

@@ -8,6 +8,6 @@ pub mod shaders;
 pub mod timestamps;
 
 pub use buffer::Buffer;
-pub use context::{enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext, Submission};
+pub use context::{enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext, Submission, WindowHandles};
 pub use pipeline::ComputeKernel;
 pub use timestamps::Timestamps;

@@ -14,6 +14,7 @@ pub const PASS1_VERTEX_RADIOSITY: &[u8] = spirv!("pass1_vertex_radiosity");
 pub const REDUCE_ENERGY: &[u8] = spirv!("reduce_energy");
 pub const PASS1_PHOTONS: &[u8] = spirv!("pass1_photons");
 pub const BENCH_RAYS: &[u8] = spirv!("bench_rays");
+pub const VIEW_PRESENT: &[u8] = spirv!("view_present");
 
 /// Every module, by name, for the layout test.
 pub const ALL: &[(&str, &[u8])] = &[
@@ -25,4 +26,5 @@ pub const ALL: &[(&str, &[u8])] = &[
     ("path_reference", PATH_REFERENCE),
     ("vertex_gather", VERTEX_GATHER),
     ("bench_rays", BENCH_RAYS),
+    ("view_present", VIEW_PRESENT),
 ];

@@ -1,0 +1,340 @@
+//! `radioray view` in a real window: each test starts its own Xvfb (Debian's `xvfb`,
+//! installed by ci/setup.sh) on a free display and fails if it cannot. On lavapipe, with
+//! the validation layers on under ci/test.sh (the viewer exits non-zero on any message):
+//! the accumulated frame against `radioray render` of the same camera and sample count,
+//! a scripted camera path that runs pass 1 once, resizes, and no display at all.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Child, Command, Output, Stdio};
+
+/// An Xvfb server, killed on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    /// Starts a server on a display it picks itself (`-displayfd`: the first free one,
+    /// safe against other servers starting at the same time), or panics.
+    fn start() -> Xvfb {
+        let child = Command::new("Xvfb")
+            .args([
+                "-displayfd",
+                "1",
+                "-screen",
+                "0",
+                "1024x768x24",
+                "-nolisten",
+                "tcp",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn();
+        let mut child = match child {
+            Ok(c) => c,
+            Err(e) => panic!("cannot start Xvfb ({e}): install Debian's xvfb (ci/setup.sh does)"),
+        };
+        // Xvfb writes the display number once it accepts connections; EOF means it died.
+        let mut line = String::new();
+        let stdout = child.stdout.take().expect("piped stdout");
+        let read = BufReader::new(stdout).read_line(&mut line);
+        match (read, line.trim().parse::<u32>()) {
+            (Ok(_), Ok(n)) => Xvfb {
+                child,
+                display: format!(":{n}"),
+            },
+            (r, _) => {
+                let _ = child.kill();
+                let status = child.wait();
+                panic!("Xvfb did not start ({r:?}, {status:?}, said {line:?})");
+            }
+        }
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("radioray-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+fn radioray(display: Option<&str>, args: &[&str]) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_radioray"));
+    cmd.args(args).env_remove("WAYLAND_DISPLAY");
+    match display {
+        Some(d) => cmd.env("DISPLAY", d),
+        None => cmd.env_remove("DISPLAY"),
+    };
+    cmd.output().expect("run radioray")
+}
+
+fn ok(display: Option<&str>, args: &[&str]) -> String {
+    let out = radioray(display, args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{args:?} failed: {stderr}");
+    assert!(
+        !stderr.contains("vulkan validation"),
+        "{args:?}: validation messages: {stderr}"
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn skip_gpu() -> bool {
+    std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1")
+}
+
+fn srgb(path: &PathBuf) -> (u32, u32, Vec<u8>) {
+    let (w, h, pixels) = radioray::image_io::read_rgb(path).expect("read image");
+    (w, h, radioray::image_io::to_srgb8(&pixels, 0.0))
+}
+
+#[test]
+fn accumulated_frames_match_the_render_of_their_sample_count() {
+    if skip_gpu() {
+        return;
+    }
+    let x = Xvfb::start();
+    let size = ["--width", "96", "--height", "80"];
+    // One frame of the viewer is `radioray render` bit for bit.
+    let one = temp("one.exr");
+    ok(
+        Some(&x.display),
+        &[
+            &[
+                "view",
+                "--frames",
+                "1",
+                "--spp",
+                "4",
+                "--screenshot",
+                one.to_str().unwrap(),
+            ],
+            &size[..],
+        ]
+        .concat(),
+    );
+    let render4 = temp("render4.exr");
+    ok(
+        None,
+        &[
+            &[
+                "render",
+                "-q",
+                "--spp",
+                "4",
+                "-o",
+                render4.to_str().unwrap(),
+            ],
+            &size[..],
+        ]
+        .concat(),
+    );
+    let (a, b) = (
+        radioray::image_io::read_rgb(&one).unwrap(),
+        radioray::image_io::read_rgb(&render4).unwrap(),
+    );
+    assert_eq!((a.0, a.1), (96, 80));
+    let differing =
+        a.2.iter()
+            .zip(&b.2)
+            .filter(|(p, q)| p.map(f32::to_bits) != q.map(f32::to_bits))
+            .count();
+    assert_eq!(
+        differing, 0,
+        "the viewer's first frame differs from the render in {differing} pixels"
+    );
+
+    // Eight frames of 8 spp against one render of 64 spp: the same estimate from other
+    // samples (at 4 x 4 against 16 the two images' own noise alone gives a FLIP of 0.012).
+    let eight = temp("eight.exr");
+    let view_args = [
+        "view",
+        "--frames",
+        "8",
+        "--spp",
+        "8",
+        "--screenshot",
+        eight.to_str().unwrap(),
+    ];
+    let stdout = ok(Some(&x.display), &[&view_args[..], &size[..]].concat());
+    assert!(stdout.contains("64 spp accumulated"), "{stdout}");
+    let render64 = temp("render64.exr");
+    let render_args = [
+        "render",
+        "-q",
+        "--spp",
+        "64",
+        "-o",
+        render64.to_str().unwrap(),
+    ];
+    ok(None, &[&render_args[..], &size[..]].concat());
+    let (w, h, viewer) = srgb(&eight);
+    let (_, _, render) = srgb(&render64);
+    let (mean, _, _) = common::flip_error(&render, &viewer, w, h);
+    println!("viewer 8 frames x 8 spp against render 64 spp: mean FLIP {mean:.5}");
+    assert!(mean <= 0.01, "mean FLIP {mean} > 0.01");
+
+    // The path tracer too: 3 frames of 2 paths against a render of 6.
+    let path = temp("path.exr");
+    ok(
+        Some(&x.display),
+        &[
+            &[
+                "view",
+                "--method",
+                "path",
+                "--frames",
+                "3",
+                "--spp",
+                "2",
+                "--screenshot",
+                path.to_str().unwrap(),
+            ],
+            &size[..],
+        ]
+        .concat(),
+    );
+    let path_png = temp("path.png");
+    ok(
+        Some(&x.display),
+        &[
+            &[
+                "view",
+                "--method",
+                "path",
+                "--frames",
+                "1",
+                "--spp",
+                "1",
+                "--screenshot",
+                path_png.to_str().unwrap(),
+            ],
+            &size[..],
+        ]
+        .concat(),
+    );
+    assert!(path_png.exists());
+    let render6 = temp("render6.exr");
+    ok(
+        None,
+        &[
+            &[
+                "render",
+                "-q",
+                "--method",
+                "path",
+                "--spp",
+                "6",
+                "-o",
+                render6.to_str().unwrap(),
+            ],
+            &size[..],
+        ]
+        .concat(),
+    );
+    let (va, vb) = (
+        radioray::image_io::read_rgb(&path).unwrap().2,
+        radioray::image_io::read_rgb(&render6).unwrap().2,
+    );
+    let mean = |v: &[[f32; 3]]| {
+        v.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>() / v.len() as f64
+    };
+    let (ma, mb) = (mean(&va), mean(&vb));
+    assert!(
+        (ma - mb).abs() < 0.1 * mb,
+        "path tracer: viewer mean {ma} against render mean {mb}"
+    );
+}
+
+#[test]
+fn a_scripted_camera_path_runs_pass1_once_and_resizes_cleanly() {
+    if skip_gpu() {
+        return;
+    }
+    let x = Xvfb::start();
+    let script = temp("script.toml");
+    std::fs::write(
+        &script,
+        "[[poses]]\nframes = 2\neye = [278.0, 273.0, -800.0]\ntarget = [278.0, 273.0, 0.0]\n\
+         [[poses]]\nframes = 2\neye = [420.0, 380.0, -700.0]\ntarget = [278.0, 273.0, 280.0]\n\
+         [[poses]]\nframes = 3\neye = [150.0, 300.0, -650.0]\ntarget = [278.0, 273.0, 280.0]\nwidth = 64\nheight = 48\n\
+         [[poses]]\nframes = 3\neye = [278.0, 273.0, -800.0]\ntarget = [278.0, 273.0, 0.0]\nwidth = 40\nheight = 72\n",
+    )
+    .unwrap();
+    let shot = temp("scripted.png");
+    let stdout = ok(
+        Some(&x.display),
+        &[
+            "view",
+            "--script",
+            script.to_str().unwrap(),
+            "--width",
+            "80",
+            "--height",
+            "60",
+            "--spp",
+            "1",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ],
+    );
+    assert!(stdout.contains("10 frames"), "{stdout}");
+    assert!(
+        stdout.contains("pass 1 ran 1 time "),
+        "moving the camera must not rerun pass 1: {stdout}"
+    );
+    assert_eq!(
+        stdout.matches("radioray view: pass 1").count(),
+        1,
+        "{stdout}"
+    );
+    // Two resizes: three swapchains at least, the last frame at the last size.
+    let swapchains: u32 = stdout
+        .split(" swapchain")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no swapchain count in {stdout}"));
+    assert!(swapchains >= 3, "{stdout}");
+    let (w, h, _) = radioray::image_io::read_rgb(&shot).expect("screenshot");
+    assert_eq!((w, h), (40, 72), "{stdout}");
+}
+
+#[test]
+fn without_a_display_the_viewer_points_to_render() {
+    let out = radioray(None, &["view", "--frames", "1"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("radioray render") && stderr.contains("display"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn bad_view_options_are_input_errors() {
+    for (args, want) in [
+        (vec!["view", "--frames", "0"], "--frames 0"),
+        (vec!["view", "--screenshot", "shot.bmp"], "shot.bmp"),
+        (
+            vec!["view", "--script", "/nonexistent/poses.toml"],
+            "poses.toml",
+        ),
+    ] {
+        let out = radioray(None, &args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+    }
+}
