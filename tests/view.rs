@@ -311,6 +311,74 @@ fn a_scripted_camera_path_runs_pass1_once_and_resizes_cleanly() {
 }
 
 #[test]
+fn scripted_switches_of_method_indirect_and_estimator() {
+    if skip_gpu() {
+        return;
+    }
+    let x = Xvfb::start();
+    let script = temp("switches.toml");
+    let pose = "eye = [278.0, 273.0, -800.0]\ntarget = [278.0, 273.0, 0.0]\n";
+    std::fs::write(
+        &script,
+        format!(
+            "[[poses]]\nframes = 1\n{pose}[[poses]]\nframes = 1\n{pose}indirect = \"vertex\"\n\
+             [[poses]]\nframes = 1\n{pose}method = \"path\"\n[[poses]]\nframes = 1\n{pose}method = \"radioray\"\n\
+             form_factor = \"disc\"\n[[poses]]\nframes = 2\n{pose}form_factor = \"area\"\nindirect = \"face\"\n"
+        ),
+    )
+    .unwrap();
+    let shot = temp("switched.exr");
+    let stdout = ok(
+        Some(&x.display),
+        &[
+            "view",
+            "--script",
+            script.to_str().unwrap(),
+            "--width",
+            "48",
+            "--height",
+            "40",
+            "--spp",
+            "1",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ],
+    );
+    // Pass 1 for the area estimator, once for disc; back to area reuses the first.
+    assert!(stdout.contains("pass 1 ran 2 times"), "{stdout}");
+    assert!(stdout.contains("4 restarts"), "{stdout}");
+    // The last two frames (area, face) sum to what two frames of an untouched viewer sum to.
+    let single = temp("single.exr");
+    let args = [
+        "view",
+        "--frames",
+        "2",
+        "--width",
+        "48",
+        "--height",
+        "40",
+        "--spp",
+        "1",
+        "--screenshot",
+        single.to_str().unwrap(),
+    ];
+    ok(Some(&x.display), &args);
+    let (a, b) = (
+        radioray::image_io::read_rgb(&shot).unwrap().2,
+        radioray::image_io::read_rgb(&single).unwrap().2,
+    );
+    let differing = a
+        .iter()
+        .zip(&b)
+        .filter(|(p, q)| p.map(f32::to_bits) != q.map(f32::to_bits))
+        .count();
+    assert_eq!(
+        differing, 0,
+        "after switching back, the frames are the untouched viewer's: {differing} pixels differ"
+    );
+}
+
+#[test]
 fn without_a_display_the_viewer_points_to_render() {
     let out = radioray(None, &["view", "--frames", "1"]);
     let stderr = String::from_utf8_lossy(&out.stderr);

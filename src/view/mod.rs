@@ -536,6 +536,13 @@ impl Viewer {
         if !self.ensure_swapchain(report)? {
             return Ok(());
         }
+        if let Some(pose) = self.script.as_ref().map(|s| s.pose(self.frame).clone()) {
+            // What the M, I and F keys switch, from this pose on.
+            self.options.method = pose.method().unwrap_or(self.options.method);
+            self.options.radiosity.indirect =
+                pose.indirect().unwrap_or(self.options.radiosity.indirect);
+            self.settings.form_factor = pose.form_factor.unwrap_or(self.settings.form_factor);
+        }
         let key = self.frame_key();
         if self.key.as_ref() != Some(&key) {
             if self.key.is_some() {

@@ -14,14 +14,20 @@
 //! height = 64
 //! ```
 //!
-//! `up` and `fov_y_deg` are optional (the scene camera's).
+//! `up` and `fov_y_deg` are optional (the scene camera's). `method`, `indirect` and
+//! `form_factor` switch what the M, I and F keys switch, from that pose on.
 
 use std::path::Path;
 
 use glam::Vec3;
 use serde::Deserialize;
 
+use clap::ValueEnum;
+
 use crate::error::{Error, Result};
+use crate::radiosity::IndirectMode;
+use crate::render::frame::Method;
+use crate::scene::FormFactorEstimator;
 
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -33,6 +39,25 @@ pub struct Pose {
     pub fov_y_deg: Option<f32>,
     pub width: Option<u32>,
     pub height: Option<u32>,
+    /// From this pose on (as the M, I and F keys): `radioray` or `path`, an indirect mode,
+    /// a form-factor estimator.
+    pub method: Option<String>,
+    pub indirect: Option<String>,
+    pub form_factor: Option<FormFactorEstimator>,
+}
+
+impl Pose {
+    pub fn method(&self) -> Option<Method> {
+        self.method
+            .as_deref()
+            .and_then(|m| Method::from_str(m, true).ok())
+    }
+
+    pub fn indirect(&self) -> Option<IndirectMode> {
+        self.indirect
+            .as_deref()
+            .and_then(|m| IndirectMode::from_str(m, true).ok())
+    }
 }
 
 #[derive(Deserialize)]
@@ -82,6 +107,18 @@ impl Script {
             }
             if p.fov_y_deg.is_some_and(|f| !(f > 0.0 && f < 180.0)) {
                 return Err(bad("fov_y_deg must be in (0, 180)".into()));
+            }
+            if p.method.is_some() && p.method().is_none() {
+                return Err(bad(format!(
+                    "method {:?}: give radioray or path",
+                    p.method.as_deref().unwrap_or("")
+                )));
+            }
+            if p.indirect.is_some() && p.indirect().is_none() {
+                return Err(bad(format!(
+                    "indirect {:?}: give face, paper, vertex, gather or none",
+                    p.indirect.as_deref().unwrap_or("")
+                )));
             }
             match (p.width, p.height) {
                 (Some(w), Some(h)) if w > 0 && h > 0 && w <= 8192 && h <= 8192 => {}
@@ -150,6 +187,14 @@ mod tests {
             (
                 "[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nzoom = 4\n",
                 "unknown field",
+            ),
+            (
+                "[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nmethod = \"whitted\"\n",
+                "radioray or path",
+            ),
+            (
+                "[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nindirect = \"x\"\n",
+                "gather",
             ),
         ] {
             let e = Script::parse("s.toml", text).expect_err(text).to_string();
