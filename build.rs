@@ -6,11 +6,18 @@ use std::collections::HashSet;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+// The constants host and shaders share (one definition, in the crate's own source).
+#[path = "src/gpu/constants.rs"]
+#[allow(dead_code)]
+mod constants;
+
 fn main() {
     let shader_dir = Path::new("shaders");
     println!("cargo:rerun-if-changed=shaders");
     let out_dir = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR"));
     let compiler = glslang::Compiler::acquire().expect("glslang failed to initialise");
+    println!("cargo:rerun-if-changed=src/gpu/constants.rs");
+    std::fs::write(out_dir.join(GENERATED_HEADER), constants::glsl_header()).expect("write the constants header");
 
     let mut entries: Vec<PathBuf> = std::fs::read_dir(shader_dir)
         .expect("shaders/ directory is missing")
@@ -119,8 +126,15 @@ fn expand_lines(
     Ok(())
 }
 
-/// Includes are relative to the including file, then to shaders/common.
+/// The header build.rs writes into OUT_DIR from src/gpu/constants.rs.
+const GENERATED_HEADER: &str = "radioray_constants.glsl";
+
+/// Includes are relative to the including file, then to shaders/common; the generated
+/// header is in OUT_DIR.
 fn resolve(includer: &Path, name: &str) -> Option<PathBuf> {
+    if name == GENERATED_HEADER {
+        return std::env::var_os("OUT_DIR").map(|d| PathBuf::from(d).join(name)).filter(|p| p.is_file());
+    }
     let local = includer.parent().unwrap_or(Path::new(".")).join(name);
     let common = Path::new("shaders/common").join(name);
     [local, common].into_iter().find(|p| p.is_file()).map(normalize)

@@ -5,22 +5,8 @@
 
 use bytemuck::{Pod, Zeroable};
 
-/// Primitive kinds of `GpuPrimitive::kind` (same values in layout.glsl).
-pub mod kind {
-    /// p0 = vertex a, p1 = b − a, p2 = c − a.
-    pub const TRIANGLE: u32 = 0;
-    /// p0 = origin, p1 = edge u, p2 = edge v (a quad or a box face).
-    pub const PARALLELOGRAM: u32 = 1;
-    /// p0.xyz = centre, p0.w = radius.
-    pub const SPHERE: u32 = 2;
-    /// Open cylinder side: p0.xyz = base centre, p0.w = radius, p1.xyz = top − base.
-    pub const CYLINDER: u32 = 3;
-    /// Disc (a cylinder cap): p0.xyz = centre, p0.w = radius, p1.xyz = unit front normal.
-    pub const DISC: u32 = 4;
-    /// Sphere cut by a plane: p0 = sphere, p1.xyz = unit clip normal n, p1.w = offset h;
-    /// the part with (x − centre) · n ≤ h is kept.
-    pub const CLIPPED_SPHERE: u32 = 5;
-}
+/// Primitive kinds of `GpuPrimitive::kind` (src/gpu/constants.rs, generated into the shaders).
+pub use super::constants::kind;
 
 /// One flattened BVH node, 64 bytes, holding both children's boxes (Aila & Laine 2009):
 /// one record read per traversal step tests both children. `xy0` / `xy1` are child 0's /

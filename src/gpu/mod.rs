@@ -1,6 +1,7 @@
 //! Vulkan through ash: context, buffers, pipelines, timestamps, and the host/shader layout.
 
 pub mod buffer;
+pub mod constants;
 pub mod context;
 pub mod layout;
 pub mod pipeline;

@@ -7,26 +7,9 @@ use super::scene_arrays::SceneArrays;
 use crate::gpu::layout::{GpuFaceIndirect, GpuFrame};
 use crate::gpu::{Buffer, GpuContext};
 
-/// Binding numbers of set 0, as in layout.glsl.
+/// Binding numbers of set 0 (src/gpu/constants.rs, generated into the shaders).
 pub mod binding {
-    pub const FRAME: u32 = 0;
-    pub const NODES: u32 = 1;
-    pub const PRIMITIVES: u32 = 2;
-    pub const MATERIALS: u32 = 3;
-    pub const SOURCES: u32 = 4;
-    pub const POINT_LIGHTS: u32 = 5;
-    pub const INDIRECT: u32 = 6;
-    pub const OUTPUT: u32 = 7;
-    pub const PROBE: u32 = 8;
-    pub const SAMPLES: u32 = 9;
-    pub const SAMPLE_RADIOSITY: u32 = 10;
-    pub const SAMPLE_GATHERED: u32 = 11;
-    pub const FACES: u32 = 13;
-    pub const PARTIALS: u32 = 14;
-    pub const PHOTON_BINS: u32 = 15;
-    pub const TEXELS: u32 = 16;
-    pub const TEXTURES: u32 = 17;
-    pub const UVS: u32 = 18;
+    pub use crate::gpu::constants::binding::*;
     /// The bindings every ray-tracing kernel reads.
     pub const SCENE: [u32; 10] =
         [FRAME, NODES, PRIMITIVES, MATERIALS, SOURCES, POINT_LIGHTS, INDIRECT, TEXELS, TEXTURES, UVS];

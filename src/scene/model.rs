@@ -210,7 +210,7 @@ impl Default for RenderSettings {
 /// Limits the shaders are compiled for; validation rejects scenes beyond them.
 pub mod limits {
     /// Vertices of one source polygon (the GPU record holds this many).
-    pub const MAX_SOURCE_VERTICES: usize = 8;
+    pub const MAX_SOURCE_VERTICES: usize = crate::gpu::constants::MAX_SOURCE_VERTICES as usize;
     /// The Whitted tree's depth limit (explicit stack in the shader).
     pub const MAX_DEPTH: u32 = 16;
     pub const MAX_SPP: u32 = 65_536;
