@@ -31,6 +31,9 @@ use crate::radiosity::pass1::Pass1Result;
 use crate::radiosity::{cache, IndirectMode};
 use crate::scene::{Camera, RenderSettings, Scene};
 
+/// Earlier pass-1 results kept (one per estimator, say) beside the current one.
+const MAX_EARLIER: usize = 4;
+
 /// Pass 1's result with what it cost, kept for every later frame.
 struct Solved {
     key: u64,
@@ -209,7 +212,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             return Ok(());
         }
         if let Some(i) = self.earlier.iter().position(|s| s.key == key) {
-            let solved = self.earlier.swap_remove(i);
+            let solved = self.earlier.remove(i);
             let faces = frame::faces_with_shots(&self.prepared, &solved.result);
             let r: &Renderer = self.renderer.borrow();
             self.prepared
@@ -252,6 +255,10 @@ impl<R: BorrowMut<Renderer>> Session<R> {
         self.bound = Bound::Scene;
         self.earlier
             .extend(self.solved.replace(Solved { key, result, stats }));
+        if self.earlier.len() > MAX_EARLIER {
+            // The oldest goes: a result holds a few arrays per face and sample point.
+            self.earlier.remove(0);
+        }
         Ok(())
     }
 
