@@ -199,6 +199,8 @@ struct Viewer {
     summed: u32,
     key: Option<FrameKey>,
     recreate: bool,
+    /// The window has no area (minimised): nothing is traced until it is resized.
+    minimised: bool,
     held: HashSet<KeyCode>,
     buttons: HashSet<MouseButton>,
     cursor: Option<(f64, f64)>,
@@ -250,6 +252,7 @@ impl ApplicationHandler for App {
             }
             WindowEvent::Resized(_) => {
                 v.recreate = true;
+                v.minimised = false;
                 Ok(())
             }
             WindowEvent::RedrawRequested => v.show(),
@@ -328,7 +331,8 @@ impl ApplicationHandler for App {
         v.tick();
         let refining =
             v.summed < MAX_FRAMES_SUMMED || v.key.as_ref() != Some(&v.frame_key()) || v.recreate;
-        if target.is_some() || refining {
+        // Minimised: wait for the Resized event that brings the window back.
+        if (target.is_some() || refining) && !v.minimised {
             event_loop.set_control_flow(ControlFlow::Poll);
             match v.render_frame(&mut self.report) {
                 Ok(()) => {}
@@ -385,6 +389,7 @@ impl Viewer {
             summed: 0,
             key: None,
             recreate: true,
+            minimised: false,
             held: HashSet::new(),
             buttons: HashSet::new(),
             cursor: None,
@@ -494,6 +499,7 @@ impl Viewer {
         self.recreate = false;
         let Some(chain) = chain else {
             self.recreate = true;
+            self.minimised = true;
             return Ok(false);
         };
         report.swapchains += 1;
