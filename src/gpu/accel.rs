@@ -50,9 +50,9 @@ impl AccelKind {
     }
 }
 
-/// BINDING_TLAS and BINDING_ACCEL_PRIMS of layout.glsl.
-pub const TLAS_BINDING: u32 = 19;
-pub const ACCEL_PRIMS_BINDING: u32 = 20;
+/// BINDING_TLAS and BINDING_ACCEL_PRIMS of the shaders (src/gpu/constants.rs).
+pub const TLAS_BINDING: u32 = super::constants::binding::TLAS;
+pub const ACCEL_PRIMS_BINDING: u32 = super::constants::binding::ACCEL_PRIMS;
 
 /// Masks of rayquery.glsl's instances.
 const MASK_SURFACES: u32 = 0x01;

@@ -2,6 +2,7 @@
 
 pub mod accel;
 pub mod buffer;
+pub mod constants;
 pub mod context;
 pub mod layout;
 pub mod pipeline;
@@ -10,6 +11,6 @@ pub mod timestamps;
 
 pub use accel::{Accel, AccelKind, AccelStructure};
 pub use buffer::Buffer;
-pub use context::{enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext, Submission};
+pub use context::{enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext, Submission, WindowHandles};
 pub use pipeline::ComputeKernel;
 pub use timestamps::Timestamps;
