@@ -3,6 +3,7 @@
 
 pub mod bench;
 pub mod bvh;
+pub mod cache_dir;
 pub mod error;
 pub mod farm;
 pub mod gpu;

@@ -133,7 +133,9 @@ struct SceneArgs {
     /// component; 2^16 gives face means within about 1 %).
     #[arg(long, default_value_t = RadiositySettings::default().photons)]
     photons: u32,
-    /// Pass-1 cache file (default: SCENE's stem + .rrcache beside the scene; none for the built-in box).
+    /// Pass-1 cache file (default: pass1-KEY.rrcache in $RADIORAY_CACHE_DIR, $XDG_CACHE_HOME/radioray
+    /// or ~/.cache/radioray, KEY a hash of the scene's content; none for the built-in box).
+    /// An existing file that is not a radioray cache is never overwritten.
     #[arg(long)]
     cache: Option<PathBuf>,
     /// Always run pass 1; read and write no cache.
@@ -272,8 +274,12 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
     }
     let cache = match (&args.cache, args.no_cache, &args.scene) {
         (_, true, _) => CachePolicy::Off,
-        (Some(path), _, _) => CachePolicy::File(path.clone()),
-        (None, false, Some(scene)) => CachePolicy::BesideScene(scene.clone()),
+        (Some(path), _, _) => {
+            // Before the device starts: `--cache scene.toml` must cost nothing.
+            radioray::radiosity::cache::check_overwritable(path).map_err(Error::Input)?;
+            CachePolicy::File(path.clone())
+        }
+        (None, false, Some(_)) => CachePolicy::UserCache,
         (None, false, None) => CachePolicy::Off,
     };
     Ok(FrameOptions {
@@ -293,7 +299,7 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
 }
 
 fn check_validation(renderer: &Renderer) -> Result<()> {
-    let messages = gpu::validation_message_count();
+    let messages = renderer.ctx.validation_messages();
     if renderer.ctx.validation && messages > 0 {
         return Err(Error::Gpu(format!("the Vulkan validation layers reported {messages} messages (above)")));
     }

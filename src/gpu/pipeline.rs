@@ -14,10 +14,7 @@ use crate::error::{Error, Result, VkContext};
 /// Where the on-disk pipeline cache lives: `$RADIORAY_CACHE_DIR`, else
 /// `$XDG_CACHE_HOME/radioray`, else `~/.cache/radioray`; one file per device and driver.
 fn pipeline_cache_path(info: &DeviceInfo) -> Option<PathBuf> {
-    let dir = std::env::var_os("RADIORAY_CACHE_DIR")
-        .map(PathBuf::from)
-        .or_else(|| std::env::var_os("XDG_CACHE_HOME").map(|d| PathBuf::from(d).join("radioray")))
-        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache/radioray")))?;
+    let dir = crate::cache_dir::user_cache_dir()?;
     let device: String =
         info.name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
     let driver: String =

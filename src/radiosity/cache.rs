@@ -6,8 +6,14 @@
 //! length u64, payload checksum u64, payload. The key is a hash of everything pass 1
 //! reads; the checksum covers the payload, so a changed scene, a truncated or corrupted
 //! file or another format version is detected and pass 1 runs again.
+//!
+//! The key also holds the crate version and a hash of the shaders' SPIR-V, so a cache
+//! written by another build of radioray is never taken for this one's. A file that does
+//! not start with the magic is never overwritten: `--cache scene.toml` is refused.
 
-use std::path::Path;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use super::energy::EnergyReport;
 use super::pass1::Pass1Result;
@@ -49,11 +55,29 @@ impl Fnv1a {
     }
 }
 
+/// A hash of this build of radioray: the crate version and every shader's SPIR-V (a
+/// shader fix changes pass 1's numbers without touching FORMAT_VERSION).
+pub fn build_hash() -> u64 {
+    static HASH: OnceLock<u64> = OnceLock::new();
+    *HASH.get_or_init(|| {
+        let mut h = Fnv1a::default();
+        h.write(env!("CARGO_PKG_VERSION").as_bytes());
+        for (name, spirv) in crate::gpu::shaders::ALL {
+            h.write(name.as_bytes());
+            h.write_u64(spirv.len() as u64);
+            h.write(spirv);
+        }
+        h.finish()
+    })
+}
+
 /// The key of a pass-1 result: everything pass 1 reads, and nothing it does not (the
-/// camera, the pixel samples and the Whitted depth are left out on purpose).
+/// camera, the pixel samples and the Whitted depth are left out on purpose), and the
+/// build that computed it.
 pub fn cache_key(arrays: &SceneArrays, render: &RenderSettings, settings: &RadiositySettings) -> u64 {
     let mut h = Fnv1a::default();
     h.write_u64(FORMAT_VERSION as u64);
+    h.write_u64(build_hash());
     h.write(bytemuck::cast_slice(&arrays.primitives));
     h.write(bytemuck::cast_slice(&arrays.materials));
     h.write(bytemuck::cast_slice(&arrays.sources));
@@ -143,8 +167,47 @@ fn decode(payload: &[u8]) -> Option<Pass1Result> {
     Some(Pass1Result { sources, indirect, sample_radiosity, face_shot, face_unshot, report })
 }
 
-/// Writes the cache (through a temporary file and a rename, so a reader never sees half).
+/// The default cache file of a key: `pass1-KEY.rrcache` in the user's cache folder
+/// (`$RADIORAY_CACHE_DIR`, `$XDG_CACHE_HOME/radioray` or `~/.cache/radioray`). The key is
+/// a hash of the scene's content and the pass-1 settings, so a moved or renamed scene
+/// finds its cache, and two scenes never share one.
+pub fn default_path(key: u64) -> Option<PathBuf> {
+    crate::cache_dir::user_cache_dir().map(|dir| dir.join(format!("pass1-{key:016x}.rrcache")))
+}
+
+/// Whether `path` may be written as a cache: missing, empty, or a radioray cache already.
+/// Anything else (a scene, an image, a folder) is the user's file and is refused, with
+/// the reason, before any work is done.
+pub fn check_overwritable(path: &Path) -> Result<(), String> {
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        // Missing, or not reachable (a folder on the way is a file, no permission): no
+        // file of the user's is there to lose; reading and writing it then fail with a warning.
+        Err(_) => return Ok(()),
+    };
+    if meta.is_dir() {
+        return Err(format!("{}: the cache path is a directory; give a file", path.display()));
+    }
+    if meta.len() == 0 {
+        return Ok(());
+    }
+    let mut head = [0u8; 8];
+    let read = std::fs::File::open(path).and_then(|mut f| f.read_exact(&mut head));
+    if read.is_err() || &head != MAGIC {
+        return Err(format!(
+            "{}: exists and is not a radioray pass-1 cache (it does not start with the RRPASS1 header); \
+             refusing to overwrite it: give another --cache file, or --no-cache",
+            path.display()
+        ));
+    }
+    Ok(())
+}
+
+/// Writes the cache through a temporary file in the same folder and a rename, so a
+/// concurrent reader never sees half a file, and a failed write leaves the old one. The
+/// temporary file is new (`create_new`): an existing file of that name is never touched.
 pub fn save(path: &Path, key: u64, result: &Pass1Result) -> std::io::Result<()> {
+    check_overwritable(path).map_err(std::io::Error::other)?;
     let payload = encode(result);
     let mut checksum = Fnv1a::default();
     checksum.write(&payload);
@@ -155,9 +218,23 @@ pub fn save(path: &Path, key: u64, result: &Pass1Result) -> std::io::Result<()> 
     out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     out.extend_from_slice(&checksum.finish().to_le_bytes());
     out.extend_from_slice(&payload);
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, &out)?;
-    std::fs::rename(&tmp, path)
+    let file_name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "cache".into());
+    let tmp = path.with_file_name(format!(".{file_name}.{}.tmp", std::process::id()));
+    let written = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .and_then(|mut f| f.write_all(&out).and_then(|_| f.sync_all()));
+    if let Err(e) = written {
+        // Only our own temporary file is removed: create_new failed if it was not ours.
+        if e.kind() != std::io::ErrorKind::AlreadyExists {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        return Err(e);
+    }
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
 }
 
 #[derive(Debug)]

@@ -145,6 +145,25 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
     for (name, size) in sizes {
         Buffer::check_storage_size(ctx, name, size)?;
     }
+    // One-dimensional dispatches over sample points (pass 1's vertex steps, 64 a group) and
+    // faces (the reduction, reduce_mode::WORKGROUP a group) must fit the device's
+    // maxComputeWorkGroupCount[0] (65535 on many devices: 4.19 M sample points).
+    let max_groups = ctx.info.max_compute_work_group_count[0] as u64;
+    let dispatches = [
+        ("sample points", arrays.samples.len() as u64, 64u64),
+        ("faces", arrays.faces.len() as u64, crate::gpu::layout::reduce_mode::WORKGROUP as u64),
+    ];
+    for (what, count, per_group) in dispatches {
+        if count.div_ceil(per_group) > max_groups {
+            return Err(crate::Error::Input(format!(
+                "the scene is too large for this device: {count} {what} need {} workgroups of {per_group} in one \
+                 dispatch, above maxComputeWorkGroupCount[0] = {max_groups} of {} (at most {} {what}); use a smaller scene",
+                count.div_ceil(per_group),
+                ctx.info.name,
+                max_groups * per_group
+            )));
+        }
+    }
     Ok(())
 }
 
@@ -174,18 +193,20 @@ pub enum CachePolicy {
     /// Always run pass 1.
     #[default]
     Off,
-    /// Load from / save to this file.
+    /// Load from / save to this file (refused if it exists and is not a radioray cache).
     File(PathBuf),
-    /// `<stem>.rrcache` beside this scene file (the key inside tells a stale one).
-    BesideScene(PathBuf),
+    /// `pass1-KEY.rrcache` in the user's cache folder (`cache::default_path`), keyed by
+    /// the scene's content and the pass-1 settings; never beside the scene.
+    UserCache,
 }
 
 impl CachePolicy {
-    pub fn path(&self) -> Option<PathBuf> {
+    /// The file for a result of this key (None: no cache, or no cache folder known).
+    pub fn path(&self, key: u64) -> Option<PathBuf> {
         match self {
             CachePolicy::Off => None,
             CachePolicy::File(p) => Some(p.clone()),
-            CachePolicy::BesideScene(scene) => Some(scene.with_extension("rrcache")),
+            CachePolicy::UserCache => cache::default_path(key),
         }
     }
 }
@@ -257,11 +278,11 @@ fn radiosity(
 ) -> Result<Pass1Result> {
     let key = cache::cache_key(&prepared.arrays, &scene.settings, &options.radiosity);
     stats.pass1_key = key;
-    let cache_path = options.cache.path();
+    let cache_path = options.cache.path(key);
     if let Some(path) = &cache_path {
-        if path.is_dir() {
-            return Err(crate::Error::Input(format!("{}: the cache path is a directory; give a file", path.display())));
-        }
+        // A scene, an image or a folder given as --cache is the user's: refuse it before
+        // pass 1 runs (the default files live in the cache folder and are ours).
+        cache::check_overwritable(path).map_err(crate::Error::Input)?;
         match cache::load(path, key) {
             cache::Loaded::Hit(result)
                 if result.indirect.len() == prepared.arrays.faces.len()
@@ -281,11 +302,16 @@ fn radiosity(
     stats.reduce_gpu_ms = timing.reduce_gpu_ms;
     stats.pass1_wall_ms = timing.wall_ms;
     if let Some(path) = &cache_path {
+        // The cache only saves time: a read-only or full disk costs the next render its
+        // pass 1, not this render its image (`prepare`, whose product it is, checks).
+        if options.cache == CachePolicy::UserCache {
+            if let Some(dir) = path.parent() {
+                let _ = std::fs::create_dir_all(dir);
+            }
+        }
         match cache::save(path, key, &result) {
             Ok(()) => stats.cache = format!("saved {}", path.display()),
-            Err(e) => {
-                return Err(crate::Error::Input(format!("{}: cannot write the pass-1 cache: {e}", path.display())));
-            }
+            Err(e) => eprintln!("radioray: warning: {}: cannot write the pass-1 cache ({e}); rendering without it", path.display()),
         }
     }
     Ok(result)
