@@ -23,8 +23,40 @@ export RADIORAY_VALIDATION=1
 # Keep the pipeline cache inside the build tree, not in the user's home.
 export RADIORAY_CACHE_DIR="$PWD/target/radioray-cache"
 
+# Switches that make tests pass without testing are errors under CI (tests/common/mod.rs
+# refuses them too; here they fail before the build).
+if [ -n "${CI:-}" ] && [ "${CI}" != false ] && [ "${CI}" != 0 ]; then
+  for v in RADIORAY_BLESS RADIORAY_SKIP_GPU_TESTS; do
+    if [ "${!v:-0}" = 1 ]; then
+      echo "ci/test.sh: $v=1 under CI=$CI would make tests pass without testing; unset it" >&2
+      exit 1
+    fi
+  done
+fi
+
+# The suite must not change the repository: no golden rewritten, no cache or image written
+# beside a scene. The state before the run is compared with the state after it.
+tree_state() { git status --porcelain --untracked-files=all 2>/dev/null || true; }
+before=$(tree_state)
+skipped_log=target/tmp/skipped-gpu-tests.txt
+rm -f "$skipped_log"
+
 cargo build --locked --all-targets
-cargo test --locked --no-fail-fast "$@"
+status=0
+cargo test --locked --no-fail-fast "$@" || status=$?
+
+after=$(tree_state)
+if [ "$before" != "$after" ]; then
+  echo "ci/test.sh: the test run changed the repository (tracked or new files; a golden rewritten or a file written beside a scene):" >&2
+  diff <(echo "$before") <(echo "$after") >&2 || true
+  status=1
+fi
+if [ -s "$skipped_log" ]; then
+  echo "ci/test.sh: SKIPPED $(wc -l < "$skipped_log") GPU tests (RADIORAY_SKIP_GPU_TESTS=1): $skipped_log"
+else
+  echo "ci/test.sh: no GPU test skipped"
+fi
+[ "$status" = 0 ] || exit "$status"
 
 # The render farm through a real single-node Slurm (installs slurm-wlm and munge if missing).
 if [ $# -eq 0 ]; then

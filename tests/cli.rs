@@ -94,7 +94,7 @@ fn image_larger_than_the_storage_buffer_limit() {
 
 #[test]
 fn info_lists_a_device() {
-    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+    if common::gpu_tests_skipped() {
         return;
     }
     let out = radioray(&["info"]);
@@ -124,7 +124,7 @@ fn zero_sources() {
 
 #[test]
 fn stats_print_the_shooting_order_and_the_energy_balance() {
-    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+    if common::gpu_tests_skipped() {
         return;
     }
     let png = temp("stats.png");

@@ -46,7 +46,7 @@ fn render_in_process(out: &std::path::Path, env: &[(&str, &str)]) -> Vec<u32> {
 
 #[test]
 fn one_thread_and_default_threads_give_the_same_bits() {
-    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+    if common::gpu_tests_skipped() {
         return;
     }
     let dir = std::env::temp_dir().join(format!("radioray-determinism-{}", std::process::id()));

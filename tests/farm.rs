@@ -41,7 +41,7 @@ fn s(p: &Path) -> &str {
 }
 
 fn gpu() -> bool {
-    !std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1")
+    !common::gpu_tests_skipped()
 }
 
 const SMALL: [&str; 8] = ["--width", "32", "--height", "24", "--spp", "1", "--shadow-rays", "4"];

@@ -701,7 +701,7 @@ fn cli_camera_option_errors() {
 
 #[test]
 fn cli_renders_a_gltf_file_with_a_named_camera() {
-    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+    if common::gpu_tests_skipped() {
         return;
     }
     let dir = temp_dir("cli_render");

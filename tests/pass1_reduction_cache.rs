@@ -107,7 +107,7 @@ fn temp(name: &str) -> std::path::PathBuf {
 
 #[test]
 fn one_thread_and_default_threads_give_the_same_pass1_bits() {
-    if std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1") {
+    if common::gpu_tests_skipped() {
         return;
     }
     let run = |cache: &std::path::Path, env: &[(&str, &str)]| {
