@@ -390,6 +390,10 @@ fn prepare(args: SceneArgs) -> Result<()> {
     let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
     let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
     check_validation(&renderer)?;
+    // A render only warns when its cache cannot be written; for prepare the cache is the product.
+    if !(stats.cache.starts_with("saved") || stats.cache.starts_with("loaded")) {
+        return Err(Error::Input(format!("{}: prepare could not write the pass-1 cache (see the warning above)", cache.display())));
+    }
     if args.stats {
         print!("{}", radioray::radiosity::report::format_report(&solved.pass1.report));
     }

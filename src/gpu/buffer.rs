@@ -85,6 +85,7 @@ impl Buffer {
         let raw = buffer.raw;
         ctx.submit(&format!("clear {name}"), |device, cmd| unsafe {
             device.cmd_fill_buffer(cmd, raw, 0, vk::WHOLE_SIZE, 0);
+            transfer_to_compute(device, cmd);
         })?;
         Ok(buffer)
     }
@@ -120,7 +121,10 @@ impl Buffer {
         staging.mapped_mut()?[..bytes.len()].copy_from_slice(bytes);
         let (src, dst, size) = (staging.raw, self.raw, bytes.len() as u64);
         ctx.submit(&format!("upload {}", self.name), |device, cmd| unsafe {
+            // Earlier dispatches may still read or write the range (write-after-read/-write).
+            compute_to_transfer(device, cmd);
             device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: 0, dst_offset: offset, size }]);
+            transfer_to_compute(device, cmd);
         })
     }
 
@@ -143,7 +147,16 @@ impl Buffer {
         )?;
         let (src, dst) = (self.raw, staging.raw);
         ctx.submit(&format!("read back {}", self.name), |device, cmd| unsafe {
+            compute_to_transfer(device, cmd);
             device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: offset, dst_offset: 0, size }]);
+            // The copy's writes made visible to the host before the mapped memory is read
+            // (the fence wait alone makes them available only with this barrier).
+            memory_barrier(
+                device,
+                cmd,
+                (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+                (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+            );
         })?;
         let slice = staging
             .allocation
@@ -178,4 +191,36 @@ impl Drop for Buffer {
             }
         }
     }
+}
+
+/// One global memory barrier: `src` (stage, access) before `dst`.
+fn memory_barrier(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    src: (vk::PipelineStageFlags, vk::AccessFlags),
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
+    let barrier = [vk::MemoryBarrier::default().src_access_mask(src.1).dst_access_mask(dst.1)];
+    unsafe { device.cmd_pipeline_barrier(cmd, src.0, dst.0, vk::DependencyFlags::empty(), &barrier, &[], &[]) };
+}
+
+/// Dispatches of earlier submissions (their reads and writes) before a transfer: the queue
+/// orders submissions, but only a barrier orders their memory accesses.
+fn compute_to_transfer(device: &ash::Device, cmd: vk::CommandBuffer) {
+    memory_barrier(
+        device,
+        cmd,
+        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_WRITE),
+        (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_READ | vk::AccessFlags::TRANSFER_WRITE),
+    );
+}
+
+/// A fill or copy before the dispatches of later submissions read or overwrite it.
+fn transfer_to_compute(device: &ash::Device, cmd: vk::CommandBuffer) {
+    memory_barrier(
+        device,
+        cmd,
+        (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE),
+        (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
+    );
 }

@@ -4,7 +4,7 @@
 
 use std::ffi::{c_void, CStr};
 use std::mem::ManuallyDrop;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use ash::{ext::debug_utils, vk};
@@ -21,8 +21,9 @@ const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 /// Validation messages (warnings and errors) seen by any context in this process.
 static VALIDATION_MESSAGES: AtomicUsize = AtomicUsize::new(0);
 
-/// How many validation warnings and errors the debug messenger has reported so far.
-/// Tests assert that this stays zero.
+/// How many validation warnings and errors any context's debug messenger has reported in
+/// this process. A check of one renderer uses [`GpuContext::validation_messages`], which
+/// counts only that context's (a message is never blamed on another context's work).
 pub fn validation_message_count() -> usize {
     VALIDATION_MESSAGES.load(Ordering::SeqCst)
 }
@@ -99,6 +100,12 @@ pub(crate) struct Shared {
     pub command_pool: vk::CommandPool,
     pub pipeline_cache: vk::PipelineCache,
     pub pipeline_cache_path: Option<std::path::PathBuf>,
+    /// This context's validation messages: the messenger's user data points here, and the
+    /// messenger is destroyed (in Drop) before this field is.
+    pub validation_messages: Arc<AtomicUsize>,
+    /// Set when a submission timed out or the device was lost: its command buffer may still
+    /// be in use, so it was leaked, and Drop leaks the device too (waiting could hang).
+    pub abandoned: AtomicBool,
 }
 
 impl Shared {
@@ -117,6 +124,13 @@ impl Shared {
 
 impl Drop for Shared {
     fn drop(&mut self) {
+        if self.abandoned.load(Ordering::SeqCst) {
+            // A submission never finished: waiting for the device could block forever and
+            // destroying what it may still use is undefined. Leak it all (the process is
+            // about to report the error and exit).
+            eprintln!("radioray: the GPU did not finish a submission; its device and objects are left to the OS");
+            return;
+        }
         unsafe {
             let _ = self.device.device_wait_idle();
             super::pipeline::save_pipeline_cache(self);
@@ -200,7 +214,7 @@ unsafe extern "system" fn debug_callback(
     severity: vk::DebugUtilsMessageSeverityFlagsEXT,
     _types: vk::DebugUtilsMessageTypeFlagsEXT,
     data: *const vk::DebugUtilsMessengerCallbackDataEXT<'_>,
-    _user: *mut c_void,
+    user: *mut c_void,
 ) -> vk::Bool32 {
     let message = if data.is_null() {
         "(no message)".to_string()
@@ -208,6 +222,10 @@ unsafe extern "system" fn debug_callback(
         unsafe { (*data).message_as_c_str() }.map(|m| m.to_string_lossy().into_owned()).unwrap_or_default()
     };
     VALIDATION_MESSAGES.fetch_add(1, Ordering::SeqCst);
+    if !user.is_null() {
+        // SAFETY: the user data is the context's counter, alive as long as the messenger.
+        unsafe { (*(user as *const AtomicUsize)).fetch_add(1, Ordering::SeqCst) };
+    }
     eprintln!("vulkan validation [{severity:?}]: {message}");
     vk::FALSE
 }
@@ -342,7 +360,11 @@ impl GpuContext {
         let family = info.compute_queue_family.ok_or_else(|| Error::NoDevice("no compute queue".into()))?;
 
         let debug_utils_available = has_debug_utils(entry);
-        let debug = if debug_utils_available && validation {
+        let counter = Arc::new(AtomicUsize::new(0));
+        // What exists so far, destroyed in reverse order if a later step fails (the caller
+        // then destroys the instance).
+        let mut partial = Partial { debug: None, device: None, allocator: None, command_pool: vk::CommandPool::null() };
+        partial.debug = if debug_utils_available && validation {
             let loader = debug_utils::Instance::new(entry, &instance);
             let info = vk::DebugUtilsMessengerCreateInfoEXT::default()
                 .message_severity(
@@ -353,7 +375,8 @@ impl GpuContext {
                         | vk::DebugUtilsMessageTypeFlagsEXT::VALIDATION
                         | vk::DebugUtilsMessageTypeFlagsEXT::PERFORMANCE,
                 )
-                .pfn_user_callback(Some(debug_callback));
+                .pfn_user_callback(Some(debug_callback))
+                .user_data(Arc::as_ptr(&counter) as *mut c_void);
             let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }.vk("vkCreateDebugUtilsMessengerEXT")?;
             Some((loader, messenger))
         } else {
@@ -364,8 +387,9 @@ impl GpuContext {
         let queue_info = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
         let device_info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
         let device = unsafe { instance.create_device(physical, &device_info, None) }.vk("vkCreateDevice")?;
+        partial.device = Some(device.clone());
         let queue = unsafe { device.get_device_queue(family, 0) };
-        let allocator = Allocator::new(&AllocatorCreateDesc {
+        partial.allocator = Some(Allocator::new(&AllocatorCreateDesc {
             instance: instance.clone(),
             device: device.clone(),
             physical_device: physical,
@@ -373,25 +397,31 @@ impl GpuContext {
             buffer_device_address: false,
             allocation_sizes: Default::default(),
         })
-        .map_err(|e| Error::Gpu(format!("creating the memory allocator failed: {e}")))?;
+        .map_err(|e| Error::Gpu(format!("creating the memory allocator failed: {e}")))?);
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
-        let command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
+        partial.command_pool = unsafe { device.create_command_pool(&pool_info, None) }.vk("vkCreateCommandPool")?;
         let (pipeline_cache, pipeline_cache_path) = super::pipeline::load_pipeline_cache(&device, &info);
         let debug_device = debug_utils_available.then(|| debug_utils::Device::new(&instance, &device));
 
+        // Nothing below fails: the objects move from `partial` into `Shared`, whose Drop
+        // destroys them from now on.
+        let (debug, allocator, command_pool) = (partial.debug.take(), partial.allocator.take(), partial.command_pool);
+        partial.device = None;
         let shared = Arc::new(Shared {
             _entry: entry.clone(),
             instance,
             debug,
             debug_device,
             device,
-            allocator: ManuallyDrop::new(Mutex::new(allocator)),
+            allocator: ManuallyDrop::new(Mutex::new(allocator.expect("created above"))),
             queue,
             command_pool,
             pipeline_cache,
             pipeline_cache_path,
+            validation_messages: counter,
+            abandoned: AtomicBool::new(false),
         });
         shared.name(shared.queue, "radioray compute queue");
         shared.name(shared.command_pool, "radioray command pool");
@@ -403,6 +433,25 @@ impl GpuContext {
         &self.shared.device
     }
 
+    fn check_not_abandoned(&self) -> Result<()> {
+        if self.shared.abandoned.load(Ordering::SeqCst) {
+            return Err(Error::Gpu("an earlier GPU submission never finished; the device is abandoned".into()));
+        }
+        Ok(())
+    }
+
+    /// Validation warnings and errors reported for this context (its own messenger), so a
+    /// check after a render blames only that render's context.
+    pub fn validation_messages(&self) -> usize {
+        self.shared.validation_messages.load(Ordering::SeqCst)
+    }
+
+    /// The counter behind [`validation_messages`](Self::validation_messages), for a test
+    /// harness that checks it after every test.
+    pub fn validation_counter(&self) -> Arc<AtomicUsize> {
+        self.shared.validation_messages.clone()
+    }
+
     /// Records commands into a one-time command buffer and submits it without waiting: the
     /// returned [`Submission`] waits (and frees the buffer) when asked or dropped. Several in
     /// flight keep the device busy between them; the queue runs them in submission order.
@@ -410,6 +459,7 @@ impl GpuContext {
     where
         F: FnOnce(&ash::Device, vk::CommandBuffer),
     {
+        self.check_not_abandoned()?;
         let device = self.device();
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(self.shared.command_pool)
@@ -437,6 +487,7 @@ impl GpuContext {
     where
         F: FnOnce(&ash::Device, vk::CommandBuffer),
     {
+        self.check_not_abandoned()?;
         let device = self.device();
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(self.shared.command_pool)
@@ -444,6 +495,7 @@ impl GpuContext {
             .command_buffer_count(1);
         let cmd = unsafe { device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
         self.shared.name(cmd, name);
+        let mut in_flight = false;
         let result = (|| {
             let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
             unsafe { device.begin_command_buffer(cmd, &begin) }.vk("vkBeginCommandBuffer")?;
@@ -453,14 +505,65 @@ impl GpuContext {
             self.shared.name(fence, name);
             let cmds = [cmd];
             let submit = [vk::SubmitInfo::default().command_buffers(&cmds)];
-            let waited = unsafe { device.queue_submit(self.shared.queue, &submit, fence) }
-                .vk("vkQueueSubmit")
-                .and_then(|_| unsafe { device.wait_for_fences(&[fence], true, FENCE_TIMEOUT_NS) }.vk("waiting for the GPU (a hung or lost device?)"));
-            unsafe { device.destroy_fence(fence, None) };
-            waited
+            if let Err(e) = unsafe { device.queue_submit(self.shared.queue, &submit, fence) } {
+                unsafe { device.destroy_fence(fence, None) };
+                return Err(e).vk("vkQueueSubmit");
+            }
+            match unsafe { device.wait_for_fences(&[fence], true, FENCE_TIMEOUT_NS) } {
+                Ok(()) => {
+                    unsafe { device.destroy_fence(fence, None) };
+                    Ok(())
+                }
+                Err(e) => {
+                    // The commands may still run: the fence and the command buffer stay.
+                    in_flight = true;
+                    Err(abandon(&self.shared, name, e))
+                }
+            }
         })();
-        unsafe { device.free_command_buffers(self.shared.command_pool, &[cmd]) };
+        if !in_flight {
+            unsafe { device.free_command_buffers(self.shared.command_pool, &[cmd]) };
+        }
         result
+    }
+}
+
+/// A wait that timed out or found the device lost: the device is marked abandoned (Drop
+/// will neither wait for it nor destroy what it may still use) and the error says so.
+fn abandon(shared: &Shared, name: &str, e: vk::Result) -> Error {
+    shared.abandoned.store(true, Ordering::SeqCst);
+    let what = if e == vk::Result::TIMEOUT {
+        format!("did not finish within {} s (a hung device, or a shader that never ends)", FENCE_TIMEOUT_NS / 1_000_000_000)
+    } else {
+        format!("failed while waiting: {e}")
+    };
+    Error::Gpu(format!("GPU submission '{name}' {what}; the device is abandoned and no further work is submitted"))
+}
+
+/// The objects `with_instance` has created so far; on an early return they are destroyed
+/// in reverse order, so a failed start leaks no device and no messenger.
+struct Partial {
+    debug: Option<(debug_utils::Instance, vk::DebugUtilsMessengerEXT)>,
+    device: Option<ash::Device>,
+    allocator: Option<Allocator>,
+    command_pool: vk::CommandPool,
+}
+
+impl Drop for Partial {
+    fn drop(&mut self) {
+        unsafe {
+            if let Some(device) = self.device.take() {
+                if self.command_pool != vk::CommandPool::null() {
+                    device.destroy_command_pool(self.command_pool, None);
+                }
+                // The allocator frees its memory blocks, which needs the device.
+                drop(self.allocator.take());
+                device.destroy_device(None);
+            }
+            if let Some((loader, messenger)) = self.debug.take() {
+                loader.destroy_debug_utils_messenger(messenger, None);
+            }
+        }
     }
 }
 
@@ -481,11 +584,14 @@ impl Submission {
 
     fn finish(&mut self) -> Result<()> {
         let device = &self.shared.device;
-        let mut result = Ok(());
         if self.submitted {
-            result = unsafe { device.wait_for_fences(&[self.fence], true, FENCE_TIMEOUT_NS) }
-                .vk("waiting for the GPU (a hung or lost device?)");
             self.submitted = false;
+            if let Err(e) = unsafe { device.wait_for_fences(&[self.fence], true, FENCE_TIMEOUT_NS) } {
+                // Still possibly running: leak the fence and the command buffer.
+                self.fence = vk::Fence::null();
+                self.cmd = vk::CommandBuffer::null();
+                return Err(abandon(&self.shared, "a submission", e));
+            }
         }
         if self.fence != vk::Fence::null() {
             unsafe { device.destroy_fence(self.fence, None) };
@@ -495,7 +601,7 @@ impl Submission {
             unsafe { device.free_command_buffers(self.shared.command_pool, &[self.cmd]) };
             self.cmd = vk::CommandBuffer::null();
         }
-        result
+        Ok(())
     }
 }
 
