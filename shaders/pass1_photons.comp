@@ -75,7 +75,7 @@ float photon_random(inout uint state) {
 vec3 totals[PHOTON_SPECIALS];
 
 void main() {
-    uint k = gl_GlobalInvocationID.x;
+    uint k = params.first_photon + gl_GlobalInvocationID.x;
     if (k >= params.photon_count) {
         return;
     }

@@ -29,7 +29,22 @@ pub fn output_format(path: &Path) -> Result<OutputFormat> {
     if !parent.is_dir() {
         return Err(Error::Input(format!("{shown}: cannot write here: the folder {} does not exist", parent.display())));
     }
+    check_writable(path, parent)?;
     Ok(format)
+}
+
+/// Whether the image can be written, found before the render rather than after it: an
+/// existing file is opened for writing without truncating it; otherwise a new empty file
+/// of a name no one uses is created in the folder and removed again.
+fn check_writable(path: &Path, parent: &Path) -> Result<()> {
+    let fail = |e: std::io::Error| Error::Input(format!("{}: cannot write the image here: {e}", path.display()));
+    if path.exists() {
+        return std::fs::OpenOptions::new().write(true).open(path).map(|_| ()).map_err(fail);
+    }
+    let probe = parent.join(format!(".radioray-write-check-{}", std::process::id()));
+    std::fs::OpenOptions::new().write(true).create_new(true).open(&probe).map_err(fail)?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 /// sRGB transfer function of a linear value, clamped to [0, 1], as an 8-bit code.

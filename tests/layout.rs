@@ -167,9 +167,9 @@ fn host_structs() -> Vec<HostStruct> {
                 ("seed", offset_of!(GpuPhotonParams, seed)),
                 ("photon_count", offset_of!(GpuPhotonParams, photon_count)),
                 ("flags", offset_of!(GpuPhotonParams, flags)),
-                ("_pad0", offset_of!(GpuPhotonParams, _pad)),
-                ("_pad1", offset_of!(GpuPhotonParams, _pad) + 4),
-                ("_pad2", offset_of!(GpuPhotonParams, _pad) + 8),
+                ("first_photon", offset_of!(GpuPhotonParams, first_photon)),
+                ("_pad1", offset_of!(GpuPhotonParams, _pad)),
+                ("_pad2", offset_of!(GpuPhotonParams, _pad) + 4),
             ],
         ),
         (

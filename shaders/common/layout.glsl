@@ -208,7 +208,7 @@ struct PhotonParams {
     uint seed;
     uint photon_count;
     uint flags;
-    uint _pad0;
+    uint first_photon;  // this dispatch's first photon (dispatches split to the group-count limit)
     uint _pad1;
     uint _pad2;
 };

@@ -356,7 +356,10 @@ pub struct GpuPhotonParams {
     pub photon_count: u32,
     /// `photon_flag` bits.
     pub flags: u32,
-    pub _pad: [u32; 3],
+    /// The first photon of this dispatch: a shooter's photons are split into dispatches
+    /// within the device's maxComputeWorkGroupCount[0].
+    pub first_photon: u32,
+    pub _pad: [u32; 2],
 }
 
 /// The photons' bins (a u32 buffer): for every face and side `photon::CLASSES` classes of

@@ -122,13 +122,29 @@ impl PhotonPass {
             seed: self.seed,
             photon_count: shooter.photons,
             flags,
-            _pad: [0; 3],
+            first_photon: 0,
+            _pad: [0; 2],
         };
+        // Photons per dispatch: as many as maxComputeWorkGroupCount[0] groups of 64 hold
+        // (--photons 2^24 with one shooter is 262144 groups, four times the usual 65535).
+        // The bins are integer sums, so the split changes no bit.
+        let per_dispatch = (ctx.info.max_compute_work_group_count[0].min(u32::MAX / 64) * 64).max(64);
         let timestamps = &self.timestamps;
         ctx.submit("pass1 photons", |device, cmd| {
             timestamps.record_reset(device, cmd);
             timestamps.record(device, cmd, 0);
-            kernel.record_dispatch(device, cmd, [shooter.photons.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
+            let mut first = 0u32;
+            loop {
+                let count = (shooter.photons - first.min(shooter.photons)).min(per_dispatch);
+                let params = GpuPhotonParams { first_photon: first, ..params };
+                kernel.record_dispatch(device, cmd, [count.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
+                first = first.saturating_add(per_dispatch);
+                if first >= shooter.photons {
+                    break;
+                }
+                // The next dispatch adds to the same bins.
+                record_compute_barrier(device, cmd);
+            }
             record_compute_barrier(device, cmd);
             timestamps.record(device, cmd, 1);
         })?;

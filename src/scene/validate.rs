@@ -17,6 +17,23 @@ pub const MAX_IMAGE_SIZE: u32 = 16_384;
 /// Most vertices of any polygon (sources have the lower `limits::MAX_SOURCE_VERTICES`).
 pub const MAX_POLYGON_VERTICES: usize = 64;
 
+/// Largest coordinate magnitude (positions, radii). The shaders work in f32 (largest
+/// 3.4e38) and form factors take the 4th power of distances: a scene inside ±1e9 has
+/// distances under 3.5e9, whose 4th power (1.5e38) still fits.
+pub const MAX_COORDINATE: f32 = 1e9;
+/// Largest emitted radiance per channel: a source's power π·L·A, with A up to
+/// (3.5e9)² = 1.2e19, stays below 4e31, leaving f32 headroom for the sums of pass 1.
+pub const MAX_RADIANCE: f32 = 1e12;
+/// Largest point-light intensity per channel (I / d² with d down to 1e-9 stays finite).
+pub const MAX_INTENSITY: f32 = 1e18;
+/// Largest texture side, and most texels of one scene's textures together (the texel
+/// buffer is indexed with 32-bit integers and bounded by maxStorageBufferRange anyway).
+pub const MAX_TEXTURE_SIZE: u32 = 16_384;
+/// A face whose f32 cross product |e1 × e2| is below this fraction of longest-edge² is
+/// rounding noise for the shaders: the cross product of f32 edges carries an error of a
+/// few ulps (2⁻²³ ≈ 1.2e-7) of |e1|·|e2|, so its normal can come out zero or NaN.
+pub const MIN_RELATIVE_AREA: f32 = 1e-6;
+
 type Check = std::result::Result<(), String>;
 
 /// Checks every invariant of `scene`; the first violation is returned as `Error::Input`
@@ -34,8 +51,17 @@ pub fn validate(scene: &Scene) -> Result<()> {
         camera(&v.camera).map_err(|m| Error::file(file, format!("view '{}': {m}", v.name)))?;
     }
     settings(&scene.settings).map_err(|m| Error::file(file, format!("render settings: {m}")))?;
+    for t in &scene.textures {
+        texture(t).map_err(|msg| Error::file(file, format!("texture '{}': {msg}", t.name)))?;
+    }
     for m in &scene.materials {
         material(m).map_err(|msg| Error::file(file, format!("material '{}': {msg}", m.name)))?;
+        if let Some(t) = m.texture.filter(|&t| t >= scene.textures.len()) {
+            return Err(Error::file(
+                file,
+                format!("material '{}': texture index {t} is out of range (the scene has {} textures)", m.name, scene.textures.len()),
+            ));
+        }
     }
     if scene.objects.is_empty() {
         return Err(Error::file(
@@ -66,6 +92,15 @@ fn num(x: f64) -> String {
     }
 }
 
+/// A number of any size for messages: `num` below a million, else in e-notation.
+fn big(x: f32) -> String {
+    if x.abs() < 1e6 {
+        num(x.into())
+    } else {
+        format!("{x:e}")
+    }
+}
+
 fn vec(v: Vec3) -> String {
     format!("[{}, {}, {}]", num(v.x.into()), num(v.y.into()), num(v.z.into()))
 }
@@ -86,6 +121,45 @@ fn finite3(key: &str, v: Vec3) -> Check {
     }
 }
 
+/// A position (or extent) the f32 shaders can carry: finite and within ±MAX_COORDINATE.
+fn coordinate(key: &str, v: Vec3) -> Check {
+    finite3(key, v)?;
+    if v.abs().max_element() > MAX_COORDINATE {
+        return Err(format!(
+            "{key} = [{}, {}, {}] is beyond the largest coordinate the f32 shaders carry, ±{MAX_COORDINATE:e} \
+             (validate::MAX_COORDINATE); scale the scene down",
+            big(v.x),
+            big(v.y),
+            big(v.z)
+        ));
+    }
+    Ok(())
+}
+
+/// A length: finite, > 0 and at most MAX_COORDINATE.
+fn length(key: &str, x: f32) -> Check {
+    positive(key, x)?;
+    if x > MAX_COORDINATE {
+        return Err(format!("{key} = {x:e} is beyond the largest length the f32 shaders carry, {MAX_COORDINATE:e} (validate::MAX_COORDINATE)"));
+    }
+    Ok(())
+}
+
+/// Whether triangle (a, b, c) has an area the f32 shaders can see (a finite, nonzero
+/// normal): |(b − a) × (c − a)| in f32 above MIN_RELATIVE_AREA · longest edge². The glTF
+/// importer drops the triangles this rejects.
+pub fn triangle_has_area(a: Vec3, b: Vec3, c: Vec3) -> bool {
+    parallelogram_has_area(b - a, c - a, (c - b).length())
+}
+
+/// The same for the parallelogram of edges u and v (`third`: another edge length to
+/// count in the longest, 0 if none).
+fn parallelogram_has_area(u: Vec3, v: Vec3, third: f32) -> bool {
+    let longest = u.length().max(v.length()).max(third);
+    let n = u.cross(v);
+    n.length() > MIN_RELATIVE_AREA * longest * longest && n.normalize().is_finite()
+}
+
 const CHANNELS: [&str; 3] = ["red", "green", "blue"];
 
 /// A per-channel quantity: finite, ≥ 0, and ≤ `max` if given.
@@ -103,8 +177,8 @@ fn channels(key: &str, v: Vec3, max: Option<f32>) -> Check {
 }
 
 fn camera(c: &Camera) -> Check {
-    finite3("eye", c.eye)?;
-    finite3("target", c.target)?;
+    coordinate("eye", c.eye)?;
+    coordinate("target", c.target)?;
     finite3("up", c.up)?;
     finite("fov_y_deg", c.fov_y_deg)?;
     let (eye, target, up) = (c.eye.as_dvec3(), c.target.as_dvec3(), c.up.as_dvec3());
@@ -140,6 +214,19 @@ fn camera(c: &Camera) -> Check {
     Ok(())
 }
 
+fn texture(t: &super::model::Texture) -> Check {
+    for (key, v) in [("width", t.width), ("height", t.height)] {
+        if v == 0 || v > MAX_TEXTURE_SIZE {
+            return Err(format!("{key} = {v} is out of range: must be 1 to {MAX_TEXTURE_SIZE} texels"));
+        }
+    }
+    let want = t.width as usize * t.height as usize;
+    if t.texels.len() != want {
+        return Err(format!("{} texels for a {}x{} image ({want} expected)", t.texels.len(), t.width, t.height));
+    }
+    Ok(())
+}
+
 fn settings(s: &RenderSettings) -> Check {
     let range = |key: &str, v: u32, lo: u32, hi: u32| {
         if v < lo || v > hi {
@@ -159,6 +246,13 @@ fn material(m: &Material) -> Check {
     channels("mirror", m.mirror, Some(1.0))?;
     channels("transmission", m.transmission, Some(1.0))?;
     channels("emission", m.emission, None)?;
+    if m.emission.max_element() > MAX_RADIANCE {
+        return Err(format!(
+            "emission = {:e} exceeds the largest radiance the f32 shaders carry, {MAX_RADIANCE:e} (validate::MAX_RADIANCE); \
+             scale the emission down (the image scales with it; --exposure compensates)",
+            m.emission.max_element()
+        ));
+    }
     let sum = m.diffuse + m.mirror + m.transmission;
     for (c, s) in CHANNELS.iter().zip(sum.to_array()) {
         // The tolerance lets 0.7 + 0.3 (which f32 may round above 1) through.
@@ -177,8 +271,15 @@ fn material(m: &Material) -> Check {
 }
 
 fn point_light(l: &PointLight) -> Check {
-    finite3("position", l.position)?;
-    channels("intensity", l.intensity, None)
+    coordinate("position", l.position)?;
+    channels("intensity", l.intensity, None)?;
+    if l.intensity.max_element() > MAX_INTENSITY {
+        return Err(format!(
+            "intensity = {:e} exceeds the largest intensity the f32 shaders carry, {MAX_INTENSITY:e} (validate::MAX_INTENSITY)",
+            l.intensity.max_element()
+        ));
+    }
+    Ok(())
 }
 
 fn kind(shape: &Shape) -> &'static str {
@@ -236,13 +337,14 @@ fn object(o: &Object, materials: &[Material]) -> Check {
 fn shape(s: &Shape) -> Check {
     match s {
         Shape::Quad { origin, edge_u, edge_v } => {
-            finite3("origin", *origin)?;
-            finite3("edge_u", *edge_u)?;
-            finite3("edge_v", *edge_v)?;
-            let (u, v) = (edge_u.as_dvec3(), edge_v.as_dvec3());
-            if !has_area(u.cross(v).length(), u.length().max(v.length())) {
+            coordinate("origin", *origin)?;
+            coordinate("edge_u", *edge_u)?;
+            coordinate("edge_v", *edge_v)?;
+            coordinate("origin + edge_u + edge_v", *origin + *edge_u + *edge_v)?;
+            if !parallelogram_has_area(*edge_u, *edge_v, 0.0) {
                 return Err(format!(
-                    "the quad has zero area: edge_u = {} and edge_v = {} are parallel or zero",
+                    "the quad has zero area in f32: edge_u = {} and edge_v = {} are parallel or zero \
+                     (|edge_u × edge_v| ≤ {MIN_RELATIVE_AREA:e} · longest edge²)",
                     vec(*edge_u),
                     vec(*edge_v)
                 ));
@@ -260,12 +362,12 @@ fn shape(s: &Shape) -> Check {
             mesh(vertices, triangles)
         }
         Shape::Sphere { center, radius } => {
-            finite3("center", *center)?;
-            positive("radius", *radius)
+            coordinate("center", *center)?;
+            length("radius", *radius)
         }
         Shape::ClippedSphere { center, radius, clip_normal, clip_offset } => {
-            finite3("center", *center)?;
-            positive("radius", *radius)?;
+            coordinate("center", *center)?;
+            length("radius", *radius)?;
             finite3("clip_normal", *clip_normal)?;
             if clip_normal.length() <= 1e-6 {
                 return Err("clip_normal is zero: it must give the cutting plane's direction".into());
@@ -279,9 +381,9 @@ fn shape(s: &Shape) -> Check {
             Ok(())
         }
         Shape::Cylinder { base, top, radius, caps: _ } => {
-            finite3("base", *base)?;
-            finite3("top", *top)?;
-            positive("radius", *radius)?;
+            coordinate("base", *base)?;
+            coordinate("top", *top)?;
+            length("radius", *radius)?;
             let scale = base.abs().max(top.abs()).max_element() as f64;
             if (top.as_dvec3() - base.as_dvec3()).length() <= 1e-6 * scale {
                 return Err(format!(
@@ -292,8 +394,8 @@ fn shape(s: &Shape) -> Check {
             Ok(())
         }
         Shape::Box { min, max, rotate_y_deg } => {
-            finite3("min", *min)?;
-            finite3("max", *max)?;
+            coordinate("min", *min)?;
+            coordinate("max", *max)?;
             finite("rotate_y_deg", *rotate_y_deg)?;
             for (axis, lo, hi) in [("x", min.x, max.x), ("y", min.y, max.y), ("z", min.z, max.z)] {
                 if lo >= hi {
@@ -317,10 +419,10 @@ fn positive(key: &str, x: f32) -> Check {
     Ok(())
 }
 
-/// Whether a face of this area is more than rounding noise for a face this size
-/// (`scale` = its longest edge). False for NaN.
+/// Whether a polygon of this area is more than f32 rounding noise for its size (`scale`:
+/// its diameter); the area of a triangle is |cross| / 2, hence the half. False for NaN.
 fn has_area(area: f64, scale: f64) -> bool {
-    area > 1e-12 * scale * scale
+    area > 0.5 * MIN_RELATIVE_AREA as f64 * scale * scale
 }
 
 fn mesh(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Check {
@@ -328,7 +430,7 @@ fn mesh(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Check {
         return Err("the mesh has no triangles".into());
     }
     for (i, v) in vertices.iter().enumerate() {
-        finite3(&format!("vertex {i}"), *v)?;
+        coordinate(&format!("vertex {i}"), *v)?;
     }
     for (t, tri) in triangles.iter().enumerate() {
         if let Some(&bad) = tri.iter().find(|&&k| k as usize >= vertices.len()) {
@@ -338,10 +440,12 @@ fn mesh(vertices: &[Vec3], triangles: &[[u32; 3]]) -> Check {
                 vertices.len().saturating_sub(1)
             ));
         }
-        let [a, b, c] = tri.map(|k| vertices[k as usize].as_dvec3());
-        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
-        if !has_area((b - a).cross(c - a).length() / 2.0, longest) {
-            return Err(format!("triangle {t} {tri:?} is degenerate: its vertices are collinear or repeated (zero area)"));
+        let [a, b, c] = tri.map(|k| vertices[k as usize]);
+        if !triangle_has_area(a, b, c) {
+            return Err(format!(
+                "triangle {t} {tri:?} is degenerate in f32: its vertices are collinear or repeated \
+                 (|(b − a) × (c − a)| ≤ {MIN_RELATIVE_AREA:e} · longest edge², validate::MIN_RELATIVE_AREA)"
+            ));
         }
     }
     Ok(())
@@ -360,7 +464,7 @@ fn polygon(vertices: &[Vec3]) -> Check {
         ));
     }
     for (i, v) in vertices.iter().enumerate() {
-        finite3(&format!("vertex {i}"), *v)?;
+        coordinate(&format!("vertex {i}"), *v)?;
     }
     let p: Vec<DVec3> = vertices.iter().map(|v| v.as_dvec3()).collect();
     let (lo, hi) = p.iter().fold((p[0], p[0]), |(lo, hi), v| (lo.min(*v), hi.max(*v)));

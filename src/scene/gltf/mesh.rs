@@ -6,7 +6,7 @@
 //! every triangle, so the front face stays where the file put it. Each object keeps only
 //! the vertices its triangles use: primitives often share one big vertex accessor.
 
-use glam::{DVec3, Mat4, Vec3};
+use glam::{Mat4, Vec3};
 use gltf::accessor::DataType;
 use gltf::mesh::Mode;
 
@@ -194,12 +194,14 @@ fn triangulate(mode: Mode, v: &[u32]) -> Result<Vec<[u32; 3]>, String> {
     })
 }
 
-/// The same test as `validate`'s for mesh triangles, in f64 (area > 1e-12 · longest
-/// edge²), so the importer drops exactly the triangles validation would reject.
+/// Validation's own test (in f32, as the shaders compute normals), so the importer drops
+/// exactly the triangles validation would reject.
+/// A triangle with a vertex beyond the f32 range validation accepts is kept, so that
+/// validation names the bound rather than the importer reporting an empty mesh.
 fn has_area([a, b, c]: [Vec3; 3]) -> bool {
-    let [a, b, c]: [DVec3; 3] = [a.as_dvec3(), b.as_dvec3(), c.as_dvec3()];
-    let longest = (b - a).length().max((c - b).length()).max((a - c).length());
-    (b - a).cross(c - a).length() / 2.0 > 1e-12 * longest * longest
+    let bound = crate::scene::validate::MAX_COORDINATE;
+    let out_of_range = [a, b, c].iter().any(|v| !v.is_finite() || v.abs().max_element() > bound);
+    out_of_range || crate::scene::validate::triangle_has_area(a, b, c)
 }
 
 #[cfg(test)]
