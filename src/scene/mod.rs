@@ -14,7 +14,7 @@ pub mod views;
 use std::path::Path;
 
 pub use cornell::cornell_box;
-pub use self::gltf::{is_gltf_path, load_gltf, GltfOptions};
+pub use self::gltf::{is_gltf_path, load_gltf, parse_gltf, GltfOptions};
 pub use model::*;
 pub use native::{parse_scene, parse_scene_reporting};
 pub use validate::validate;

@@ -78,13 +78,25 @@ enum View {
 
 fn load(path: &Path, options: &GltfOptions, view: View) -> Result<(Scene, Vec<String>)> {
     let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| Error::file(&file, format!("cannot read the glTF file: {e}")))?;
+    let dir = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
+    parse(&bytes, &file, &dir, options, view)
+}
+
+/// `load_gltf` of a file's bytes already in memory (`origin` names it in messages; `dir`
+/// is where its relative URIs start): what the fuzzer (examples/fuzz_gltf.rs) drives.
+pub fn parse_gltf(bytes: &[u8], origin: &str, dir: &Path, options: &GltfOptions) -> Result<(Scene, Vec<String>)> {
+    parse(bytes, origin, dir, options, View::Needed)
+}
+
+fn parse(bytes: &[u8], file: &str, dir: &Path, options: &GltfOptions, view: View) -> Result<(Scene, Vec<String>)> {
+    let file = file.to_string();
     let fail = |m: String| Error::file(&file, m);
-    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read the glTF file: {e}")))?;
-    let (json, bin) = if glb::is_glb(&bytes) {
-        let g = glb::split(&bytes).map_err(fail)?;
+    let (json, bin) = if glb::is_glb(bytes) {
+        let g = glb::split(bytes).map_err(fail)?;
         (g.json, g.bin)
     } else {
-        (&bytes[..], None)
+        (bytes, None)
     };
     let parsed = gltf::Gltf::from_slice_without_validation(json)
         .map_err(|e| fail(format!("not a glTF 2.0 file: {e}")))?;
@@ -97,13 +109,32 @@ fn load(path: &Path, options: &GltfOptions, view: View) -> Result<(Scene, Vec<St
     }
     // gltf's validation checks every index between objects (accessor → view → buffer,
     // node → mesh, ...), so the readers below can follow them without checks.
+    position_accessors_exist(&root).map_err(fail)?;
     let doc = gltf::Document::from_json(root).map_err(|e| fail(e.to_string().trim_end_matches(';').to_string()))?;
-    let dir = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
-    let buffers = buffers::load(&doc, &dir, bin).map_err(fail)?;
-    let src = Source { dir, doc, buffers };
+    let buffers = buffers::load(&doc, dir, bin).map_err(fail)?;
+    let src = Source { dir: dir.to_path_buf(), doc, buffers };
     let (scene, warnings) = import(&src, options, view, &file).map_err(fail)?;
     validate(&scene)?;
     Ok((scene, warnings))
+}
+
+/// gltf-json 1.4's validation indexes `accessors` with a primitive's POSITION accessor
+/// before it checks that index, and panics on one out of range (found by the fuzzer): the
+/// index is checked here first.
+fn position_accessors_exist(root: &gltf::json::Root) -> std::result::Result<(), String> {
+    let positions = gltf::json::validation::Checked::Valid(gltf::json::mesh::Semantic::Positions);
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            if let Some(a) = primitive.attributes.get(&positions).filter(|a| a.value() >= root.accessors.len()) {
+                return Err(format!(
+                    "invalid glTF: meshes[{m}].primitives[{p}].attributes.POSITION: accessor {} is out of range (the file has {} accessors)",
+                    a.value(),
+                    root.accessors.len()
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 static ANIMATED: warnings::Kind = warnings::Kind {
