@@ -125,25 +125,18 @@ impl PhotonPass {
             first_photon: 0,
             _pad: [0; 2],
         };
-        // Photons per dispatch: as many as maxComputeWorkGroupCount[0] groups of 64 hold
-        // (--photons 2^24 with one shooter is 262144 groups, four times the usual 65535).
-        // The bins are integer sums, so the split changes no bit.
-        let per_dispatch = (ctx.info.max_compute_work_group_count[0].min(u32::MAX / 64) * 64).max(64);
+        let ranges = dispatch_ranges(shooter.photons, ctx.info.max_compute_work_group_count[0]);
         let timestamps = &self.timestamps;
         ctx.submit("pass1 photons", |device, cmd| {
             timestamps.record_reset(device, cmd);
             timestamps.record(device, cmd, 0);
-            let mut first = 0u32;
-            loop {
-                let count = (shooter.photons - first.min(shooter.photons)).min(per_dispatch);
+            for (k, &(first, count)) in ranges.iter().enumerate() {
+                if k > 0 {
+                    // The next dispatch adds to the same bins.
+                    record_compute_barrier(device, cmd);
+                }
                 let params = GpuPhotonParams { first_photon: first, ..params };
                 kernel.record_dispatch(device, cmd, [count.div_ceil(64).max(1), 1, 1], bytemuck::bytes_of(&params));
-                first = first.saturating_add(per_dispatch);
-                if first >= shooter.photons {
-                    break;
-                }
-                // The next dispatch adds to the same bins.
-                record_compute_barrier(device, cmd);
             }
             record_compute_barrier(device, cmd);
             timestamps.record(device, cmd, 1);
@@ -201,5 +194,40 @@ impl PhotonPass {
             }
         }
         Ok(out)
+    }
+}
+
+/// The (first photon, count) of each dispatch of `photons` photons: as many as
+/// `max_groups` workgroups of 64 hold (the device's maxComputeWorkGroupCount[0]; --photons
+/// 2^24 with one shooter is 262144 groups, four times the usual 65535). The bins are
+/// integer sums, so the split changes no bit.
+pub fn dispatch_ranges(photons: u32, max_groups: u32) -> Vec<(u32, u32)> {
+    let per_dispatch = (max_groups.clamp(1, u32::MAX / 64) * 64) as u64;
+    let photons = photons.max(1) as u64;
+    (0..photons.div_ceil(per_dispatch))
+        .map(|k| {
+            let first = k * per_dispatch;
+            (first as u32, (photons - first).min(per_dispatch) as u32)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod dispatch_tests {
+    use super::dispatch_ranges;
+
+    #[test]
+    fn dispatches_cover_every_photon_once_within_the_limit() {
+        for (photons, max_groups) in [(1u32, 65535u32), (64, 1), (65, 1), (1 << 24, 65535), (4_194_240, 65535), (4_194_241, 65535), (u32::MAX, 65535)] {
+            let ranges = dispatch_ranges(photons, max_groups);
+            let mut next = 0u64;
+            for &(first, count) in &ranges {
+                assert_eq!(first as u64, next, "{photons} photons, {max_groups} groups: a gap or overlap");
+                assert!(count >= 1 && (count as u64).div_ceil(64) <= max_groups as u64, "{photons}/{max_groups}: {count}");
+                next += count as u64;
+            }
+            assert_eq!(next, photons as u64);
+        }
+        assert_eq!(dispatch_ranges(1 << 24, 65535).len(), 5, "2^24 photons: 4 full dispatches of 65535·64 and a rest");
     }
 }
