@@ -45,6 +45,20 @@ cargo build --locked --all-targets
 status=0
 cargo test --locked --no-fail-fast "$@" || status=$?
 
+if [ $# -eq 0 ]; then
+  # Synchronization validation (hazards between commands; Debian 12's layers take the
+  # feature from VK_LAYER_ENABLES, ':'-separated) over the tests that run every pass, and
+  # GPU-assisted validation (bounds of every buffer access in the shaders) over one binary
+  # that runs pass 1, the reduction and pass 2 with a texture (instrumented shaders run
+  # ~50x slower on lavapipe: 96 s here; tests/bvh_gpu.rs did not finish in 15 minutes).
+  # Any message fails the test that caused it, as in the run above.
+  VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT \
+    cargo test --locked --no-fail-fast --test shading --test pass1_reduction_cache --test radiosity \
+    --test texture --test indirect_variants --test path_reference --test cli || status=$?
+  VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
+    cargo test --locked --no-fail-fast --test texture || status=$?
+fi
+
 after=$(tree_state)
 if [ "$before" != "$after" ]; then
   echo "ci/test.sh: the test run changed the repository (tracked or new files; a golden rewritten or a file written beside a scene):" >&2
