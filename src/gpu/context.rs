@@ -129,6 +129,10 @@ impl Drop for Shared {
             // destroying what it may still use is undefined. Leak it all (the process is
             // about to report the error and exit).
             eprintln!("radioray: the GPU did not finish a submission; its device and objects are left to the OS");
+            // The fields drop after this returns: keep the loader loaded (the driver's
+            // threads may still run) and the messenger's counter alive (it may still call).
+            std::mem::forget(self._entry.clone());
+            std::mem::forget(self.validation_messages.clone());
             return;
         }
         unsafe {
