@@ -36,7 +36,11 @@ fi
 
 # The suite must not change the repository: no golden rewritten, no cache or image written
 # beside a scene. The state before the run is compared with the state after it.
-tree_state() { git status --porcelain --untracked-files=all 2>/dev/null || true; }
+# *.rrcache is git-ignored, so the ignored files under scenes/ are listed too.
+tree_state() {
+  git status --porcelain --untracked-files=all 2>/dev/null || true
+  git ls-files --others --ignored --exclude-standard -- scenes 2>/dev/null | sed 's/^/ignored: /' || true
+}
 before=$(tree_state)
 skipped_log=target/tmp/skipped-gpu-tests.txt
 rm -f "$skipped_log"
