@@ -25,8 +25,58 @@ export RADIORAY_CACHE_DIR="$PWD/target/radioray-cache"
 # tests/view.rs starts its own Xvfb for `radioray view` windows (ci/setup.sh installs it).
 command -v Xvfb >/dev/null || { echo "ci/test.sh: Xvfb is missing; run ci/setup.sh (Debian package xvfb)" >&2; exit 1; }
 
+# Switches that make tests pass without testing are errors under CI (tests/common/mod.rs
+# refuses them too; here they fail before the build).
+if [ -n "${CI:-}" ] && [ "${CI}" != false ] && [ "${CI}" != 0 ]; then
+  for v in RADIORAY_BLESS RADIORAY_SKIP_GPU_TESTS; do
+    if [ "${!v:-0}" = 1 ]; then
+      echo "ci/test.sh: $v=1 under CI=$CI would make tests pass without testing; unset it" >&2
+      exit 1
+    fi
+  done
+fi
+
+# The suite must not change the repository: no golden rewritten, no cache or image written
+# beside a scene. The state before the run is compared with the state after it.
+# *.rrcache is git-ignored, so the ignored files under scenes/ are listed too.
+tree_state() {
+  git status --porcelain --untracked-files=all 2>/dev/null || true
+  git ls-files --others --ignored --exclude-standard -- scenes 2>/dev/null | sed 's/^/ignored: /' || true
+}
+before=$(tree_state)
+skipped_log=target/tmp/skipped-gpu-tests.txt
+rm -f "$skipped_log"
+
 cargo build --locked --all-targets
-cargo test --locked --no-fail-fast "$@"
+status=0
+cargo test --locked --no-fail-fast "$@" || status=$?
+
+if [ $# -eq 0 ]; then
+  # Synchronization validation (hazards between commands; Debian 12's layers take the
+  # feature from VK_LAYER_ENABLES, ':'-separated) over the tests that run every pass, and
+  # GPU-assisted validation (bounds of every buffer access in the shaders) over one binary
+  # that runs pass 1, the reduction and pass 2 with a texture (instrumented shaders run
+  # ~50x slower on lavapipe: 96 s here; tests/bvh_gpu.rs did not finish in 15 minutes).
+  # Any message fails the test that caused it, as in the run above.
+  VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT \
+    cargo test --locked --no-fail-fast --test shading --test pass1_reduction_cache --test radiosity \
+    --test texture --test indirect_variants --test path_reference --test cli || status=$?
+  VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
+    cargo test --locked --no-fail-fast --test texture || status=$?
+fi
+
+after=$(tree_state)
+if [ "$before" != "$after" ]; then
+  echo "ci/test.sh: the test run changed the repository (tracked or new files; a golden rewritten or a file written beside a scene):" >&2
+  diff <(echo "$before") <(echo "$after") >&2 || true
+  status=1
+fi
+if [ -s "$skipped_log" ]; then
+  echo "ci/test.sh: SKIPPED $(wc -l < "$skipped_log") GPU tests (RADIORAY_SKIP_GPU_TESTS=1): $skipped_log"
+else
+  echo "ci/test.sh: no GPU test skipped"
+fi
+[ "$status" = 0 ] || exit "$status"
 
 # The render farm through a real single-node Slurm (installs slurm-wlm and munge if missing).
 if [ $# -eq 0 ]; then

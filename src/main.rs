@@ -153,7 +153,9 @@ struct SceneArgs {
     /// component; 2^16 gives face means within about 1 %).
     #[arg(long, default_value_t = RadiositySettings::default().photons)]
     photons: u32,
-    /// Pass-1 cache file (default: SCENE's stem + .rrcache beside the scene; none for the built-in box).
+    /// Pass-1 cache file (default: pass1-KEY.rrcache in $RADIORAY_CACHE_DIR, $XDG_CACHE_HOME/radioray
+    /// or ~/.cache/radioray, KEY a hash of the scene's content; none for the built-in box).
+    /// An existing file that is not a radioray cache is never overwritten.
     #[arg(long)]
     cache: Option<PathBuf>,
     /// Always run pass 1; read and write no cache.
@@ -298,8 +300,12 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
     }
     let cache = match (&args.cache, args.no_cache, &args.scene) {
         (_, true, _) => CachePolicy::Off,
-        (Some(path), _, _) => CachePolicy::File(path.clone()),
-        (None, false, Some(scene)) => CachePolicy::BesideScene(scene.clone()),
+        (Some(path), _, _) => {
+            // Before the device starts: `--cache scene.toml` must cost nothing.
+            radioray::radiosity::cache::check_overwritable(path).map_err(Error::Input)?;
+            CachePolicy::File(path.clone())
+        }
+        (None, false, Some(_)) => CachePolicy::UserCache,
         (None, false, None) => CachePolicy::Off,
     };
     Ok(FrameOptions {
@@ -319,7 +325,7 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
 }
 
 fn check_validation(renderer: &Renderer) -> Result<()> {
-    let messages = gpu::validation_message_count();
+    let messages = renderer.ctx.validation_messages();
     if renderer.ctx.validation && messages > 0 {
         return Err(Error::Gpu(format!("the Vulkan validation layers reported {messages} messages (above)")));
     }
@@ -443,6 +449,10 @@ fn prepare(args: SceneArgs) -> Result<()> {
     let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
     let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
     check_validation(&renderer)?;
+    // A render only warns when its cache cannot be written; for prepare the cache is the product.
+    if !(stats.cache.starts_with("saved") || stats.cache.starts_with("loaded")) {
+        return Err(Error::Input(format!("{}: prepare could not write the pass-1 cache (see the warning above)", cache.display())));
+    }
     if args.stats {
         print!("{}", radioray::radiosity::report::format_report(&solved.pass1.report));
     }
