@@ -7,7 +7,7 @@
 mod common;
 
 use std::io::{BufRead, BufReader};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 
 /// An Xvfb server, killed on drop.
@@ -93,7 +93,7 @@ fn skip_gpu() -> bool {
     std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1")
 }
 
-fn srgb(path: &PathBuf) -> (u32, u32, Vec<u8>) {
+fn srgb(path: &Path) -> (u32, u32, Vec<u8>) {
     let (w, h, pixels) = radioray::image_io::read_rgb(path).expect("read image");
     (w, h, radioray::image_io::to_srgb8(&pixels, 0.0))
 }

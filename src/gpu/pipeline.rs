@@ -81,7 +81,7 @@ impl ComputeKernel {
     ) -> Result<ComputeKernel> {
         let started = std::time::Instant::now();
         let device = ctx.device();
-        if spirv.len() % 4 != 0 {
+        if !spirv.len().is_multiple_of(4) {
             return Err(Error::Gpu(format!("shader '{name}' is not SPIR-V (size {} is not a multiple of 4)", spirv.len())));
         }
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(spirv);

@@ -145,7 +145,7 @@ impl<'a> Reader<'a> {
     fn section<T: bytemuck::Pod>(&mut self) -> Option<Vec<T>> {
         let len = self.u64()? as usize;
         let bytes = self.take(len)?;
-        if len % std::mem::size_of::<T>() != 0 {
+        if !len.is_multiple_of(std::mem::size_of::<T>()) {
             return None;
         }
         Some(bytemuck::pod_collect_to_vec(bytes))

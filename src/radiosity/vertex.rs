@@ -140,16 +140,16 @@ pub fn steps(
             }
         }
         let received_of = |c: &Candidate| {
-            c.face.map_or(Vec3::ZERO, |f| face_received(&faces, &radiosity, f, shooting_side(c, &faces, &radiosity)))
+            c.face.map_or(Vec3::ZERO, |f| face_received(faces, &radiosity, f, shooting_side(c, faces, &radiosity)))
         };
         let Some(next) = next_shooter(candidates, &shot, &received_of, !auto) else { break };
         shot[next] = true;
         let candidate = &candidates[next];
         let (shooter, power, own_emission, surface) = match candidate.shooter {
             Shooter::Surface(i) => {
-                let side = shooting_side(candidate, &faces, &radiosity);
+                let side = shooting_side(candidate, faces, &radiosity);
                 let face = candidate.face.unwrap_or(0);
-                let received = face_received(&faces, &radiosity, face, side);
+                let received = face_received(faces, &radiosity, face, side);
                 let b = candidate.emission + received;
                 let mut record = if side == 1 { flipped(set.records[i]) } else { set.records[i] };
                 record.radiosity = [b.x, b.y, b.z, 0.0];
@@ -178,7 +178,7 @@ pub fn steps(
         add_ms(&mut pass1_ms, timestamps.elapsed_ns(ctx, 0, 1)?);
         radiosity = radiosity_buf.read_as(ctx)?;
         radiosity.truncate(2 * sample_count as usize);
-        unshot_total = unshot_power(&faces, &radiosity);
+        unshot_total = unshot_power(faces, &radiosity);
         shots.push(Shot {
             name: candidate.name.clone(),
             photon: PhotonShooter { shooter, step, vertex_step: true, photons: 0 },

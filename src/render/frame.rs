@@ -80,7 +80,7 @@ pub struct RenderOutput {
 /// The largest m ≤ √n dividing n: an m × (n / m) stratification grid for n samples.
 pub fn stratification_grid(n: u32) -> (u32, u32) {
     let mut m = (n as f64).sqrt() as u32;
-    while m > 1 && n % m != 0 {
+    while m > 1 && !n.is_multiple_of(m) {
         m -= 1;
     }
     let m = m.max(1);
