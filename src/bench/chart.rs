@@ -111,22 +111,39 @@ pub fn tick(v: f64) -> String {
     }
 }
 
-fn draw_marker<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    kind: usize,
-    at: (i32, i32),
-    c: RGBColor,
-) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    match kind % 3 {
-        0 => area.draw(&Circle::new(at, 4, c.filled())),
-        1 => area.draw(&TriangleMarker::new(at, 5, c.filled())),
-        _ => area.draw(&Cross::new(at, 4, c.stroke_width(2))),
-    }
+/// The number of distinct marker shapes before they repeat.
+pub const MARKERS: usize = 6;
+
+/// Runs `$draw` on marker `$kind` (modulo [`MARKERS`]) at `$at`, built in pixels around
+/// it: filled circle, triangle, square, diamond, then a cross and a ring. (A macro: each
+/// shape is its own type, and plotters' boxed elements need a `'static` backend.)
+macro_rules! with_marker {
+    ($kind:expr, $at:expr, $c:expr, |$el:ident| $draw:expr) => {{
+        let (at, c) = ($at, $c);
+        match $kind % MARKERS {
+            0 => { let $el = EmptyElement::at(at) + Circle::new((0, 0), 4, c.filled()); $draw }
+            1 => { let $el = EmptyElement::at(at) + TriangleMarker::new((0, 0), 5, c.filled()); $draw }
+            2 => { let $el = EmptyElement::at(at) + Rectangle::new([(-4, -4), (4, 4)], c.filled()); $draw }
+            3 => { let $el = EmptyElement::at(at) + Polygon::new(vec![(0, -6), (5, 0), (0, 6), (-5, 0)], c.filled()); $draw }
+            4 => { let $el = EmptyElement::at(at) + Cross::new((0, 0), 4, c.stroke_width(2)); $draw }
+            _ => { let $el = EmptyElement::at(at) + Circle::new((0, 0), 5, c.stroke_width(2)); $draw }
+        }
+    }};
+}
+
+/// Whether a point can be drawn on log-log axes: both coordinates finite and positive.
+pub fn drawable(p: (f64, f64)) -> bool {
+    p.0.is_finite() && p.1.is_finite() && p.0 > 0.0 && p.1 > 0.0
+}
+
+/// The points within the axis ranges (a point outside would be drawn past the plot area).
+fn inside(points: &[(f64, f64)], xs: &std::ops::Range<f64>, ys: &std::ops::Range<f64>) -> Vec<(f64, f64)> {
+    points.iter().copied().filter(|p| drawable(*p) && xs.contains(&p.0) && ys.contains(&p.1)).collect()
 }
 
 /// Log-log chart of curves with points, the legend on the right; `front`, when given, is
 /// drawn as a dashed black staircase through rings (the Pareto front). `note` is a line
-/// above the legend.
+/// above the legend. Points that cannot be drawn on log axes are left out.
 pub fn log_log_chart(
     path: &Path,
     title: &str,
@@ -136,10 +153,9 @@ pub fn log_log_chart(
     front: Option<&[(f64, f64)]>,
     note: &str,
 ) -> Result<()> {
-    let clamp = |p: &(f64, f64)| (p.0.max(1e-9), p.1.max(1e-9));
-    let all = || series.iter().flat_map(|s| s.points.iter().map(clamp));
-    let xs = log_range(all().map(|p| p.0));
-    let ys = log_range(all().map(|p| p.1));
+    let all = || series.iter().flat_map(|s| s.points.iter().copied());
+    let xs = log_range(all().filter(|p| drawable(*p)).map(|p| p.0));
+    let ys = log_range(all().filter(|p| drawable(*p)).map(|p| p.1));
     save_png(path, |root| {
         let e = |err| fail(path, err);
         let root = root.titled(title, (FONT, 22)).map_err(e)?;
@@ -162,28 +178,14 @@ pub fn log_log_chart(
             .map_err(e)?;
         for (i, s) in series.iter().enumerate() {
             let c = color(i);
-            let points: Vec<(f64, f64)> = s.points.iter().map(clamp).collect();
+            let points = inside(&s.points, &xs, &ys);
             chart.draw_series(LineSeries::new(points.clone(), c.stroke_width(2))).map_err(e)?;
-            match i % 3 {
-                0 => chart.draw_series(points.iter().map(|&p| Circle::new(p, 4, c.filled()))).map(|_| ()),
-                1 => chart.draw_series(points.iter().map(|&p| TriangleMarker::new(p, 5, c.filled()))).map(|_| ()),
-                _ => chart.draw_series(points.iter().map(|&p| Cross::new(p, 4, c.stroke_width(2)))).map(|_| ()),
+            for &p in &points {
+                with_marker!(i % 3, p, c, |m| chart.draw_series([m]).map(|_| ())).map_err(e)?;
             }
-            .map_err(e)?;
         }
         if let Some(front) = front {
-            let front: Vec<(f64, f64)> = front.iter().map(clamp).collect();
-            // The staircase bounding the dominated region: from each point right along its
-            // error to the next point's time, then down to it.
-            let mut stairs = Vec::new();
-            for (k, &p) in front.iter().enumerate() {
-                stairs.push(p);
-                if let Some(next) = front.get(k + 1) {
-                    stairs.push((next.0, p.1));
-                }
-            }
-            chart.draw_series(DashedLineSeries::new(stairs, 6, 4, BLACK.stroke_width(1))).map_err(e)?;
-            chart.draw_series(front.iter().map(|&p| Circle::new(p, 8, BLACK.stroke_width(2)))).map_err(e)?;
+            draw_front(&mut chart, &inside(front, &xs, &ys)).map_err(e)?;
         }
         // The legend, in its own column.
         let mut y = 24;
@@ -192,7 +194,7 @@ pub fn log_log_chart(
         for (i, s) in series.iter().enumerate() {
             let c = color(i);
             legend.draw(&PathElement::new(vec![(4, y), (30, y)], c.stroke_width(2))).map_err(e)?;
-            draw_marker(&legend, i, (17, y), c).map_err(e)?;
+            with_marker!(i % 3, (17, y), c, |m| legend.draw(&m)).map_err(e)?;
             legend.draw(&Text::new(s.name.clone(), (38, y - 7), (FONT, 13))).map_err(e)?;
             y += 20;
         }
@@ -202,6 +204,223 @@ pub fn log_log_chart(
         }
         Ok(())
     })
+}
+
+type LogChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::combinators::LogCoord<f64>, plotters::coord::combinators::LogCoord<f64>>,
+>;
+
+/// The Pareto front: the staircase bounding the dominated region (from each point right
+/// along its error to the next point's time, then down to it), dashed black through rings.
+fn draw_front(
+    chart: &mut LogChart<'_, '_>,
+    front: &[(f64, f64)],
+) -> std::result::Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>> {
+    let mut stairs = Vec::new();
+    for (k, &p) in front.iter().enumerate() {
+        stairs.push(p);
+        if let Some(next) = front.get(k + 1) {
+            stairs.push((next.0, p.1));
+        }
+    }
+    chart.draw_series(DashedLineSeries::new(stairs, 6, 4, BLACK.stroke_width(1)))?;
+    chart.draw_series(front.iter().map(|&p| Circle::new(p, 8, BLACK.stroke_width(2))))?;
+    Ok(())
+}
+
+/// How a curve's segments are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dash {
+    Solid,
+    Dashed,
+    Dotted,
+}
+
+/// A point of a [`Curve`]: its position and its marker (an index into [`Legend::markers`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mark {
+    pub x: f64,
+    pub y: f64,
+    pub marker: usize,
+}
+
+/// One curve of a grouped chart: its colour (an index into [`Legend::colours`]), its
+/// dash, and its points in the order they are joined.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    pub colour: usize,
+    pub dash: Dash,
+    pub points: Vec<Mark>,
+}
+
+/// The legend of a grouped chart: a block per visual channel, so that many curves need
+/// few entries (a colour per family, a dash per variant, a marker per parameter value),
+/// then the notes.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Legend {
+    pub colours: Vec<String>,
+    pub dashes: Vec<(Dash, String)>,
+    pub markers: Vec<String>,
+    pub notes: Vec<String>,
+}
+
+/// The colour of legend entry `i` of a grouped chart.
+pub fn colour(i: usize) -> RGBColor {
+    color(i)
+}
+
+/// Log-log chart of grouped curves (see [`Legend`]), the Pareto front as in
+/// [`log_log_chart`]. Only points that can be drawn on log axes are drawn (the caller
+/// counts what it dropped into a note); the axes cover every drawn point, so nothing is
+/// drawn past the plot area.
+pub fn grouped_chart(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+    legend: &Legend,
+    front: Option<&[(f64, f64)]>,
+) -> Result<()> {
+    let all = || curves.iter().flat_map(|c| c.points.iter().map(|m| (m.x, m.y))).filter(|p| drawable(*p));
+    let xs = log_range(all().map(|p| p.0));
+    let ys = log_range(all().map(|p| p.1));
+    save_png(path, |root| {
+        let e = |err| fail(path, err);
+        let root = root.titled(title, (FONT, 20)).map_err(e)?;
+        let (plot, side) = root.split_horizontally(SIZE.0 - 330);
+        let mut chart = ChartBuilder::on(&plot)
+            .margin(14)
+            .x_label_area_size(46)
+            .y_label_area_size(80)
+            .build_cartesian_2d(xs.clone().log_scale(), ys.clone().log_scale())
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style((FONT, 14))
+            .axis_desc_style((FONT, 15))
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
+            .draw()
+            .map_err(e)?;
+        for curve in curves {
+            let c = color(curve.colour);
+            let marks: Vec<Mark> = curve
+                .points
+                .iter()
+                .copied()
+                .filter(|m| drawable((m.x, m.y)) && xs.contains(&m.x) && ys.contains(&m.y))
+                .collect();
+            let line: Vec<(f64, f64)> = marks.iter().map(|m| (m.x, m.y)).collect();
+            let style = c.stroke_width(2);
+            match curve.dash {
+                Dash::Solid => chart.draw_series(LineSeries::new(line, style)).map(|_| ()),
+                Dash::Dashed => chart.draw_series(DashedLineSeries::new(line, 9, 5, style)).map(|_| ()),
+                Dash::Dotted => chart.draw_series(DashedLineSeries::new(line, 2, 4, style)).map(|_| ()),
+            }
+            .map_err(e)?;
+            for m in &marks {
+                with_marker!(m.marker, (m.x, m.y), c, |el| chart.draw_series([el]).map(|_| ())).map_err(e)?;
+            }
+        }
+        if let Some(front) = front {
+            draw_front(&mut chart, &inside(front, &xs, &ys)).map_err(e)?;
+        }
+        // The legend column: colours, dashes, markers, the front, then the notes.
+        let grey = RGBColor(90, 90, 90);
+        let mut y = 20;
+        let heading = |y: &mut i32, text: &str| -> Result<()> {
+            side.draw(&Text::new(text.to_string(), (4, *y - 8), (FONT, 14).into_font().style(FontStyle::Bold))).map_err(e)?;
+            *y += 20;
+            Ok(())
+        };
+        let entry = |y: &mut i32, text: &str| -> Result<()> {
+            side.draw(&Text::new(text.to_string(), (40, *y - 7), (FONT, 13))).map_err(e)?;
+            *y += 19;
+            Ok(())
+        };
+        heading(&mut y, "colour: method")?;
+        for (i, name) in legend.colours.iter().enumerate() {
+            side.draw(&Rectangle::new([(6, y - 5), (32, y + 5)], color(i).filled())).map_err(e)?;
+            entry(&mut y, name)?;
+        }
+        if !legend.dashes.is_empty() {
+            y += 6;
+            heading(&mut y, "line: form factor")?;
+            for (dash, name) in &legend.dashes {
+                let seg = vec![(4, y), (34, y)];
+                let style = grey.stroke_width(2);
+                match dash {
+                    Dash::Solid => side.draw(&PathElement::new(seg, style)),
+                    Dash::Dashed => side.draw_series_dashed(seg, 9, 5, style),
+                    Dash::Dotted => side.draw_series_dashed(seg, 2, 4, style),
+                }
+                .map_err(e)?;
+                entry(&mut y, name)?;
+            }
+        }
+        if !legend.markers.is_empty() {
+            y += 6;
+            heading(&mut y, "marker: spp")?;
+            for (i, name) in legend.markers.iter().enumerate() {
+                with_marker!(i, (19, y), grey, |m| side.draw(&m)).map_err(e)?;
+                entry(&mut y, name)?;
+            }
+        }
+        if front.is_some() {
+            y += 6;
+            side.draw(&Circle::new((19, y), 8, BLACK.stroke_width(2))).map_err(e)?;
+            entry(&mut y, "Pareto front (ours)")?;
+        }
+        y += 10;
+        for note in &legend.notes {
+            for line in wrap(note, 44) {
+                side.draw(&Text::new(line, (4, y - 7), (FONT, 12))).map_err(e)?;
+                y += 16;
+            }
+            y += 4;
+        }
+        Ok(())
+    })
+}
+
+/// A dashed segment in the legend's pixel coordinates.
+trait DashedSegment {
+    type Error: std::error::Error + Send + Sync;
+    fn draw_series_dashed(&self, seg: Vec<(i32, i32)>, size: i32, spacing: i32, style: ShapeStyle) -> std::result::Result<(), DrawingAreaErrorKind<Self::Error>>;
+}
+
+impl<DB: DrawingBackend> DashedSegment for DrawingArea<DB, Shift> {
+    type Error = DB::ErrorType;
+    fn draw_series_dashed(&self, seg: Vec<(i32, i32)>, size: i32, spacing: i32, style: ShapeStyle) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        for element in DashedLineSeries::new(seg, size, spacing, style) {
+            self.draw(&element)?;
+        }
+        Ok(())
+    }
+}
+
+/// `text` broken at spaces into lines of at most `width` characters (a longer word stays whole).
+pub fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        if !line.is_empty() && line.chars().count() + 1 + word.chars().count() > width {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
 }
 
 /// Bars of named values (linear y from 0).
