@@ -35,7 +35,7 @@ use crate::render::Renderer;
 use crate::scene::{self, Scene};
 use chart::Series;
 use metrics::median;
-pub use presets::{Config, Preset, PresetName, SceneSpec};
+pub use presets::{shadow_rays_name, Config, Preset, PresetName, SceneSpec};
 
 /// What to run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -88,7 +88,8 @@ pub struct BenchArgs {
     /// The cache of Mitsuba references (ci/mitsuba_references.sh fills it).
     #[arg(long, value_name = "DIR", default_value = peer::DEFAULT_CACHE)]
     pub mitsuba_cache: PathBuf,
-    /// Judge against our path tracer even where a Mitsuba reference exists.
+    /// Judge against our path tracer even where a Mitsuba reference exists (and draw no
+    /// Mitsuba curve in the charts).
     #[arg(long)]
     pub no_mitsuba: bool,
     /// Vulkan device: an index or a name substring (see `radioray info`); also RADIORAY_DEVICE.
@@ -376,6 +377,105 @@ pub fn families(rows: &[Row], metric: Metric) -> Vec<Series> {
         .collect()
 }
 
+/// The curves of one scene's grouped chart, their legend, and how many points could not be
+/// drawn on log axes (a time or error that is not finite and positive).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChartGroups {
+    pub curves: Vec<chart::Curve>,
+    pub legend: chart::Legend,
+    pub dropped: usize,
+}
+
+/// The colour entry of our path tracer and of Mitsuba's in a grouped chart.
+pub const PATH_FAMILY: &str = "path tracer (ours)";
+pub const MITSUBA_FAMILY: &str = "Mitsuba 3 path (CPU)";
+
+/// The dashes of the form-factor estimators, in their command-line order.
+const DASHES: [chart::Dash; 3] = [chart::Dash::Solid, chart::Dash::Dashed, chart::Dash::Dotted];
+
+/// Groups one scene's rows (and Mitsuba's curve) for [`chart::grouped_chart`]: a colour per
+/// method × indirect mode (RadioRay's modes, our path tracer, Mitsuba), a dash per
+/// form-factor estimator, a marker per spp. RadioRay's curves join the shadow-ray counts
+/// of one estimator × mode × spp; the path tracers' join their spp. Points that cannot be
+/// drawn on log axes are left out and counted (with a note saying so).
+pub fn chart_groups(rows: &[Row], mitsuba: &[peer::MitsubaPoint], metric: Metric) -> ChartGroups {
+    use crate::radiosity::IndirectMode;
+    use crate::scene::FormFactorEstimator;
+    let mut legend = chart::Legend::default();
+    for mode in IndirectMode::value_variants() {
+        if rows.iter().any(|r| r.config.method == frame::Method::Radioray && r.config.indirect == Some(*mode)) {
+            legend.colours.push(format!("RadioRay {}", presets::value_name(mode)));
+        }
+    }
+    if rows.iter().any(|r| r.config.method == frame::Method::Path) {
+        legend.colours.push(PATH_FAMILY.into());
+    }
+    if !mitsuba.is_empty() {
+        legend.colours.push(MITSUBA_FAMILY.into());
+    }
+    let estimators: Vec<FormFactorEstimator> = FormFactorEstimator::value_variants()
+        .iter()
+        .copied()
+        .filter(|f| rows.iter().any(|r| r.config.form_factor == Some(*f)))
+        .collect();
+    let dash_of = |f: Option<FormFactorEstimator>| {
+        let i = FormFactorEstimator::value_variants().iter().position(|v| Some(*v) == f);
+        i.map_or(chart::Dash::Solid, |i| DASHES[i % DASHES.len()])
+    };
+    if estimators.len() > 1 {
+        legend.dashes = estimators.iter().map(|f| (dash_of(Some(*f)), presets::value_name(f))).collect();
+    }
+    let mut spps: Vec<u32> = rows.iter().map(|r| r.config.spp).chain(mitsuba.iter().map(|m| m.spp)).collect();
+    spps.sort_unstable();
+    spps.dedup();
+    legend.markers = spps.iter().map(|s| format!("{s} spp")).collect();
+    let marker_of = |spp: u32| spps.iter().position(|&s| s == spp).unwrap_or(0);
+    let colour_of = |name: &str| legend.colours.iter().position(|c| c == name).unwrap_or(0);
+
+    let mut dropped = 0;
+    // (colour, dash, the curve's key, its points as (position along it, mark)).
+    let mut curves: Vec<(usize, chart::Dash, String, Vec<(u32, chart::Mark)>)> = Vec::new();
+    let mut add = |colour: usize, dash: chart::Dash, key: String, position: u32, x: f64, y: f64, spp: u32| {
+        if !chart::drawable((x, y)) {
+            dropped += 1;
+            return;
+        }
+        let mark = chart::Mark { x, y, marker: marker_of(spp) };
+        match curves.iter_mut().find(|c| c.2 == key) {
+            Some(c) => c.3.push((position, mark)),
+            None => curves.push((colour, dash, key, vec![(position, mark)])),
+        }
+    };
+    for r in rows {
+        let c = &r.config;
+        let colour = match c.method {
+            frame::Method::Path => colour_of(PATH_FAMILY),
+            frame::Method::Radioray => {
+                colour_of(&format!("RadioRay {}", c.indirect.as_ref().map_or("-".into(), presets::value_name)))
+            }
+        };
+        add(colour, dash_of(c.form_factor), c.family(), c.position(), r.time_ms(), r.metric(metric), c.spp);
+    }
+    for m in mitsuba {
+        add(colour_of(MITSUBA_FAMILY), chart::Dash::Solid, "mitsuba".into(), m.spp, m.wall_ms, m.metric(metric), m.spp);
+    }
+    if dropped > 0 {
+        legend.notes.push(format!(
+            "{dropped} point{} not drawn: a time or {} that is not finite and positive cannot go on log axes.",
+            if dropped == 1 { "" } else { "s" },
+            metric.title()
+        ));
+    }
+    let curves = curves
+        .into_iter()
+        .map(|(colour, dash, _, mut points)| {
+            points.sort_by_key(|p| p.0);
+            chart::Curve { colour, dash, points: points.into_iter().map(|p| p.1).collect() }
+        })
+        .collect();
+    ChartGroups { curves, legend, dropped }
+}
+
 /// The Markdown table of one scene's Pareto front in one metric.
 pub fn pareto_table(rows: &[Row], metric: Metric) -> String {
     let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.time_ms(), r.metric(metric))).collect();
@@ -390,6 +490,16 @@ pub fn pareto_table(rows: &[Row], metric: Metric) -> String {
             r.smape,
             r.flip_mean
         );
+    }
+    md
+}
+
+/// The Markdown table of Mitsuba's curve (CPU wall ms, not comparable to our GPU ms as a
+/// speed of the same hardware, but measured on the same machine).
+pub fn mitsuba_table(points: &[peer::MitsubaPoint]) -> String {
+    let mut md = String::from("| Mitsuba | spp | CPU wall ms | relMSE | SMAPE | mean FLIP |\n|---|---:|---:|---:|---:|---:|\n");
+    for p in points {
+        md += &format!("| {} | {} | {:.2} | {:.4e} | {:.4} | {:.4} |\n", p.mitsuba, p.spp, p.wall_ms, p.relmse, p.smape, p.flip_mean);
     }
     md
 }
@@ -478,6 +588,8 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
         peer_settings.spp,
         preset.reference_spp
     );
+    let curve_path = out.join("mitsuba_curve.csv");
+    let mut curve_csv = peer::MITSUBA_CURVE_COLUMNS.join(",") + "\n";
     let mut all_rows = Vec::new();
     let mut peer_rows = Vec::new();
     let mut names: Vec<String> = Vec::new();
@@ -525,24 +637,56 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
             csv.flush().map_err(io)?;
             rows.push(row);
         }
+        // Mitsuba's own curve, where its reference is the error axis (so Mitsuba runs here).
+        let (curve, curve_note) = match &mitsuba {
+            None if peer_settings.off => (Vec::new(), "No Mitsuba curve (--no-mitsuba).".to_string()),
+            None => (Vec::new(), "No Mitsuba curve: Mitsuba or its reference of this scene is missing.".to_string()),
+            Some(_) => match peer::mitsuba_curve(&s.name, out, &preset.path_spp, runs, &out.join("mitsuba-curve"), axis.pixels, &axis.label, (w, h)) {
+                Ok(points) => {
+                    for p in &points {
+                        println!(
+                            "  [mitsuba] path {:>4} spp seed {}  {:>9.2} ms CPU  relMSE {:.3e}  SMAPE {:.4}  FLIP {:.4}",
+                            p.spp, p.seed, p.wall_ms, p.relmse, p.smape, p.flip_mean
+                        );
+                        curve_csv += &(p.csv_line() + "\n");
+                    }
+                    let note = format!(
+                        "Mitsuba: its path integrator (seed {}), CPU wall time after a JIT warm-up, median of {runs}; ours: GPU time on {}, same machine.",
+                        peer::MITSUBA_CURVE_SEED, renderer.ctx.info.name
+                    );
+                    (points, note)
+                }
+                Err(e) => {
+                    eprintln!("radioray bench: warning: {}: no Mitsuba curve: {e}", s.name);
+                    (Vec::new(), format!("No Mitsuba curve: {e}"))
+                }
+            },
+        };
+        let along = preset.shadow_rays.iter().map(|&n| shadow_rays_name(Some(n))).collect::<Vec<_>>().join(", ");
         for metric in Metric::ALL {
-            let series = families(&rows, metric);
+            let mut groups = chart_groups(&rows, &curve, metric);
+            groups.legend.notes.insert(0, format!("RadioRay: a curve per form factor × indirect × spp along shadow rays ({along}); path tracers: along spp."));
+            groups.legend.notes.push(curve_note.clone());
             let points: Vec<(f64, f64)> = rows.iter().map(|r| (r.time_ms(), r.metric(metric))).collect();
             let front: Vec<(f64, f64)> = metrics::pareto_front(&points).into_iter().map(|i| points[i]).collect();
-            chart::log_log_chart(
+            chart::grouped_chart(
                 &out.join(format!("{}-{}.png", s.name, metric.name())),
                 &format!("{} {w}x{h}: {} against time (reference: {})", s.name, metric.title(), axis.label),
-                "pass 1 + reduction + pass 2 GPU ms",
+                if curve.is_empty() { "pass 1 + reduction + pass 2 GPU ms" } else { "ms: ours pass 1 + reduction + pass 2 GPU, Mitsuba CPU wall" },
                 metric.title(),
-                &series,
+                &groups.curves,
+                &groups.legend,
                 Some(&front),
-                "RadioRay: along shadow rays; path: along spp",
             )?;
             md += &format!("\n## {} ({w}x{h}), {}, against {}\n\n{}", s.name, metric.title(), axis.label, pareto_table(&rows, metric));
+        }
+        if !curve.is_empty() {
+            md += &format!("\n## {} ({w}x{h}), Mitsuba's path integrator against {}\n\n{}", s.name, axis.label, mitsuba_table(&curve));
         }
         all_rows.extend(rows);
     }
     write_file(&out.join("pareto.md"), &md)?;
+    write_file(&curve_path, &curve_csv)?;
     write_peer(out, &peer_rows)?;
     Ok(all_rows)
 }

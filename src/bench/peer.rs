@@ -17,6 +17,10 @@ use crate::scene::Scene;
 /// The seed of every Mitsuba reference.
 pub const MITSUBA_SEED: u32 = 0;
 
+/// The seed of Mitsuba's own curve in the charts: not the reference's, so that its noise
+/// is independent of the reference it is judged against.
+pub const MITSUBA_CURVE_SEED: u32 = 1;
+
 /// The default cache of Mitsuba references (what ci/mitsuba_references.sh fills).
 pub const DEFAULT_CACHE: &str = "target/mitsuba-references";
 
@@ -173,4 +177,100 @@ pub fn peer_table(rows: &[PeerRow]) -> String {
         );
     }
     md
+}
+
+/// One point of Mitsuba's own error-against-time curve: one line of `mitsuba_curve.csv`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MitsubaPoint {
+    pub scene: String,
+    pub spp: u32,
+    pub seed: u32,
+    pub width: u32,
+    pub height: u32,
+    /// CPU wall time of the render after Mitsuba's JIT warm-up (the median of the runs).
+    pub wall_ms: f64,
+    pub relmse: f64,
+    pub smape: f64,
+    pub flip_mean: f64,
+    /// `mitsuba-<version>-<variant>`: what rendered it.
+    pub mitsuba: String,
+    /// What the errors are against (as bench.csv's `reference`).
+    pub reference: String,
+}
+
+/// The columns of mitsuba_curve.csv (bench.csv's columns are ours: GPU passes, rays).
+pub const MITSUBA_CURVE_COLUMNS: &[&str] =
+    &["scene", "method", "spp", "seed", "width", "height", "wall_ms", "relmse", "smape", "flip_mean", "mitsuba", "reference"];
+
+impl MitsubaPoint {
+    pub fn metric(&self, m: super::Metric) -> f64 {
+        match m {
+            super::Metric::RelMse => self.relmse,
+            super::Metric::Smape => self.smape,
+            super::Metric::Flip => self.flip_mean,
+        }
+    }
+
+    pub fn csv_line(&self) -> String {
+        [
+            super::csv_name(&self.scene),
+            "mitsuba".into(),
+            self.spp.to_string(),
+            self.seed.to_string(),
+            self.width.to_string(),
+            self.height.to_string(),
+            format!("{:.3}", self.wall_ms),
+            format!("{:.6e}", self.relmse),
+            format!("{:.6e}", self.smape),
+            format!("{:.6e}", self.flip_mean),
+            super::csv_name(&self.mitsuba),
+            super::csv_name(&self.reference),
+        ]
+        .join(",")
+    }
+}
+
+/// Mitsuba's own path integrator on the scene exported in `out/mitsuba/<name>/` (by
+/// [`mitsuba_reference`]) at each of `spps`, seed [`MITSUBA_CURVE_SEED`], `runs` timed
+/// renders each, cached in `cache`; its errors against `reference` (`label`).
+pub fn mitsuba_curve(
+    name: &str,
+    out: &Path,
+    spps: &[u32],
+    runs: u32,
+    cache: &Path,
+    reference: &[[f32; 3]],
+    label: &str,
+    (width, height): (u32, u32),
+) -> Result<Vec<MitsubaPoint>> {
+    let dir = out.join("mitsuba").join(name);
+    let mitsuba = Mitsuba::locate();
+    let mut points = Vec::new();
+    for &spp in spps {
+        let answer = mitsuba.timed(&dir, spp, MITSUBA_CURVE_SEED, cache, runs)?;
+        let (w, h, pixels) = image_io::read_rgb(&answer.exr)?;
+        if (w, h) != (width, height) {
+            return Err(crate::error::Error::Input(format!(
+                "{}: {w}x{h}, not the bench's {width}x{height}",
+                answer.exr.display()
+            )));
+        }
+        let wall_s = answer.wall_seconds().ok_or_else(|| {
+            crate::error::Error::Input(format!("{}: no wall_s", answer.json.display()))
+        })?;
+        points.push(MitsubaPoint {
+            scene: name.into(),
+            spp,
+            seed: MITSUBA_CURVE_SEED,
+            width,
+            height,
+            wall_ms: wall_s * 1e3,
+            relmse: metrics::relmse(&pixels, reference),
+            smape: metrics::smape(&pixels, reference),
+            flip_mean: metrics::flip_mean(&pixels, reference, width, height),
+            mitsuba: format!("mitsuba-{}-{}", answer.version, answer.variant),
+            reference: label.into(),
+        });
+    }
+    Ok(points)
 }

@@ -95,6 +95,17 @@ impl Mitsuba {
     /// The Mitsuba reference of the scene exported in `scene_dir` at `spp`: rendered into
     /// `cache` if missing, or with `lookup` only where it would be and whether it is there.
     pub fn reference(&self, scene_dir: &Path, spp: u32, seed: u32, cache: &Path, lookup: bool) -> Result<ReferenceAnswer> {
+        self.ask(scene_dir, spp, seed, cache, if lookup { &["--lookup"] } else { &[] })
+    }
+
+    /// As [`Mitsuba::reference`] (rendering where missing), with `runs` timed renders after
+    /// the warm-up: the JSON's `wall_s` is their median.
+    pub fn timed(&self, scene_dir: &Path, spp: u32, seed: u32, cache: &Path, runs: u32) -> Result<ReferenceAnswer> {
+        let runs = runs.max(1).to_string();
+        self.ask(scene_dir, spp, seed, cache, &["--runs", &runs])
+    }
+
+    fn ask(&self, scene_dir: &Path, spp: u32, seed: u32, cache: &Path, extra: &[&str]) -> Result<ReferenceAnswer> {
         let (spp, seed) = (spp.to_string(), seed.to_string());
         let mut args: Vec<&std::ffi::OsStr> = vec![
             scene_dir.as_os_str(),
@@ -105,9 +116,7 @@ impl Mitsuba {
             "--cache".as_ref(),
             cache.as_os_str(),
         ];
-        if lookup {
-            args.push("--lookup".as_ref());
-        }
+        args.extend(extra.iter().map(|a| std::ffi::OsStr::new(*a)));
         let stdout = self.run("render_reference.py", &args)?;
         let line = stdout.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
         serde_json::from_str(line)
