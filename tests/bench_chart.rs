@@ -142,3 +142,17 @@ fn a_grouped_chart_is_written() {
     chart::grouped_chart(&dir.join("empty.png"), "empty", "ms", "relMSE", &empty, &Legend::default(), None).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn log_ticks_label_the_whole_axis() {
+    // Below the first power of ten too (0.02 .. 0.1), 1-2-5 over two decades.
+    let t = chart::log_ticks(&(0.02..0.5));
+    let expected = [0.02, 0.05, 0.1, 0.2, 0.5];
+    assert_eq!(t.len(), expected.len(), "{t:?}");
+    assert!(t.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-12 * b), "{t:?}");
+    // A wide range: 1 and 3 per decade.
+    let t = chart::log_ticks(&(1e-4..10.0));
+    assert_eq!(t.len(), 11, "{t:?}"); // 1e-4, 3e-4, ..., 3, 10
+    assert!((t[1] - 3e-4).abs() < 1e-12);
+    assert!(chart::log_ticks(&(0.0..1.0)).is_empty());
+}

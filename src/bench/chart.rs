@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
+use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -97,6 +98,42 @@ fn color(i: usize) -> RGBColor {
     }
 }
 
+/// The labelled values of a log axis: 1, 2, 5 (or fewer per decade on a wide range) times
+/// the powers of ten within it. (plotters' own start at the first power of ten, which
+/// leaves the part of the axis below it unlabelled.)
+pub fn log_ticks(range: &std::ops::Range<f64>) -> Vec<f64> {
+    let (lo, hi) = (range.start, range.end);
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Vec::new();
+    }
+    let decades = (hi / lo).log10();
+    let mantissas: &[f64] = if decades <= 1.2 {
+        &[1.0, 1.5, 2.0, 3.0, 5.0, 7.0]
+    } else if decades <= 3.0 {
+        &[1.0, 2.0, 5.0]
+    } else if decades <= 6.0 {
+        &[1.0, 3.0]
+    } else {
+        &[1.0]
+    };
+    let mut ticks = Vec::new();
+    for k in lo.log10().floor() as i32..=hi.log10().ceil() as i32 {
+        for m in mantissas {
+            let v = m * 10f64.powi(k);
+            if v >= lo && v <= hi {
+                ticks.push(v);
+            }
+        }
+    }
+    ticks
+}
+
+/// A log axis over `range`, labelled at [`log_ticks`].
+fn log_axis(range: &std::ops::Range<f64>) -> WithKeyPoints<LogCoord<f64>> {
+    let coord: LogCoord<f64> = range.clone().log_scale().into();
+    coord.with_key_points(log_ticks(range))
+}
+
 /// A tick label with three significant digits and no trailing zeros (0.05, 12.5, 3000).
 pub fn tick(v: f64) -> String {
     if !v.is_finite() || v == 0.0 {
@@ -164,7 +201,7 @@ pub fn log_log_chart(
             .margin(14)
             .x_label_area_size(46)
             .y_label_area_size(80)
-            .build_cartesian_2d(xs.clone().log_scale(), ys.clone().log_scale())
+            .build_cartesian_2d(log_axis(&xs), log_axis(&ys))
             .map_err(e)?;
         chart
             .configure_mesh()
@@ -209,7 +246,7 @@ pub fn log_log_chart(
 type LogChart<'a, 'b> = ChartContext<
     'a,
     BitMapBackend<'b>,
-    Cartesian2d<plotters::coord::combinators::LogCoord<f64>, plotters::coord::combinators::LogCoord<f64>>,
+    Cartesian2d<WithKeyPoints<LogCoord<f64>>, WithKeyPoints<LogCoord<f64>>>,
 >;
 
 /// The Pareto front: the staircase bounding the dominated region (from each point right
@@ -295,7 +332,7 @@ pub fn grouped_chart(
             .margin(14)
             .x_label_area_size(46)
             .y_label_area_size(80)
-            .build_cartesian_2d(xs.clone().log_scale(), ys.clone().log_scale())
+            .build_cartesian_2d(log_axis(&xs), log_axis(&ys))
             .map_err(e)?;
         chart
             .configure_mesh()

@@ -33,7 +33,6 @@ use crate::radiosity::RadiositySettings;
 use crate::render::frame::{self, CachePolicy, FrameOptions, RenderStats};
 use crate::render::Renderer;
 use crate::scene::{self, Scene};
-use chart::Series;
 use metrics::median;
 pub use presets::{shadow_rays_name, Config, Preset, PresetName, SceneSpec};
 
@@ -353,28 +352,6 @@ fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, 
 pub struct Axis<'a> {
     pub pixels: &'a [[f32; 3]],
     pub label: String,
-}
-
-/// The curves of one scene and metric: a family's points in order along its parameter.
-pub fn families(rows: &[Row], metric: Metric) -> Vec<Series> {
-    // (family, its points as (position along the family, time, error)).
-    type Points = Vec<(u32, f64, f64)>;
-    let mut series: Vec<(String, Points)> = Vec::new();
-    for r in rows {
-        let family = r.config.family();
-        let point = (r.config.position(), r.time_ms(), r.metric(metric));
-        match series.iter_mut().find(|(name, _)| *name == family) {
-            Some((_, points)) => points.push(point),
-            None => series.push((family, vec![point])),
-        }
-    }
-    series
-        .into_iter()
-        .map(|(name, mut points)| {
-            points.sort_by_key(|p| p.0);
-            Series { name, points: points.into_iter().map(|p| (p.1, p.2)).collect() }
-        })
-        .collect()
 }
 
 /// The curves of one scene's grouped chart, their legend, and how many points could not be
