@@ -48,7 +48,9 @@ skipped_log=target/tmp/skipped-gpu-tests.txt
 rm -f "$skipped_log"
 
 cargo build --locked --all-targets
-# Lints: every warning fails (the allowed ones are listed, with their reasons, in Cargo.toml).
+# Formatting (rustfmt.toml) and lints: every warning fails (the allowed ones are listed, with their reasons, in Cargo.toml).
+cargo fmt --version >/dev/null 2>&1 || { echo "ci/test.sh: rustfmt is missing: rustup component add rustfmt" >&2; exit 1; }
+cargo fmt --check || { echo "ci/test.sh: the code is not formatted: run cargo fmt" >&2; exit 1; }
 cargo clippy --version >/dev/null 2>&1 || { echo "ci/test.sh: clippy is missing: rustup component add clippy" >&2; exit 1; }
 cargo clippy --locked --all-targets --quiet -- -D warnings
 status=0

@@ -29,7 +29,11 @@ fn main() {
     let ratio: Vec<String> = (0..3)
         .map(|c| {
             let r = mean(&reference, c);
-            if r > 0.0 { format!("{:+.5}", mean(&test, c) / r - 1.0) } else { "nan".into() }
+            if r > 0.0 {
+                format!("{:+.5}", mean(&test, c) / r - 1.0)
+            } else {
+                "nan".into()
+            }
         })
         .collect();
     println!(

@@ -149,7 +149,11 @@ pub fn read_tile(path: &Path) -> Result<Tile> {
     let y0 = layer.attributes.layer_position.y().max(0) as u32;
     let rows = (pixels.len() / w.max(1)) as u32;
     if w as u32 != meta.width || layer.attributes.layer_position.x() != 0 {
-        return Err(Error::Input(format!("{shown}: the tile is {w} pixels wide at x = {}, not the image's full width {}", layer.attributes.layer_position.x(), meta.width)));
+        return Err(Error::Input(format!(
+            "{shown}: the tile is {w} pixels wide at x = {}, not the image's full width {}",
+            layer.attributes.layer_position.x(),
+            meta.width
+        )));
     }
     Ok(Tile { meta, y0, rows, pixels })
 }
@@ -189,7 +193,10 @@ pub fn merge(paths: &[std::path::PathBuf]) -> Result<(u32, u32, Vec<[f32; 3]>, T
             )));
         }
         if let Some((other, _)) = tiles.get(&tile.meta.index) {
-            return Err(Error::Input(format!("{shown}: tile {} is also {other}; give each tile once", tile.meta.index)));
+            return Err(Error::Input(format!(
+                "{shown}: tile {} is also {other}; give each tile once",
+                tile.meta.index
+            )));
         }
         tiles.insert(tile.meta.index, (shown, tile));
     }
@@ -232,7 +239,13 @@ mod tests {
 
     #[test]
     fn bad_tile_options() {
-        for (text, why) in [("3", "no '/'"), ("4/4", "not below"), ("a/4", "not a whole"), ("0/0", "not below"), ("0/50", "without rows")] {
+        for (text, why) in [
+            ("3", "no '/'"),
+            ("4/4", "not below"),
+            ("a/4", "not a whole"),
+            ("0/0", "not below"),
+            ("0/50", "without rows"),
+        ] {
             let e = parse_tile(text, 48).expect_err(text).to_string();
             assert!(e.contains(why) && e.contains(text), "{text}: {e}");
         }

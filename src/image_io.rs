@@ -27,7 +27,10 @@ pub fn output_format(path: &Path) -> Result<OutputFormat> {
     }
     let parent = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     if !parent.is_dir() {
-        return Err(Error::Input(format!("{shown}: cannot write here: the folder {} does not exist", parent.display())));
+        return Err(Error::Input(format!(
+            "{shown}: cannot write here: the folder {} does not exist",
+            parent.display()
+        )));
     }
     check_writable(path, parent)?;
     Ok(format)
@@ -127,7 +130,14 @@ pub fn write_exr_window(
         .map_err(|e| crate::error::Error::Input(format!("{}: cannot write the image: {e}", path.display())))
 }
 
-fn write_exr(path: &Path, width: usize, height: usize, position: (i32, i32), pixels: &[[f32; 3]], attributes: Vec<(String, String)>) -> Result<()> {
+fn write_exr(
+    path: &Path,
+    width: usize,
+    height: usize,
+    position: (i32, i32),
+    pixels: &[[f32; 3]],
+    attributes: Vec<(String, String)>,
+) -> Result<()> {
     write_exr_window(path, width, height, position, None, pixels, attributes)
 }
 

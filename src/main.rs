@@ -199,7 +199,9 @@ impl std::str::FromStr for ShadowRays {
     fn from_str(s: &str) -> std::result::Result<Self, String> {
         match s {
             "auto" => Ok(ShadowRays::Auto),
-            n => n.parse::<u32>().map(ShadowRays::Fixed).map_err(|_| format!("'{n}' is not a number of rays or `auto`")),
+            n => {
+                n.parse::<u32>().map(ShadowRays::Fixed).map_err(|_| format!("'{n}' is not a number of rays or `auto`"))
+            }
         }
     }
 }
@@ -244,7 +246,9 @@ fn scene_for(args: &SceneArgs) -> Result<(Scene, usize)> {
             scene
         }
         (_, Some(_)) => {
-            return Err(Error::Input("--camera selects a camera of a glTF scene (.gltf, .glb); this scene is not one".into()))
+            return Err(Error::Input(
+                "--camera selects a camera of a glTF scene (.gltf, .glb); this scene is not one".into(),
+            ))
         }
         (Some(path), None) => scene::load_scene(path)?,
         (None, None) => scene::cornell_box(),
@@ -340,7 +344,10 @@ fn render(args: RenderArgs) -> Result<()> {
     let tile = match &args.tile {
         Some(text) => {
             if format != image_io::OutputFormat::Exr {
-                return Err(Error::Input(format!("{}: a tile is written as OpenEXR (its rows and header); give a .exr name", output.display())));
+                return Err(Error::Input(format!(
+                    "{}: a tile is written as OpenEXR (its rows and header); give a .exr name",
+                    output.display()
+                )));
             }
             let (i, n) = radioray::farm::parse_tile(text, scene.camera.height)?;
             options.rows = Some(radioray::farm::tile_rows(i, n, scene.camera.height));
@@ -427,7 +434,11 @@ fn view(args: ViewArgs) -> Result<()> {
     let report = radioray::view::run(radioray::view::ViewConfig {
         scene,
         options,
-        device: DeviceRequest { device: args.scene.device.clone(), validation: args.scene.validation, ..Default::default() },
+        device: DeviceRequest {
+            device: args.scene.device.clone(),
+            validation: args.scene.validation,
+            ..Default::default()
+        },
         frames: args.frames,
         screenshot: args.screenshot.clone(),
         script,
@@ -441,17 +452,27 @@ fn view(args: ViewArgs) -> Result<()> {
 
 fn prepare(args: SceneArgs) -> Result<()> {
     let Some(cache) = args.cache.clone() else {
-        return Err(Error::Input("prepare writes the pass-1 cache: give --cache FILE (the file every render then reads)".into()));
+        return Err(Error::Input(
+            "prepare writes the pass-1 cache: give --cache FILE (the file every render then reads)".into(),
+        ));
     };
     let (scene, _) = scene_for(&args)?;
     let options = frame_options(&args)?;
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: args.validation, accel: args.accel, ..Default::default() })?;
+    let mut renderer = Renderer::new(&DeviceRequest {
+        device: args.device.clone(),
+        validation: args.validation,
+        accel: args.accel,
+        ..Default::default()
+    })?;
     let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
     let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
     check_validation(&renderer)?;
     // A render only warns when its cache cannot be written; for prepare the cache is the product.
     if !(stats.cache.starts_with("saved") || stats.cache.starts_with("loaded")) {
-        return Err(Error::Input(format!("{}: prepare could not write the pass-1 cache (see the warning above)", cache.display())));
+        return Err(Error::Input(format!(
+            "{}: prepare could not write the pass-1 cache (see the warning above)",
+            cache.display()
+        )));
     }
     if args.stats {
         print!("{}", radioray::radiosity::report::format_report(&solved.pass1.report));
@@ -503,7 +524,13 @@ fn merge(args: MergeArgs) -> Result<()> {
             )))
         }
     }
-    println!("{}: {width}x{height} from {} tiles (view {}, pass-1 result {})", args.output.display(), meta.count, meta.view, meta.pass1);
+    println!(
+        "{}: {width}x{height} from {} tiles (view {}, pass-1 result {})",
+        args.output.display(),
+        meta.count,
+        meta.view,
+        meta.pass1
+    );
     Ok(())
 }
 
@@ -517,7 +544,11 @@ fn info() -> Result<()> {
     for d in &devices {
         println!("device {}: {} ({}, Vulkan {})", d.index, d.name, d.type_name(), d.api_version_string());
         println!("  driver:                 {} {}", d.driver_name, d.driver_info);
-        println!("  maxStorageBufferRange:  {} bytes ({} MiB)", d.max_storage_buffer_range, d.max_storage_buffer_range >> 20);
+        println!(
+            "  maxStorageBufferRange:  {} bytes ({} MiB)",
+            d.max_storage_buffer_range,
+            d.max_storage_buffer_range >> 20
+        );
         println!("  workgroup count max:    {:?}", d.max_compute_work_group_count);
         println!(
             "  workgroup size max:     {:?}, {} invocations",
@@ -525,7 +556,10 @@ fn info() -> Result<()> {
         );
         println!("  subgroup size:          {}", d.subgroup_size);
         println!("  push constants:         {} bytes", d.max_push_constants_size);
-        println!("  timestamp period:       {} ns ({} valid bits on the compute queue)", d.timestamp_period, d.timestamp_valid_bits);
+        println!(
+            "  timestamp period:       {} ns ({} valid bits on the compute queue)",
+            d.timestamp_period, d.timestamp_valid_bits
+        );
         match d.compute_queue_family {
             Some(f) => println!("  compute queue family:   {f}"),
             None => println!("  compute queue family:   none (unusable)"),

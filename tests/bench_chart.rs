@@ -32,23 +32,11 @@ fn row(config: Config, time: f64, relmse: f64) -> Row {
 }
 
 fn radioray(f: FormFactorEstimator, i: IndirectMode, spp: u32, shadow_rays: u32) -> Config {
-    Config {
-        method: Method::Radioray,
-        form_factor: Some(f),
-        indirect: Some(i),
-        shadow_rays: Some(shadow_rays),
-        spp,
-    }
+    Config { method: Method::Radioray, form_factor: Some(f), indirect: Some(i), shadow_rays: Some(shadow_rays), spp }
 }
 
 fn path(spp: u32) -> Config {
-    Config {
-        method: Method::Path,
-        form_factor: None,
-        indirect: None,
-        shadow_rays: None,
-        spp,
-    }
+    Config { method: Method::Path, form_factor: None, indirect: None, shadow_rays: None, spp }
 }
 
 fn mitsuba(spp: u32, wall_ms: f64, relmse: f64) -> MitsubaPoint {
@@ -91,77 +79,30 @@ fn groups_colour_by_method_and_mode_dash_by_estimator_marker_by_spp() {
     let curve = [mitsuba(4, 50.0, 0.05), mitsuba(1, 20.0, 0.2)];
     let g = chart_groups(&rows(), &curve, Metric::RelMse);
     // Colours: RadioRay's modes in their command-line order (face before gather), then ours, then Mitsuba.
-    assert_eq!(
-        g.legend.colours,
-        vec![
-            "RadioRay face",
-            "RadioRay gather",
-            PATH_FAMILY,
-            MITSUBA_FAMILY
-        ]
-    );
-    assert_eq!(
-        g.legend.dashes,
-        vec![
-            (Dash::Solid, "area".to_string()),
-            (Dash::Dashed, "disc".to_string())
-        ]
-    );
+    assert_eq!(g.legend.colours, vec!["RadioRay face", "RadioRay gather", PATH_FAMILY, MITSUBA_FAMILY]);
+    assert_eq!(g.legend.dashes, vec![(Dash::Solid, "area".to_string()), (Dash::Dashed, "disc".to_string())]);
     assert_eq!(g.legend.markers, vec!["1 spp", "4 spp", "16 spp", "64 spp"]);
     let m = |x: f64, y: f64, marker: usize| Mark { x, y, marker };
     let expected = vec![
         // area face spp1 along the shadow rays: 4 then 16.
-        Curve {
-            colour: 0,
-            dash: Dash::Solid,
-            points: vec![m(2.0, 0.1, 0), m(8.0, 0.05, 0)],
-        },
-        Curve {
-            colour: 0,
-            dash: Dash::Solid,
-            points: vec![m(6.0, 0.08, 1)],
-        },
-        Curve {
-            colour: 0,
-            dash: Dash::Dashed,
-            points: vec![m(2.5, 0.11, 0)],
-        },
-        Curve {
-            colour: 1,
-            dash: Dash::Solid,
-            points: vec![m(9.0, 0.04, 0)],
-        },
+        Curve { colour: 0, dash: Dash::Solid, points: vec![m(2.0, 0.1, 0), m(8.0, 0.05, 0)] },
+        Curve { colour: 0, dash: Dash::Solid, points: vec![m(6.0, 0.08, 1)] },
+        Curve { colour: 0, dash: Dash::Dashed, points: vec![m(2.5, 0.11, 0)] },
+        Curve { colour: 1, dash: Dash::Solid, points: vec![m(9.0, 0.04, 0)] },
         // Our path tracer along spp, the 64-spp point dropped.
-        Curve {
-            colour: 2,
-            dash: Dash::Solid,
-            points: vec![m(10.0, 0.3, 0), m(100.0, 0.02, 2)],
-        },
+        Curve { colour: 2, dash: Dash::Solid, points: vec![m(10.0, 0.3, 0), m(100.0, 0.02, 2)] },
         // Mitsuba along spp (given out of order).
-        Curve {
-            colour: 3,
-            dash: Dash::Solid,
-            points: vec![m(20.0, 0.2, 0), m(50.0, 0.05, 1)],
-        },
+        Curve { colour: 3, dash: Dash::Solid, points: vec![m(20.0, 0.2, 0), m(50.0, 0.05, 1)] },
     ];
     assert_eq!(g.curves, expected);
     assert_eq!(g.dropped, 2);
-    assert!(
-        g.legend
-            .notes
-            .iter()
-            .any(|n| n.starts_with("2 points not drawn")),
-        "{:?}",
-        g.legend.notes
-    );
+    assert!(g.legend.notes.iter().any(|n| n.starts_with("2 points not drawn")), "{:?}", g.legend.notes);
 }
 
 #[test]
 fn one_estimator_needs_no_dash_legend_and_no_mitsuba_no_colour() {
-    let rows: Vec<Row> = rows()
-        .into_iter()
-        .filter(|r| r.config.form_factor != Some(FormFactorEstimator::Disc))
-        .collect();
+    let rows: Vec<Row> =
+        rows().into_iter().filter(|r| r.config.form_factor != Some(FormFactorEstimator::Disc)).collect();
     let g = chart_groups(&rows, &[], Metric::Flip);
     assert!(g.legend.dashes.is_empty());
     assert!(!g.legend.colours.iter().any(|c| c == MITSUBA_FAMILY));
@@ -172,13 +113,7 @@ fn one_estimator_needs_no_dash_legend_and_no_mitsuba_no_colour() {
 #[test]
 fn drawable_points_are_finite_and_positive() {
     assert!(chart::drawable((1.0, 1e-12)));
-    for p in [
-        (0.0, 1.0),
-        (1.0, 0.0),
-        (-1.0, 1.0),
-        (1.0, f64::NAN),
-        (f64::INFINITY, 1.0),
-    ] {
+    for p in [(0.0, 1.0), (1.0, 0.0), (-1.0, 1.0), (1.0, f64::NAN), (f64::INFINITY, 1.0)] {
         assert!(!chart::drawable(p), "{p:?}");
     }
 }
@@ -186,10 +121,7 @@ fn drawable_points_are_finite_and_positive() {
 #[test]
 fn wraps_notes_at_spaces() {
     assert_eq!(chart::wrap("aa bb cc", 5), vec!["aa bb", "cc"]);
-    assert_eq!(
-        chart::wrap("averylongword b", 4),
-        vec!["averylongword", "b"]
-    );
+    assert_eq!(chart::wrap("averylongword b", 4), vec!["averylongword", "b"]);
     assert!(chart::wrap("", 10).is_empty());
 }
 
@@ -201,43 +133,14 @@ fn a_grouped_chart_is_written() {
     let path = dir.join("tiny.png");
     let g = chart_groups(&rows(), &[mitsuba(1, 20.0, 0.2)], Metric::RelMse);
     let front = [(2.0, 0.1), (8.0, 0.05), (0.0, 0.01)]; // the last is off the log axes: left out
-    chart::grouped_chart(
-        &path,
-        "tiny",
-        "ms",
-        "relMSE",
-        &g.curves,
-        &g.legend,
-        Some(&front),
-    )
-    .unwrap();
+    chart::grouped_chart(&path, "tiny", "ms", "relMSE", &g.curves, &g.legend, Some(&front)).unwrap();
     let img = image::open(&path).unwrap().to_rgb8();
     assert_eq!(img.dimensions(), (1100, 720));
     let c = chart::colour(0);
-    assert!(
-        img.pixels().any(|p| p.0 == [c.0, c.1, c.2]),
-        "no pixel of the first family's colour"
-    );
+    assert!(img.pixels().any(|p| p.0 == [c.0, c.1, c.2]), "no pixel of the first family's colour");
     // An empty chart (every point dropped) is still drawn, with default axes.
-    let empty = [Curve {
-        colour: 0,
-        dash: Dash::Dotted,
-        points: vec![Mark {
-            x: 0.0,
-            y: -1.0,
-            marker: 5,
-        }],
-    }];
-    chart::grouped_chart(
-        &dir.join("empty.png"),
-        "empty",
-        "ms",
-        "relMSE",
-        &empty,
-        &Legend::default(),
-        None,
-    )
-    .unwrap();
+    let empty = [Curve { colour: 0, dash: Dash::Dotted, points: vec![Mark { x: 0.0, y: -1.0, marker: 5 }] }];
+    chart::grouped_chart(&dir.join("empty.png"), "empty", "ms", "relMSE", &empty, &Legend::default(), None).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -247,12 +150,7 @@ fn log_ticks_label_the_whole_axis() {
     let t = chart::log_ticks(&(0.02..0.5));
     let expected = [0.02, 0.05, 0.1, 0.2, 0.5];
     assert_eq!(t.len(), expected.len(), "{t:?}");
-    assert!(
-        t.iter()
-            .zip(expected)
-            .all(|(a, b)| (a - b).abs() < 1e-12 * b),
-        "{t:?}"
-    );
+    assert!(t.iter().zip(expected).all(|(a, b)| (a - b).abs() < 1e-12 * b), "{t:?}");
     // A wide range: 1 and 3 per decade.
     let t = chart::log_ticks(&(1e-4..10.0));
     assert_eq!(t.len(), 11, "{t:?}"); // 1e-4, 3e-4, ..., 3, 10

@@ -74,16 +74,16 @@ fn medians() {
 #[test]
 fn pareto_front_of_a_hand_made_set() {
     let points = [
-        (1.0, 10.0), // 0: on the front
-        (2.0, 5.0),  // 1: on the front
-        (3.0, 6.0),  // 2: dominated by 1
-        (4.0, 1.0),  // 3: on the front
-        (2.0, 5.0),  // 4: the same as 1: neither dominates the other
-        (5.0, 0.5),  // 5: on the front
-        (0.5, 20.0), // 6: fastest, on the front
-        (3.0, 5.0),  // 7: as good as 1 but slower: dominated
+        (1.0, 10.0),     // 0: on the front
+        (2.0, 5.0),      // 1: on the front
+        (3.0, 6.0),      // 2: dominated by 1
+        (4.0, 1.0),      // 3: on the front
+        (2.0, 5.0),      // 4: the same as 1: neither dominates the other
+        (5.0, 0.5),      // 5: on the front
+        (0.5, 20.0),     // 6: fastest, on the front
+        (3.0, 5.0),      // 7: as good as 1 but slower: dominated
         (f64::NAN, 0.1), // 8: not finite, never on the front
-        (2.0, 9.0),  // 9: dominated by 1 (same time, worse error)
+        (2.0, 9.0),      // 9: dominated by 1 (same time, worse error)
     ];
     assert_eq!(pareto_front(&points), vec![6, 0, 1, 4, 3, 5]);
     assert!(pareto_front(&[]).is_empty());
@@ -185,7 +185,8 @@ fn chart_time_is_the_gpu_passes() {
 #[test]
 fn pareto_table_lists_the_front() {
     // Times: RadioRay rows add pass 1 (1 ms) and the reduction (0.25 ms): 2.25 and 5.25 ms.
-    let rows = [row(radioray(4), 1.0, 0.5), row(radioray(16), 4.0, 0.1), row(path(1), 3.0, 0.9), row(path(64), 50.0, 0.01)];
+    let rows =
+        [row(radioray(4), 1.0, 0.5), row(radioray(16), 4.0, 0.1), row(path(1), 3.0, 0.9), row(path(64), 50.0, 0.01)];
     let table = pareto_table(&rows, radioray::bench::Metric::RelMse);
     assert!(table.contains("radioray area face spp1 4sr"));
     assert!(table.contains("radioray area face spp1 16sr"));

@@ -58,9 +58,13 @@ fn generated_mesh_scene_is_valid() {
 fn mitsuba_json_is_read_by_meaning() {
     // Flat keys in milliseconds and in seconds.
     assert_eq!(parse_mitsuba_json(r#"{"closest_ms": 12.5, "any_ms": 7}"#).unwrap(), (Some(12.5), Some(7.0)));
-    assert_eq!(parse_mitsuba_json(r#"{"ray_intersect_median_s": 0.25, "ray_test_median_s": 0.125}"#).unwrap(), (Some(250.0), Some(125.0)));
+    assert_eq!(
+        parse_mitsuba_json(r#"{"ray_intersect_median_s": 0.25, "ray_test_median_s": 0.125}"#).unwrap(),
+        (Some(250.0), Some(125.0))
+    );
     // Nested objects with a median.
-    let nested = r#"{"variant": "llvm_ad_rgb", "closest": {"median_ms": 3.0, "runs": [3, 4]}, "any": {"median_s": 0.002}}"#;
+    let nested =
+        r#"{"variant": "llvm_ad_rgb", "closest": {"median_ms": 3.0, "runs": [3, 4]}, "any": {"median_s": 0.002}}"#;
     assert_eq!(parse_mitsuba_json(nested).unwrap(), (Some(3.0), Some(2.0)));
     // cast_rays.py's own output: counts are no times, and the traversal-only closest time wins.
     let script = r#"{"rays": 4194304, "closest_ms": 1352.7, "closest_runs_ms": [1793.6, 1352.7], "closest_preliminary_ms": 916.4,

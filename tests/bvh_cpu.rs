@@ -3,14 +3,14 @@
 //! The crate runs at opt-level 0 here, so scene sizes keep brute force to a few seconds.
 
 use glam::Vec3;
-use rand::rngs::SmallRng;
-use rand::{Rng, SeedableRng};
 use radioray::bvh::reference::{
-    any_hit_brute_force, any_hit_bvh, closest_hit_brute_force, closest_hit_bvh, closest_hit_bvh_with_stats,
-    intersect, offset_ray_origin, primitive_normal, TraversalStats, SHADOW_EPSILON,
+    any_hit_brute_force, any_hit_bvh, closest_hit_brute_force, closest_hit_bvh, closest_hit_bvh_with_stats, intersect,
+    offset_ray_origin, primitive_normal, TraversalStats, SHADOW_EPSILON,
 };
 use radioray::bvh::{self, primitive_bounds, Aabb, Bvh, MAX_DEPTH, MAX_LEAF_SIZE, TRAVERSAL_STACK_SIZE};
 use radioray::gpu::layout::{bvh_ref, kind, GpuBvhNode, GpuPrimitive, EMITTER_FLAG};
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
 
 // ---------------------------------------------------------------- primitives
 
@@ -359,10 +359,13 @@ fn scenes() -> Vec<(&'static str, Vec<GpuPrimitive>)> {
         .collect();
 
     // Many overlapping primitives crowded together: boxes overlap everywhere.
-    let dense: Vec<GpuPrimitive> = (0..150).map(|_| random_primitive(&mut rng, 2.0)).map(|mut p| {
-        p.p0[3] *= 4.0;
-        p
-    }).collect();
+    let dense: Vec<GpuPrimitive> = (0..150)
+        .map(|_| random_primitive(&mut rng, 2.0))
+        .map(|mut p| {
+            p.p0[3] *= 4.0;
+            p
+        })
+        .collect();
 
     let mut out = vec![("mixed", mixed), ("room", room), ("far", far), ("dense", dense)];
     for (_, prims) in &mut out {
@@ -567,7 +570,9 @@ fn builds_are_bit_identical() {
     for (name, prims) in scenes() {
         let a = bvh::build(prims.clone());
         let b = bvh::build(prims);
-        let bytes = |v: &Bvh| (bytemuck::cast_slice::<_, u8>(&v.nodes).to_vec(), bytemuck::cast_slice::<_, u8>(&v.primitives).to_vec());
+        let bytes = |v: &Bvh| {
+            (bytemuck::cast_slice::<_, u8>(&v.nodes).to_vec(), bytemuck::cast_slice::<_, u8>(&v.primitives).to_vec())
+        };
         assert!(bytes(&a) == bytes(&b), "{name}: two builds differ");
         let strip = |v: &Bvh| bvh::BvhStats { build_seconds: 0.0, ..v.stats.clone() };
         assert_eq!(strip(&a), strip(&b));
@@ -780,9 +785,11 @@ fn coplanar_emitter_wins_its_tie_in_any_order() {
     lamp.p2[3] = EMITTER_FLAG;
     lamp.object = 1;
     let copy = GpuPrimitive { object: 2, ..ceiling };
-    let floor = GpuPrimitive { object: 3, ..parallelogram(Vec3::ZERO, Vec3::new(0.0, 0.0, 559.0), Vec3::new(556.0, 0.0, 0.0)) };
+    let floor =
+        GpuPrimitive { object: 3, ..parallelogram(Vec3::ZERO, Vec3::new(0.0, 0.0, 559.0), Vec3::new(556.0, 0.0, 0.0)) };
     let mut rng = SmallRng::seed_from_u64(21);
-    let orders: [[GpuPrimitive; 4]; 3] = [[ceiling, lamp, copy, floor], [lamp, floor, ceiling, copy], [copy, ceiling, floor, lamp]];
+    let orders: [[GpuPrimitive; 4]; 3] =
+        [[ceiling, lamp, copy, floor], [lamp, floor, ceiling, copy], [copy, ceiling, floor, lamp]];
     let (mut on_lamp, mut off_lamp) = (0, 0);
     for _ in 0..2000 {
         let o = Vec3::new(rng.gen_range(10.0..540.0), rng.gen_range(1.0..500.0), rng.gen_range(10.0..540.0));
@@ -800,7 +807,11 @@ fn coplanar_emitter_wins_its_tie_in_any_order() {
                 // Clear of the lamp's edges: the ceiling, the lower-index copy in leaf order.
                 let i = closest_hit_bvh(&bvh, o, d, INF).unwrap().1;
                 assert!(matches!(bvh.primitives[i].object, 0 | 2), "ray {o} -> {target}");
-                let other = bvh.primitives.iter().position(|p| p.object == if bvh.primitives[i].object == 0 { 2 } else { 0 }).unwrap();
+                let other = bvh
+                    .primitives
+                    .iter()
+                    .position(|p| p.object == if bvh.primitives[i].object == 0 { 2 } else { 0 })
+                    .unwrap();
                 assert!(i < other, "equal t: the lower index wins");
             }
         }

@@ -4,13 +4,13 @@
 mod common;
 
 use glam::Vec3;
-use rand::rngs::SmallRng;
-use rand::{Rng, SeedableRng};
 use radioray::bvh::reference::{any_hit_brute_force, closest_hit_brute_force};
 use radioray::gpu::layout::{kind, probe_mode, GpuMaterial, GpuPrimitive, GpuProbeQuery};
 use radioray::render::probe::{run_probe, ProbeRequest};
 use radioray::render::scene_arrays::SceneArrays;
 use radioray::scene::FormFactorEstimator;
+use rand::rngs::SmallRng;
+use rand::{Rng, SeedableRng};
 
 fn v4(v: Vec3, w: f32) -> [f32; 4] {
     [v.x, v.y, v.z, w]
@@ -39,7 +39,12 @@ fn random_scene(rng: &mut SmallRng, count: usize, size: f32) -> Vec<GpuPrimitive
                 2 => (kind::PARALLELOGRAM, v4(p, 0.0), v4(u, 0.0), v4(v, 0.0)),
                 3 => (kind::SPHERE, v4(p, s * 0.5), [0.0; 4], [0.0; 4]),
                 _ if i % 2 == 0 => (kind::CYLINDER, v4(p, s * 0.3), v4(u * 2.0, 0.0), [0.0; 4]),
-                _ => (kind::DISC, v4(p, s * 0.6), v4(if axis_aligned { Vec3::Y } else { random_unit(rng) }, 0.0), [0.0; 4]),
+                _ => (
+                    kind::DISC,
+                    v4(p, s * 0.6),
+                    v4(if axis_aligned { Vec3::Y } else { random_unit(rng) }, 0.0),
+                    [0.0; 4],
+                ),
             };
             GpuPrimitive { p0, p1, p2, kind: k, material: 0, face: i as u32, object: i as u32 }
         })
@@ -56,12 +61,19 @@ fn arrays(primitives: Vec<GpuPrimitive>) -> SceneArrays {
 
 fn probe(arrays: &SceneArrays, mode: u32, queries: &[GpuProbeQuery]) -> Option<Vec<[f32; 4]>> {
     let mut renderer = common::renderer()?;
-    let request = ProbeRequest { mode, source: 0, seed: 0, shadow_rays: 1, form_factor: FormFactorEstimator::Area, adaptive_shadow_rays: false, queries };
+    let request = ProbeRequest {
+        mode,
+        source: 0,
+        seed: 0,
+        shadow_rays: 1,
+        form_factor: FormFactorEstimator::Area,
+        adaptive_shadow_rays: false,
+        queries,
+    };
     let out = run_probe(&mut renderer, arrays, &request).expect("probe");
     common::assert_no_validation_messages();
     Some(out)
 }
-
 
 #[test]
 fn closest_hit_matches_brute_force() {
@@ -77,7 +89,8 @@ fn closest_hit_matches_brute_force() {
             let tmax = if rng.gen_bool(0.8) { 3.0e38 } else { rng.gen_range(1.0..80.0) };
             rays.push((o, d, tmax));
         }
-        let queries: Vec<GpuProbeQuery> = rays.iter().map(|(o, d, t)| GpuProbeQuery { a: v4(*o, *t), b: v4(*d, 0.0) }).collect();
+        let queries: Vec<GpuProbeQuery> =
+            rays.iter().map(|(o, d, t)| GpuProbeQuery { a: v4(*o, *t), b: v4(*d, 0.0) }).collect();
         let a = arrays(prims.clone());
         let Some(out) = probe(&a, probe_mode::CLOSEST_HIT, &queries) else { return };
         for ((o, d, tmax), r) in rays.iter().zip(&out) {
@@ -94,7 +107,10 @@ fn closest_hit_matches_brute_force() {
                     if got != index {
                         // Two primitives at the same t (within the tolerance) are both right.
                         let other = radioray::bvh::reference::intersect(&prims[got], *o, *d, 0.0, *tmax);
-                        assert!(other.is_some_and(|u| (u - t).abs() / t.max(1e-3) < 1e-4), "ray {o} {d}: GPU hit {got}, brute force {index}");
+                        assert!(
+                            other.is_some_and(|u| (u - t).abs() / t.max(1e-3) < 1e-4),
+                            "ray {o} {d}: GPU hit {got}, brute force {index}"
+                        );
                     }
                 }
             }
@@ -113,7 +129,8 @@ fn any_hit_matches_brute_force() {
         let e = o + random_unit(&mut rng) * rng.gen_range(1.0..60.0);
         segments.push((o, e));
     }
-    let queries: Vec<GpuProbeQuery> = segments.iter().map(|(o, e)| GpuProbeQuery { a: v4(*o, 0.0), b: v4(*e, 0.0) }).collect();
+    let queries: Vec<GpuProbeQuery> =
+        segments.iter().map(|(o, e)| GpuProbeQuery { a: v4(*o, 0.0), b: v4(*e, 0.0) }).collect();
     let a = arrays(prims.clone());
     let Some(out) = probe(&a, probe_mode::ANY_HIT, &queries) else { return };
     let mut blocked = 0;
@@ -128,7 +145,12 @@ fn any_hit_matches_brute_force() {
     assert!(blocked > 1000 && blocked < 99_000, "{blocked} of 100000 blocked: the test needs both outcomes");
     // A blocker grazing the segment within f32 rounding of the brute force may go either way
     // (fused multiply-adds on the GPU); anything more is a traversal bug.
-    assert!(mismatches.len() <= 5, "{} any-hit mismatches, e.g. {:?}", mismatches.len(), &mismatches[..mismatches.len().min(5)]);
+    assert!(
+        mismatches.len() <= 5,
+        "{} any-hit mismatches, e.g. {:?}",
+        mismatches.len(),
+        &mismatches[..mismatches.len().min(5)]
+    );
 }
 
 /// `random_scene` restricted to some kinds (re-kinded in turn), a clipped sphere for every
@@ -141,9 +163,13 @@ fn scene_of_kinds(rng: &mut SmallRng, kinds: &[u32], count: usize) -> Vec<GpuPri
         let s = 8.0;
         let centre = Vec3::new(p.p0[0], p.p0[1], p.p0[2]);
         (p.p0, p.p1, p.p2) = match k {
-            kind::TRIANGLE | kind::PARALLELOGRAM => (v4(centre, 0.0), v4(random_unit(rng) * s, 0.0), v4(random_unit(rng) * s, 0.0)),
+            kind::TRIANGLE | kind::PARALLELOGRAM => {
+                (v4(centre, 0.0), v4(random_unit(rng) * s, 0.0), v4(random_unit(rng) * s, 0.0))
+            }
             kind::SPHERE => (v4(centre, s * 0.5), [0.0; 4], [0.0; 4]),
-            kind::CLIPPED_SPHERE => (v4(centre, s * 0.5), v4(random_unit(rng), rng.gen_range(-0.8..0.8) * s * 0.5), [0.0; 4]),
+            kind::CLIPPED_SPHERE => {
+                (v4(centre, s * 0.5), v4(random_unit(rng), rng.gen_range(-0.8..0.8) * s * 0.5), [0.0; 4])
+            }
             kind::CYLINDER => (v4(centre, s * 0.3), v4(random_unit(rng) * s, 0.0), [0.0; 4]),
             _ => (v4(centre, s * 0.6), v4(random_unit(rng), 0.0), [0.0; 4]),
         };
@@ -169,22 +195,37 @@ fn leaf_tests_specialized_to_the_scenes_kinds_match_brute_force() {
         let mut rng = SmallRng::seed_from_u64(100 + c as u64);
         let prims = scene_of_kinds(&mut rng, kinds, 800);
         let rays: Vec<(Vec3, Vec3)> = (0..8_000)
-            .map(|_| (Vec3::new(rng.gen_range(-10.0..110.0), rng.gen_range(-10.0..110.0), rng.gen_range(-10.0..110.0)), random_unit(&mut rng)))
+            .map(|_| {
+                (
+                    Vec3::new(rng.gen_range(-10.0..110.0), rng.gen_range(-10.0..110.0), rng.gen_range(-10.0..110.0)),
+                    random_unit(&mut rng),
+                )
+            })
             .collect();
-        let queries: Vec<GpuProbeQuery> = rays.iter().map(|(o, d)| GpuProbeQuery { a: v4(*o, 3.0e38), b: v4(*d, 0.0) }).collect();
+        let queries: Vec<GpuProbeQuery> =
+            rays.iter().map(|(o, d)| GpuProbeQuery { a: v4(*o, 3.0e38), b: v4(*d, 0.0) }).collect();
         let Some(out) = probe(&arrays(prims.clone()), probe_mode::CLOSEST_HIT, &queries) else { return };
         let mut hits = 0;
         for ((o, d), r) in rays.iter().zip(&out) {
             match closest_hit_brute_force(&prims, *o, *d, 3.0e38) {
-                None => assert!(r[0] < 0.0, "kinds {kinds:?}: ray {o} {d}: GPU hit {} on {}, brute force none", r[0], r[1]),
+                None => {
+                    assert!(r[0] < 0.0, "kinds {kinds:?}: ray {o} {d}: GPU hit {} on {}, brute force none", r[0], r[1])
+                }
                 Some((t, index)) => {
                     hits += 1;
                     assert!(r[0] >= 0.0, "kinds {kinds:?}: ray {o} {d}: GPU missed, brute force t = {t}");
-                    assert!((r[0] - t).abs() / t.max(1e-3) < 1e-4, "kinds {kinds:?}: ray {o} {d}: GPU t = {}, brute force {t}", r[0]);
+                    assert!(
+                        (r[0] - t).abs() / t.max(1e-3) < 1e-4,
+                        "kinds {kinds:?}: ray {o} {d}: GPU t = {}, brute force {t}",
+                        r[0]
+                    );
                     let got = r[1] as usize;
                     if got != index {
                         let other = radioray::bvh::reference::intersect(&prims[got], *o, *d, 0.0, 3.0e38);
-                        assert!(other.is_some_and(|u| (u - t).abs() / t.max(1e-3) < 1e-4), "kinds {kinds:?}: ray {o} {d}: GPU hit {got}, brute force {index}");
+                        assert!(
+                            other.is_some_and(|u| (u - t).abs() / t.max(1e-3) < 1e-4),
+                            "kinds {kinds:?}: ray {o} {d}: GPU hit {got}, brute force {index}"
+                        );
                     }
                 }
             }

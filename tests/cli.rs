@@ -35,7 +35,10 @@ fn unknown_output_extension() {
 
 #[test]
 fn output_in_a_missing_folder() {
-    assert_input_error(&["render", "-o", "/nonexistent-folder/x.png"], &["/nonexistent-folder/x.png", "does not exist"]);
+    assert_input_error(
+        &["render", "-o", "/nonexistent-folder/x.png"],
+        &["/nonexistent-folder/x.png", "does not exist"],
+    );
 }
 
 #[test]
@@ -66,7 +69,10 @@ fn missing_scene_file() {
 #[test]
 fn unknown_device() {
     let out = temp("dev.png");
-    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--device", "no-such-gpu-xyz"], &["no-such-gpu-xyz", "devices are"]);
+    assert_input_error(
+        &["render", "-o", out.to_str().unwrap(), "--device", "no-such-gpu-xyz"],
+        &["no-such-gpu-xyz", "devices are"],
+    );
 }
 
 #[test]
@@ -88,7 +94,10 @@ fn image_larger_than_the_storage_buffer_limit() {
         Ok(_) => panic!("a {width}x{height} image must exceed maxStorageBufferRange {limit}"),
         Err(e) => e.to_string(),
     };
-    assert!(err.contains("pass2 radiance") && err.contains("maxStorageBufferRange") && err.contains(&limit.to_string()), "{err}");
+    assert!(
+        err.contains("pass2 radiance") && err.contains("maxStorageBufferRange") && err.contains(&limit.to_string()),
+        "{err}"
+    );
     common::assert_no_validation_messages();
 }
 
@@ -128,10 +137,24 @@ fn stats_print_the_shooting_order_and_the_energy_balance() {
         return;
     }
     let png = temp("stats.png");
-    let out = radioray(&["render", "-o", png.to_str().unwrap(), "--width", "16", "--height", "16", "--spp", "1", "--stats", "-q"]);
+    let out = radioray(&[
+        "render",
+        "-o",
+        png.to_str().unwrap(),
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--spp",
+        "1",
+        "--stats",
+        "-q",
+    ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for expected in ["pass 1: 1 steps", "light", "emitted", "absorbed", "escaped the scene", "in flight", "imbalance", "rho_avg"] {
+    for expected in
+        ["pass 1: 1 steps", "light", "emitted", "absorbed", "escaped the scene", "in flight", "imbalance", "rho_avg"]
+    {
         assert!(stdout.contains(expected), "--stats output lacks {expected:?}: {stdout}");
     }
 }

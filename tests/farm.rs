@@ -98,7 +98,10 @@ fn merged_tiles_are_the_single_render_bit_for_bit() {
     ok(&args);
     let single = temp("single.exr");
     ok(&[&["render", "--no-cache", "-o", s(&single), "-q"][..], &SMALL].concat());
-    assert!(std::fs::read(&merged).unwrap() == std::fs::read(&single).unwrap(), "merged tiles differ from the single render");
+    assert!(
+        std::fs::read(&merged).unwrap() == std::fs::read(&single).unwrap(),
+        "merged tiles differ from the single render"
+    );
 
     // A missing tile is named; a tile of another render (more samples) is refused.
     input_error(&["merge", "-o", s(&temp("m.exr")), s(&tiles[0]), s(&tiles[2])], &["1 of 3 tiles missing: 1"]);
@@ -124,12 +127,42 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
     ok(&["prepare", s(&scene), "--cache", s(&cache), "-q", "--spp", "1", "--shadow-rays", "4"]);
     let pattern = temp("frame_###.exr");
     for (v, name) in [(0, "0"), (1, "closer"), (2, "2")] {
-        let line = ok(&["render", s(&scene), "--cache", s(&cache), "--view", name, "-o", s(&pattern), "-q", "--spp", "1", "--shadow-rays", "4"]);
+        let line = ok(&[
+            "render",
+            s(&scene),
+            "--cache",
+            s(&cache),
+            "--view",
+            name,
+            "-o",
+            s(&pattern),
+            "-q",
+            "--spp",
+            "1",
+            "--shadow-rays",
+            "4",
+        ]);
         assert!(line.contains("(loaded"), "view {name}: {line}");
         let alone = temp(&format!("alone_{v}.exr"));
-        ok(&["render", s(&scene), "--no-cache", "--view", name, "-o", s(&alone), "-q", "--spp", "1", "--shadow-rays", "4"]);
+        ok(&[
+            "render",
+            s(&scene),
+            "--no-cache",
+            "--view",
+            name,
+            "-o",
+            s(&alone),
+            "-q",
+            "--spp",
+            "1",
+            "--shadow-rays",
+            "4",
+        ]);
         let framed = temp(&format!("frame_00{v}.exr"));
-        assert!(std::fs::read(&framed).unwrap() == std::fs::read(&alone).unwrap(), "view {name} from the cache differs");
+        assert!(
+            std::fs::read(&framed).unwrap() == std::fs::read(&alone).unwrap(),
+            "view {name} from the cache differs"
+        );
     }
 }
 
@@ -137,13 +170,19 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
 fn farm_mistakes_are_input_errors() {
     let scene = cornell_with_views("mistakes.toml");
     let out = temp("x.exr");
-    input_error(&["render", s(&scene), "--view", "3", "-o", s(&out)], &["--view 3", "3 views", "0 'camera'", "1 'closer'", "2 'left'"]);
+    input_error(
+        &["render", s(&scene), "--view", "3", "-o", s(&out)],
+        &["--view 3", "3 views", "0 'camera'", "1 'closer'", "2 'left'"],
+    );
     input_error(&["render", s(&scene), "--view", "top", "-o", s(&out)], &["--view 'top'", "no view of that name"]);
     input_error(&["render", "--tile", "3/3", "-o", s(&out)], &["--tile 3/3", "not below"]);
     input_error(&["render", "--tile", "1", "-o", s(&out)], &["--tile 1", "I/N"]);
     input_error(&["render", "--tile", "0/2", "-o", s(&temp("x.png"))], &["x.png", "OpenEXR"]);
     input_error(&["prepare"], &["--cache FILE"]);
-    input_error(&["merge", "-o", s(&temp("m.exr")), s(&temp("no-such-tile.exr"))], &["no-such-tile.exr", "cannot read"]);
+    input_error(
+        &["merge", "-o", s(&temp("m.exr")), s(&temp("no-such-tile.exr"))],
+        &["no-such-tile.exr", "cannot read"],
+    );
     // Views in a scene: names unique, keys checked.
     let text = std::fs::read_to_string(&scene).unwrap();
     let twice = temp("twice.toml");

@@ -18,7 +18,14 @@ fn square_scene() -> Scene {
     let h = HEIGHT as f32;
     Scene {
         origin: "test".into(),
-        camera: Camera { eye: Vec3::new(0.0, 0.5, -3.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 45.0, width: 8, height: 8 },
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.5, -3.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 45.0,
+            width: 8,
+            height: 8,
+        },
         materials: vec![Material {
             name: "light".into(),
             diffuse: Vec3::ZERO,
@@ -32,7 +39,11 @@ fn square_scene() -> Scene {
             name: "light".into(),
             material: 0,
             // edge_u × edge_v = x × z = −y: the source faces down.
-            shape: Shape::Quad { origin: Vec3::new(-0.5, h, -0.5), edge_u: Vec3::new(1.0, 0.0, 0.0), edge_v: Vec3::new(0.0, 0.0, 1.0) },
+            shape: Shape::Quad {
+                origin: Vec3::new(-0.5, h, -0.5),
+                edge_u: Vec3::new(1.0, 0.0, 0.0),
+                edge_v: Vec3::new(0.0, 0.0, 1.0),
+            },
             source: None,
         }],
         point_lights: vec![],
@@ -95,10 +106,21 @@ fn receivers() -> Vec<(DVec3, DVec3)> {
 fn estimate(estimator: FormFactorEstimator, rays: u32, seed: u32, pts: &[(DVec3, DVec3)]) -> Option<Vec<[f32; 4]>> {
     let queries: Vec<GpuProbeQuery> = pts
         .iter()
-        .map(|(x, n)| GpuProbeQuery { a: [x.x as f32, x.y as f32, x.z as f32, 0.0], b: [n.x as f32, n.y as f32, n.z as f32, 0.0] })
+        .map(|(x, n)| GpuProbeQuery {
+            a: [x.x as f32, x.y as f32, x.z as f32, 0.0],
+            b: [n.x as f32, n.y as f32, n.z as f32, 0.0],
+        })
         .collect();
     let mut renderer = common::renderer()?;
-    let request = ProbeRequest { mode: probe_mode::FORM_FACTOR, source: 0, seed, shadow_rays: rays, form_factor: estimator, adaptive_shadow_rays: false, queries: &queries };
+    let request = ProbeRequest {
+        mode: probe_mode::FORM_FACTOR,
+        source: 0,
+        seed,
+        shadow_rays: rays,
+        form_factor: estimator,
+        adaptive_shadow_rays: false,
+        queries: &queries,
+    };
     let out = run_probe(&mut renderer, &scene_arrays(&square_scene()), &request).expect("probe");
     common::assert_no_validation_messages();
     Some(out)
@@ -136,7 +158,11 @@ fn area_estimator_is_within_its_standard_error() {
                 // 4 standard errors of the i.i.d. estimator: stratification only lowers the error.
                 let tol = 4.0 * one_sample_sigma(*x, *n) / (rays as f64).sqrt() + 1e-6;
                 let err = (r[0] as f64 - want).abs();
-                assert!(err < tol, "{rays} rays, seed {seed}, x = {x}: area {} vs Lambert {want} (error {err:.2e} > {tol:.2e})", r[0]);
+                assert!(
+                    err < tol,
+                    "{rays} rays, seed {seed}, x = {x}: area {} vs Lambert {want} (error {err:.2e} > {tol:.2e})",
+                    r[0]
+                );
             }
         }
     }
@@ -184,7 +210,10 @@ fn area_estimator_converges() {
         let rms = (sum2 / count).sqrt();
         errors.push((rays, rms));
         // 4× the rays must at least halve the error's square (i.i.d. rate); stratified is faster.
-        assert!(rms < previous * 0.71, "RMS relative error {rms:.3e} at {rays} rays did not fall from {previous:.3e}: {errors:?}");
+        assert!(
+            rms < previous * 0.71,
+            "RMS relative error {rms:.3e} at {rays} rays did not fall from {previous:.3e}: {errors:?}"
+        );
         previous = rms;
     }
     eprintln!("area estimator RMS relative error by shadow rays: {errors:?}");
@@ -202,16 +231,26 @@ fn adaptive_shadow_rays_spend_four_where_unoccluded_and_more_in_a_penumbra() {
     scene.objects.push(Object {
         name: "blocker".into(),
         material: 1,
-        shape: Shape::Quad { origin: Vec3::new(-3.0, 0.5, -3.0), edge_u: Vec3::new(3.0, 0.0, 0.0), edge_v: Vec3::new(0.0, 0.0, 6.0) },
+        shape: Shape::Quad {
+            origin: Vec3::new(-3.0, 0.5, -3.0),
+            edge_u: Vec3::new(3.0, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 6.0),
+        },
         source: None,
     });
     let lit = (DVec3::new(2.5, 0.0, 0.0), DVec3::Y); // far right: the blocker hides nothing
     let penumbra = (DVec3::new(0.0, 0.0, 0.0), DVec3::Y); // under the blocker's edge
-    // 256 queries at each point: each query has its own sample pattern (its index).
+                                                          // 256 queries at each point: each query has its own sample pattern (its index).
     let queries: Vec<GpuProbeQuery> = [lit, penumbra]
         .iter()
         .flat_map(|(x, n)| {
-            std::iter::repeat_n(GpuProbeQuery { a: [x.x as f32, x.y as f32, x.z as f32, 0.0], b: [n.x as f32, n.y as f32, n.z as f32, 0.0] }, 256)
+            std::iter::repeat_n(
+                GpuProbeQuery {
+                    a: [x.x as f32, x.y as f32, x.z as f32, 0.0],
+                    b: [n.x as f32, n.y as f32, n.z as f32, 0.0],
+                },
+                256,
+            )
         })
         .collect();
     let Some(mut renderer) = common::renderer() else { return };
@@ -231,7 +270,10 @@ fn adaptive_shadow_rays_spend_four_where_unoccluded_and_more_in_a_penumbra() {
     // The unoccluded point: 4 rays, except the 1 in 8 random checks (4 + 64); and every
     // answer exact, checked or not (the check's control variate is exact there).
     let four = lit_out.iter().filter(|r| r[2] == 4.0).count();
-    eprintln!("adaptive: unoccluded point, {four} of 256 queries spent 4 rays, the others {:?}", lit_out.iter().find(|r| r[2] != 4.0));
+    eprintln!(
+        "adaptive: unoccluded point, {four} of 256 queries spent 4 rays, the others {:?}",
+        lit_out.iter().find(|r| r[2] != 4.0)
+    );
     assert!(lit_out.iter().all(|r| r[2] == 4.0 || r[2] == 68.0), "rays spent at an unoccluded point: 4, or 4 + 64");
     assert!((192..=250).contains(&four), "{four} of 256 unoccluded queries unchecked (expected about 7/8)");
     for r in lit_out {
@@ -269,7 +311,12 @@ fn adaptive_shadow_rays_are_unbiased_at_10_50_and_90_percent_visibility() {
     for visible in [0.1f64, 0.5, 0.9] {
         let b = (0.5 - visible) / 2.0;
         let mut scene = square_scene();
-        scene.materials.push(Material { name: "grey".into(), diffuse: Vec3::splat(0.5), ior: 1.5, ..Default::default() });
+        scene.materials.push(Material {
+            name: "grey".into(),
+            diffuse: Vec3::splat(0.5),
+            ior: 1.5,
+            ..Default::default()
+        });
         scene.objects.push(Object {
             name: "blocker".into(),
             material: 1,
@@ -304,6 +351,10 @@ fn adaptive_shadow_rays_are_unbiased_at_10_50_and_90_percent_visibility() {
             visible * 100.0
         );
         assert!(noise < 0.02, "the test cannot resolve 2 %: 4σ/√N = {noise:.4}");
-        assert!(error.abs() < 0.02, "{:.0} % visible: the mean is {error:+.4} from the exact form factor", visible * 100.0);
+        assert!(
+            error.abs() < 0.02,
+            "{:.0} % visible: the mean is {error:+.4} from the exact form factor",
+            visible * 100.0
+        );
     }
 }

@@ -11,8 +11,8 @@ mod builder;
 
 use std::path::Path;
 
-use glam::Vec3;
 use builder::*;
+use glam::Vec3;
 use radioray::scene::{self, load_gltf, GltfOptions, Material, Object, Scene, Shape};
 use radioray::Error;
 use serde_json::json;
@@ -61,7 +61,9 @@ fn material<'a>(scene: &'a Scene, o: &Object) -> &'a Material {
 /// Front normals (b − a) × (c − a), normalized, of an object's triangles.
 fn normals(o: &Object) -> Vec<Vec3> {
     let (v, t, _) = mesh(o);
-    t.iter().map(|t| (v[t[1] as usize] - v[t[0] as usize]).cross(v[t[2] as usize] - v[t[0] as usize]).normalize()).collect()
+    t.iter()
+        .map(|t| (v[t[1] as usize] - v[t[0] as usize]).cross(v[t[2] as usize] - v[t[0] as usize]).normalize())
+        .collect()
 }
 
 fn close(a: Vec3, b: Vec3) -> bool {
@@ -102,7 +104,8 @@ fn hierarchy_transforms_matrix_and_trs() {
         "matrix": [2, 0, 0, 0,  0, 2, 0, 0,  0, 0, 2, 0,  0, 0, 1, 1] }));
     // Parent: 90° about +y (quaternion [0, sin 45°, 0, cos 45°]), then translate (10, 0, 0).
     let s = std::f32::consts::FRAC_1_SQRT_2;
-    let parent = g.node(json!({ "name": "parent", "children": [child], "translation": [10, 0, 0], "rotation": [0, s, 0, s] }));
+    let parent =
+        g.node(json!({ "name": "parent", "children": [child], "translation": [10, 0, 0], "rotation": [0, s, 0, s] }));
     g.scene(&[parent]);
     let (scene, _) = load(&g.write_embedded(&dir.join("h.gltf")));
     let o = object(&scene, "child/0");
@@ -200,8 +203,11 @@ fn points_and_lines_are_skipped_with_one_warning() {
 #[test]
 fn the_three_file_forms_give_the_same_scene() {
     let dir = temp_dir("forms");
-    let g = quad_file(json!({ "name": "q", "translation": [1, 2, 3] }), Some(json!({ "name": "red",
-        "pbrMetallicRoughness": { "baseColorFactor": [0.8, 0.1, 0.1, 1], "metallicFactor": 0, "roughnessFactor": 1 } })));
+    let g = quad_file(
+        json!({ "name": "q", "translation": [1, 2, 3] }),
+        Some(json!({ "name": "red",
+        "pbrMetallicRoughness": { "baseColorFactor": [0.8, 0.1, 0.1, 1], "metallicFactor": 0, "roughnessFactor": 1 } })),
+    );
     let files = [
         g.write_embedded(&dir.join("embedded.gltf")),
         g.write_external(&dir.join("external.gltf"), "external data.bin"),
@@ -225,10 +231,16 @@ fn the_three_file_forms_give_the_same_scene() {
 /// "Side" on node "side_cam" at x = 5 turned 90° about y (looking down −x), aspect 2.
 fn two_cameras() -> Gltf {
     let mut g = quad_file(json!({ "name": "q" }), None);
-    let front = g.push("cameras", json!({ "name": "Front", "type": "perspective",
-        "perspective": { "yfov": 0.5, "znear": 0.1, "aspectRatio": 1.5 } }));
-    let side = g.push("cameras", json!({ "name": "Side", "type": "perspective",
-        "perspective": { "yfov": 1.0, "znear": 0.1, "aspectRatio": 2.0 } }));
+    let front = g.push(
+        "cameras",
+        json!({ "name": "Front", "type": "perspective",
+        "perspective": { "yfov": 0.5, "znear": 0.1, "aspectRatio": 1.5 } }),
+    );
+    let side = g.push(
+        "cameras",
+        json!({ "name": "Side", "type": "perspective",
+        "perspective": { "yfov": 1.0, "znear": 0.1, "aspectRatio": 2.0 } }),
+    );
     let s = std::f32::consts::FRAC_1_SQRT_2;
     let a = g.node(json!({ "name": "front_cam", "camera": front, "translation": [0, 0, 5] }));
     let b = g.node(json!({ "name": "side_cam", "camera": side, "translation": [5, 0, 0], "rotation": [0, s, 0, s] }));
@@ -261,8 +273,13 @@ fn a_camera_chosen_by_camera_or_node_name() {
         assert_eq!((c.width, c.height), (960, 480));
         assert!((c.fov_y_deg - 1.0f32.to_degrees()).abs() < 1e-4);
     }
-    let Err(Error::Input(m)) = load_with_camera(&path, "Top") else { panic!("an unknown camera must be an input error") };
-    assert!(m.contains("'Top'") && m.contains("'Front' (node 'front_cam')") && m.contains("'Side' (node 'side_cam')"), "{m}");
+    let Err(Error::Input(m)) = load_with_camera(&path, "Top") else {
+        panic!("an unknown camera must be an input error")
+    };
+    assert!(
+        m.contains("'Top'") && m.contains("'Front' (node 'front_cam')") && m.contains("'Side' (node 'side_cam')"),
+        "{m}"
+    );
 }
 
 #[test]
@@ -309,7 +326,8 @@ fn pbr(name: &str, base: [f32; 3], metallic: f32, roughness: f32) -> serde_json:
 fn material_rules() {
     let dir = temp_dir("materials");
     let mut glass = pbr("glass", [1.0, 1.0, 1.0], 0.0, 0.0);
-    glass["extensions"] = json!({ "KHR_materials_transmission": { "transmissionFactor": 0.9 }, "KHR_materials_ior": { "ior": 1.33 } });
+    glass["extensions"] =
+        json!({ "KHR_materials_transmission": { "transmissionFactor": 0.9 }, "KHR_materials_ior": { "ior": 1.33 } });
     let mut frosted = pbr("frosted", [0.5, 0.5, 0.5], 0.0, 0.0);
     frosted["extensions"] = json!({ "KHR_materials_transmission": { "transmissionFactor": 0.5 } });
     let mut lamp = pbr("lamp", [0.5, 0.5, 0.5], 0.0, 1.0);
@@ -327,7 +345,12 @@ fn material_rules() {
         frosted,
         lamp,
     ]);
-    for e in ["KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_emissive_strength", "KHR_materials_clearcoat"] {
+    for e in [
+        "KHR_materials_transmission",
+        "KHR_materials_ior",
+        "KHR_materials_emissive_strength",
+        "KHR_materials_clearcoat",
+    ] {
         g.uses(e);
     }
     let (scene, warnings) = load(&g.write_embedded(&dir.join("m.gltf")));
@@ -372,7 +395,10 @@ fn material_rules() {
             assert!(w[0].contains(n), "{}", w[0]);
         }
     }
-    assert!(!warnings.iter().any(|w| w.contains("'clay'") || w.contains("'chrome'") || w.contains("'glass'")), "{warnings:?}");
+    assert!(
+        !warnings.iter().any(|w| w.contains("'clay'") || w.contains("'chrome'") || w.contains("'glass'")),
+        "{warnings:?}"
+    );
 }
 
 #[test]
@@ -381,7 +407,8 @@ fn source_marks_in_extras() {
     let mut lamp = pbr("lamp", [0.5, 0.5, 0.5], 0.0, 1.0);
     lamp["emissiveFactor"] = [1.0, 1.0, 1.0].into();
     lamp["extras"] = json!({ "radioray": { "source": false }, "author": "someone" });
-    let mut g = material_file(&[pbr("shade", [0.8, 0.8, 0.8], 0.0, 1.0), lamp, pbr("plain", [0.5, 0.5, 0.5], 0.0, 1.0)]);
+    let mut g =
+        material_file(&[pbr("shade", [0.8, 0.8, 0.8], 0.0, 1.0), lamp, pbr("plain", [0.5, 0.5, 0.5], 0.0, 1.0)]);
     g.root["nodes"][0]["extras"] = json!({ "radioray": { "source": true } });
     // A marked parent marks its children.
     let group = g.node(json!({ "name": "group", "children": [2], "extras": { "radioray": { "source": true } } }));
@@ -392,7 +419,10 @@ fn source_marks_in_extras() {
     assert_eq!(object(&scene, "plain/0").source, Some(true));
 
     g.root["nodes"][0]["extras"] = json!({ "radioray": { "sorce": true } });
-    rejects(&g.write_embedded(&dir.join("typo.gltf")), &["node 0 ('shade')", "unknown key 'sorce'", "did you mean 'source'"]);
+    rejects(
+        &g.write_embedded(&dir.join("typo.gltf")),
+        &["node 0 ('shade')", "unknown key 'sorce'", "did you mean 'source'"],
+    );
 }
 
 /// An RGBA PNG of `w` × `h` texels.
@@ -411,7 +441,10 @@ fn textured_file(image: serde_json::Value, g: &mut Gltf) {
     let p = g.positions(&QUAD);
     let i = g.indices_u16(&[0, 1, 2, 0, 2, 3]);
     let uv = g.uvs(&[[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]]);
-    let m = g.mesh("Board", vec![json!({ "attributes": { "POSITION": p, "TEXCOORD_0": uv }, "indices": i, "material": mat })]);
+    let m = g.mesh(
+        "Board",
+        vec![json!({ "attributes": { "POSITION": p, "TEXCOORD_0": uv }, "indices": i, "material": mat })],
+    );
     let n = g.node(json!({ "name": "board", "mesh": m }));
     g.scene(&[n]);
 }
@@ -548,7 +581,10 @@ scale = 2
     assert!(msg.contains("include #1 ('board.glb')") && msg.contains("did you mean 'scale'?"), "{msg}");
     std::fs::write(&bad, toml.replace("board.glb", "missing.glb")).expect("write");
     let Err(Error::Input(msg)) = scene::load_scene(&bad) else { panic!("a missing include must be an input error") };
-    assert!(msg.starts_with(&bad.display().to_string()) && msg.contains("missing.glb") && msg.contains("cannot read"), "{msg}");
+    assert!(
+        msg.starts_with(&bad.display().to_string()) && msg.contains("missing.glb") && msg.contains("cannot read"),
+        "{msg}"
+    );
 }
 
 /// The `[[include]]` example in the README's glTF section parses (with a model made here).
@@ -596,7 +632,10 @@ fn accessor_past_its_view_and_view_past_its_buffer() {
     let dir = temp_dir("ranges");
     let mut g = quad_file(json!({ "name": "q" }), None);
     g.root["accessors"][0]["count"] = json!(40);
-    rejects(&g.write_embedded(&dir.join("a.gltf")), &["mesh 0 ('Quad') on node 0 ('q'), primitive 0", "POSITION accessor 0", "only 48 bytes"]);
+    rejects(
+        &g.write_embedded(&dir.join("a.gltf")),
+        &["mesh 0 ('Quad') on node 0 ('q'), primitive 0", "POSITION accessor 0", "only 48 bytes"],
+    );
     let mut g = quad_file(json!({ "name": "q" }), None);
     g.root["bufferViews"][0]["byteOffset"] = json!(1000);
     rejects(&g.write_embedded(&dir.join("v.gltf")), &["mesh 0 ('Quad')", "buffer view 0", "which has only"]);
@@ -610,7 +649,10 @@ fn out_of_range_vertex_index() {
     let m = g.mesh("Broken", vec![prim]);
     let n = g.node(json!({ "name": "b", "mesh": m }));
     g.scene(&[n]);
-    rejects(&g.write_glb(&dir.join("i.glb")), &["mesh 0 ('Broken') on node 0 ('b')", "primitive 0", "index 5 is 7, out of range", "4 vertices"]);
+    rejects(
+        &g.write_glb(&dir.join("i.glb")),
+        &["mesh 0 ('Broken') on node 0 ('b')", "primitive 0", "index 5 is 7, out of range", "4 vertices"],
+    );
 }
 
 #[test]
@@ -621,7 +663,10 @@ fn a_mesh_of_only_points_is_an_error() {
     let m = g.mesh("Cloud", vec![prim]);
     let n = g.node(json!({ "name": "c", "mesh": m }));
     g.scene(&[n]);
-    rejects(&g.write_embedded(&dir.join("p.gltf")), &["mesh 0 ('Cloud') on node 0 ('c')", "points or lines", "needs triangles"]);
+    rejects(
+        &g.write_embedded(&dir.join("p.gltf")),
+        &["mesh 0 ('Cloud') on node 0 ('c')", "points or lines", "needs triangles"],
+    );
 }
 
 #[test]
@@ -640,7 +685,10 @@ fn an_accessor_claiming_two_gigabytes_is_refused_before_reading() {
     let dir = temp_dir("huge");
     let mut g = quad_file(json!({ "name": "q" }), None);
     g.root["accessors"][0]["count"] = json!(178_956_971u64); // × 12 bytes ≈ 2 GiB
-    rejects(&g.write_embedded(&dir.join("h.gltf")), &["mesh 0 ('Quad')", "accessor 0", "claims 2147483652 bytes", "1 GiB limit"]);
+    rejects(
+        &g.write_embedded(&dir.join("h.gltf")),
+        &["mesh 0 ('Quad')", "accessor 0", "claims 2147483652 bytes", "1 GiB limit"],
+    );
 }
 
 #[test]
@@ -649,10 +697,16 @@ fn bad_texture_image() {
     let mut g = Gltf::new();
     let view = g.view(b"this is not a PNG file at all");
     textured_file(json!({ "name": "junk", "bufferView": view, "mimeType": "image/png" }), &mut g);
-    rejects(&g.write_glb(&dir.join("b.glb")), &["mesh 0 ('Board') on node 0 ('board')", "material 'wood'", "image 0 ('junk')", "cannot decode"]);
+    rejects(
+        &g.write_glb(&dir.join("b.glb")),
+        &["mesh 0 ('Board') on node 0 ('board')", "material 'wood'", "image 0 ('junk')", "cannot decode"],
+    );
     let mut g = Gltf::new();
     textured_file(json!({ "name": "nowhere" }), &mut g);
-    rejects(&g.write_glb(&dir.join("n.glb")), &["material 'wood'", "image 0 ('nowhere') has neither a uri nor a bufferView"]);
+    rejects(
+        &g.write_glb(&dir.join("n.glb")),
+        &["material 'wood'", "image 0 ('nowhere') has neither a uri nor a bufferView"],
+    );
 }
 
 #[test]
@@ -670,7 +724,10 @@ fn malformed_containers_and_required_extensions() {
     rejects(&g.write_embedded(&dir.join("draco.gltf")), &["requires the extension KHR_draco_mesh_compression"]);
     let mut g = two_cameras();
     g.root["cameras"][0] = json!({ "name": "Odd", "type": "perspective", "orthographic": { "xmag": 1, "ymag": 1, "znear": 0, "zfar": 1 } });
-    rejects(&g.write_embedded(&dir.join("odd_camera.gltf")), &["camera 'Odd' on node 1 ('front_cam')", "no 'perspective' object"]);
+    rejects(
+        &g.write_embedded(&dir.join("odd_camera.gltf")),
+        &["camera 'Odd' on node 1 ('front_cam')", "no 'perspective' object"],
+    );
     let mut g = quad_file(json!({ "name": "q" }), None);
     g.root["nodes"][0]["mesh"] = json!(5);
     rejects(&g.write_embedded(&dir.join("dangling.gltf")), &["nodes[0].mesh"]);
@@ -687,12 +744,26 @@ fn cli_camera_option_errors() {
     let dir = temp_dir("cli");
     let path = two_cameras().write_embedded(&dir.join("c.gltf"));
     let out_png = dir.join("out.png");
-    let out = radioray(&["render", path.to_str().expect("utf-8"), "--camera", "Nope", "-o", out_png.to_str().expect("utf-8")]);
+    let out = radioray(&[
+        "render",
+        path.to_str().expect("utf-8"),
+        "--camera",
+        "Nope",
+        "-o",
+        out_png.to_str().expect("utf-8"),
+    ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("'Nope'") && stderr.contains("'Side' (node 'side_cam')"), "{stderr}");
     let toml = common::repo_path("scenes/cornell.toml");
-    let out = radioray(&["render", toml.to_str().expect("utf-8"), "--camera", "Side", "-o", out_png.to_str().expect("utf-8")]);
+    let out = radioray(&[
+        "render",
+        toml.to_str().expect("utf-8"),
+        "--camera",
+        "Side",
+        "-o",
+        out_png.to_str().expect("utf-8"),
+    ]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--camera"));
 }
@@ -706,11 +777,13 @@ fn cli_renders_a_gltf_file_with_a_named_camera() {
     }
     let dir = temp_dir("cli_render");
     let mut g = two_cameras();
-    g.root["materials"] = json!([{ "name": "glossy", "pbrMetallicRoughness": { "metallicFactor": 1, "roughnessFactor": 0.5 } }]);
+    g.root["materials"] =
+        json!([{ "name": "glossy", "pbrMetallicRoughness": { "metallicFactor": 1, "roughnessFactor": 0.5 } }]);
     g.root["meshes"][0]["primitives"][0]["material"] = json!(0);
     let path = g.write_embedded(&dir.join("c.gltf"));
     let out_png = dir.join("out.png");
-    let mut args = vec!["render", path.to_str().expect("utf-8"), "--camera", "Front", "-o", out_png.to_str().expect("utf-8")];
+    let mut args =
+        vec!["render", path.to_str().expect("utf-8"), "--camera", "Front", "-o", out_png.to_str().expect("utf-8")];
     args.extend(["--width", "16", "--height", "16", "--spp", "1", "-q", "--no-cache"]);
     let out = radioray(&args);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -745,7 +818,9 @@ fn cornell_as_gltf() -> Gltf {
             }
             // (o, o+u, o+u+v) and (o, o+u+v, o+v): the same front as edge_u × edge_v.
             Shape::Quad { origin, edge_u, edge_v } => (
-                [*origin, *origin + *edge_u, *origin + *edge_u + *edge_v, *origin + *edge_v].map(|v| v.to_array()).to_vec(),
+                [*origin, *origin + *edge_u, *origin + *edge_u + *edge_v, *origin + *edge_v]
+                    .map(|v| v.to_array())
+                    .to_vec(),
                 vec![0, 1, 2, 0, 2, 3],
             ),
             other => panic!("the Cornell box has only meshes and quads, not {other:?}"),
@@ -757,7 +832,9 @@ fn cornell_as_gltf() -> Gltf {
     let c = &native.camera;
     let cam = g.push("cameras", json!({ "name": "native", "type": "perspective",
         "perspective": { "yfov": c.fov_y_deg.to_radians(), "znear": 1.0, "aspectRatio": c.width as f32 / c.height as f32 } }));
-    roots.push(g.node(json!({ "name": "camera", "camera": cam, "translation": c.eye.to_array(), "rotation": [0, 1, 0, 0] })));
+    roots.push(
+        g.node(json!({ "name": "camera", "camera": cam, "translation": c.eye.to_array(), "rotation": [0, 1, 0, 0] })),
+    );
     g.scene(&roots);
     g
 }
@@ -785,7 +862,8 @@ fn cornell_box_as_gltf_matches_the_native_one() {
         s.camera.height = 64;
         s.settings.spp = 2;
         scene::validate(s).expect("valid");
-        let out = radioray::render::frame::render(&mut renderer, s, &Default::default()).unwrap_or_else(|e| panic!("{e}"));
+        let out =
+            radioray::render::frame::render(&mut renderer, s, &Default::default()).unwrap_or_else(|e| panic!("{e}"));
         common::assert_no_validation_messages();
         images.push(radioray::image_io::to_srgb8(&out.pixels, s.settings.exposure));
     }

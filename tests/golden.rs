@@ -18,14 +18,23 @@ fn golden(name: &str, scene: Scene, width: u32, height: u32, spp: u32, shadow_ra
     golden_with(name, scene, width, height, spp, shadow_rays, IndirectMode::None);
 }
 
-fn golden_with(name: &str, mut scene: Scene, width: u32, height: u32, spp: u32, shadow_rays: u32, indirect: IndirectMode) {
+fn golden_with(
+    name: &str,
+    mut scene: Scene,
+    width: u32,
+    height: u32,
+    spp: u32,
+    shadow_rays: u32,
+    indirect: IndirectMode,
+) {
     scene.camera.width = width;
     scene.camera.height = height;
     scene.settings.spp = spp;
     scene.settings.shadow_rays = shadow_rays;
     scene::validate(&scene).expect("valid test scene");
     let Some(mut renderer) = common::renderer() else { return };
-    let options = FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
+    let options =
+        FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
     let out = render(&mut renderer, &scene, &options).unwrap_or_else(|e| panic!("{name}: {e}"));
     common::assert_no_validation_messages();
     assert!(out.pixels.iter().flatten().all(|c| c.is_finite()), "{name}: non-finite pixels");

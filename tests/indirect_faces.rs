@@ -81,11 +81,19 @@ impl<'a> Gatherer<'a> {
                 assert!(polygon.len() >= 3, "the test's emitters are planar");
                 let triangles = fan(&polygon);
                 let normal = (polygon[1] - polygon[0]).cross(polygon[2] - polygon[0]).normalize();
-                Light { area: triangles.iter().map(tri_area).sum(), triangles, normal, radiance: d(arrays.materials[f.material as usize].emission) }
+                Light {
+                    area: triangles.iter().map(tri_area).sum(),
+                    triangles,
+                    normal,
+                    radiance: d(arrays.materials[f.material as usize].emission),
+                }
             })
             .collect();
         for m in &arrays.materials {
-            assert!(m.mirror[..3].iter().chain(&m.transmission[..3]).all(|&k| k == 0.0), "the gatherer handles diffuse only");
+            assert!(
+                m.mirror[..3].iter().chain(&m.transmission[..3]).all(|&k| k == 0.0),
+                "the gatherer handles diffuse only"
+            );
         }
         Gatherer { arrays, lights }
     }

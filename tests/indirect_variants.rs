@@ -12,29 +12,52 @@ use radioray::scene::*;
 fn sphere_scene() -> Scene {
     let (rho, a, radiance) = (0.5f32, 0.1f32, 100.0f32);
     let y = -(1.0 - a * a / 2.0).sqrt() + 1e-4;
-    let m = |name: &str, e: f32| Material { name: name.into(), diffuse: Vec3::splat(rho), emission: Vec3::splat(e), ior: 1.5, ..Default::default() };
+    let m = |name: &str, e: f32| Material {
+        name: name.into(),
+        diffuse: Vec3::splat(rho),
+        emission: Vec3::splat(e),
+        ior: 1.5,
+        ..Default::default()
+    };
     Scene {
         origin: "sphere interior".into(),
         camera: Camera { eye: Vec3::ZERO, target: Vec3::Y, up: Vec3::Z, fov_y_deg: 90.0, width: 16, height: 16 },
         materials: vec![m("wall", 0.0), m("patch", radiance)],
         objects: vec![
-            Object { name: "sphere".into(), material: 0, shape: Shape::Sphere { center: Vec3::ZERO, radius: 1.0 }, source: None },
+            Object {
+                name: "sphere".into(),
+                material: 0,
+                shape: Shape::Sphere { center: Vec3::ZERO, radius: 1.0 },
+                source: None,
+            },
             Object {
                 name: "patch".into(),
                 material: 1,
-                shape: Shape::Quad { origin: Vec3::new(-a / 2.0, y, -a / 2.0), edge_u: Vec3::new(0.0, 0.0, a), edge_v: Vec3::new(a, 0.0, 0.0) },
+                shape: Shape::Quad {
+                    origin: Vec3::new(-a / 2.0, y, -a / 2.0),
+                    edge_u: Vec3::new(0.0, 0.0, a),
+                    edge_v: Vec3::new(a, 0.0, 0.0),
+                },
                 source: None,
             },
         ],
         point_lights: vec![],
         textures: vec![],
         views: vec![],
-        settings: RenderSettings { spp: 1, shadow_rays: 16, form_factor: FormFactorEstimator::Analytic, ..Default::default() },
+        settings: RenderSettings {
+            spp: 1,
+            shadow_rays: 16,
+            form_factor: FormFactorEstimator::Analytic,
+            ..Default::default()
+        },
     }
 }
 
 fn options(indirect: IndirectMode) -> FrameOptions {
-    FrameOptions { radiosity: RadiositySettings { indirect, gather_rays: 64, ..Default::default() }, ..Default::default() }
+    FrameOptions {
+        radiosity: RadiositySettings { indirect, gather_rays: 64, ..Default::default() },
+        ..Default::default()
+    }
 }
 
 #[test]
@@ -53,7 +76,8 @@ fn every_variant_gives_the_closed_sphere_and_is_deterministic() {
         let rel = (mean - want).abs() / want;
         // As in tests/radiosity.rs: A_e/A_total for the method, π·A_e/A_total for the flat
         // emitter's sagitta; gather adds the noise of 64 rays a pixel (measured ~1e-3).
-        let tolerance = (1.0 + std::f64::consts::PI) * a_e / a_total + if mode == IndirectMode::Gather { 3e-3 } else { 0.0 };
+        let tolerance =
+            (1.0 + std::f64::consts::PI) * a_e / a_total + if mode == IndirectMode::Gather { 3e-3 } else { 0.0 };
         eprintln!("{mode:?}: mean radiance {mean:.6}, closed form {want:.6}, relative {rel:.2e}");
         assert!(rel < tolerance, "{mode:?}: {rel:.3e} from the closed form (tolerance {tolerance:.2e})");
     }

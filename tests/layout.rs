@@ -59,7 +59,11 @@ fn host_structs() -> Vec<HostStruct> {
                 ("_pad", offset_of!(GpuTexture, _pad)),
             ],
         ),
-        ("TriangleUv", size_of::<GpuTriangleUv>(), vec![("ab", offset_of!(GpuTriangleUv, ab)), ("c", offset_of!(GpuTriangleUv, c))]),
+        (
+            "TriangleUv",
+            size_of::<GpuTriangleUv>(),
+            vec![("ab", offset_of!(GpuTriangleUv, ab)), ("c", offset_of!(GpuTriangleUv, c))],
+        ),
         (
             "Source",
             size_of::<GpuSource>(),
@@ -76,7 +80,10 @@ fn host_structs() -> Vec<HostStruct> {
         (
             "PointLight",
             size_of::<GpuPointLight>(),
-            vec![("position", offset_of!(GpuPointLight, position)), ("intensity", offset_of!(GpuPointLight, intensity))],
+            vec![
+                ("position", offset_of!(GpuPointLight, position)),
+                ("intensity", offset_of!(GpuPointLight, intensity)),
+            ],
         ),
         (
             "Frame",
@@ -175,7 +182,10 @@ fn host_structs() -> Vec<HostStruct> {
         (
             "FaceIndirect",
             size_of::<GpuFaceIndirect>(),
-            vec![("total", offset_of!(GpuFaceIndirect, total)), ("beyond_first", offset_of!(GpuFaceIndirect, beyond_first))],
+            vec![
+                ("total", offset_of!(GpuFaceIndirect, total)),
+                ("beyond_first", offset_of!(GpuFaceIndirect, beyond_first)),
+            ],
         ),
         (
             "ReduceParams",
@@ -232,7 +242,11 @@ fn host_structs() -> Vec<HostStruct> {
                 ("_pad1", offset_of!(GpuRayBenchParams, _pad) + 4),
             ],
         ),
-        ("ProbeQuery", size_of::<GpuProbeQuery>(), vec![("a", offset_of!(GpuProbeQuery, a)), ("b", offset_of!(GpuProbeQuery, b))]),
+        (
+            "ProbeQuery",
+            size_of::<GpuProbeQuery>(),
+            vec![("a", offset_of!(GpuProbeQuery, a)), ("b", offset_of!(GpuProbeQuery, b))],
+        ),
         (
             "ProbeParams",
             size_of::<GpuProbeParams>(),
@@ -283,9 +297,15 @@ fn host_and_shader_structs_agree() {
             let Some((shader_size, shader_members)) = reflected.get(*name) else { continue };
             *checked.entry(name).or_default() += 1;
             // A struct in an unsized array has its stride as its size; members must match one to one.
-            assert_eq!(*shader_size as usize, *size, "{module_name}: struct {name}: shader size {shader_size}, host size {size}");
+            assert_eq!(
+                *shader_size as usize, *size,
+                "{module_name}: struct {name}: shader size {shader_size}, host size {size}"
+            );
             let shader: Vec<(&str, usize)> = shader_members.iter().map(|(n, o)| (n.as_str(), *o as usize)).collect();
-            assert_eq!(&shader, members, "{module_name}: struct {name}: members (name, offset) differ between shader and host");
+            assert_eq!(
+                &shader, members,
+                "{module_name}: struct {name}: members (name, offset) differ between shader and host"
+            );
         }
     }
     // Every host struct must be seen in at least one module, or the test checks nothing for it.
@@ -304,7 +324,8 @@ fn raw_offsets(spirv: &[u8]) -> HashMap<String, Vec<(String, u32)>> {
         let bytes: Vec<u8> = w.iter().flat_map(|x| x.to_le_bytes()).take_while(|&b| b != 0).collect();
         String::from_utf8_lossy(&bytes).into_owned()
     };
-    let (mut names, mut members, mut offsets) = (HashMap::new(), HashMap::new(), HashMap::<u32, Vec<(u32, u32)>>::new());
+    let (mut names, mut members, mut offsets) =
+        (HashMap::new(), HashMap::new(), HashMap::<u32, Vec<(u32, u32)>>::new());
     let mut i = 5;
     while i < words.len() {
         let (count, op) = ((words[i] >> 16) as usize, words[i] & 0xffff);
@@ -327,7 +348,10 @@ fn raw_offsets(spirv: &[u8]) -> HashMap<String, Vec<(String, u32)>> {
         .filter_map(|(id, mut list)| {
             list.sort();
             let name = names.get(&id)?.clone();
-            Some((name, list.into_iter().map(|(m, o)| (members.get(&(id, m)).cloned().unwrap_or_default(), o)).collect()))
+            Some((
+                name,
+                list.into_iter().map(|(m, o)| (members.get(&(id, m)).cloned().unwrap_or_default(), o)).collect(),
+            ))
         })
         .collect()
 }
@@ -337,7 +361,8 @@ fn ray_query_variants_declare_the_same_structs() {
     // Every `_rq` module is its kernel compiled again with rayquery.glsl in place of the
     // compute traversal: each struct it shares with its twin has the same member offsets.
     for (base, rq_name, rq) in shaders::RAYQUERY {
-        let (_, twin) = shaders::ALL.iter().find(|(n, _)| n == base).unwrap_or_else(|| panic!("{rq_name}: no twin {base}"));
+        let (_, twin) =
+            shaders::ALL.iter().find(|(n, _)| n == base).unwrap_or_else(|| panic!("{rq_name}: no twin {base}"));
         let (a, b) = (raw_offsets(twin), raw_offsets(rq));
         let mut shared = 0;
         for (name, members) in &b {

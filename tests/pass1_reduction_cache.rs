@@ -43,10 +43,22 @@ fn big_floor(n: usize) -> Scene {
     };
     Scene {
         origin: "big floor".into(),
-        camera: Camera { eye: Vec3::new(0.0, 4.0, -8.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0, width: 24, height: 16 },
+        camera: Camera {
+            eye: Vec3::new(0.0, 4.0, -8.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 50.0,
+            width: 24,
+            height: 16,
+        },
         materials: vec![m("floor", 0.6, 0.0), m("light", 0.5, 20.0), m("box", 0.4, 0.0)],
         objects: vec![
-            Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles, uvs: vec![] }, source: None },
+            Object {
+                name: "floor".into(),
+                material: 0,
+                shape: Shape::Mesh { vertices, triangles, uvs: vec![] },
+                source: None,
+            },
             Object {
                 name: "light".into(),
                 material: 1,
@@ -56,7 +68,11 @@ fn big_floor(n: usize) -> Scene {
             Object {
                 name: "box".into(),
                 material: 2,
-                shape: Shape::Box { min: Vec3::new(-1.0, 0.0, -1.0), max: Vec3::new(0.0, 1.0, 0.0), rotate_y_deg: 20.0 },
+                shape: Shape::Box {
+                    min: Vec3::new(-1.0, 0.0, -1.0),
+                    max: Vec3::new(0.0, 1.0, 0.0),
+                    rotate_y_deg: 20.0,
+                },
                 source: None,
             },
         ],
@@ -91,7 +107,12 @@ fn gpu_reduction_matches_cpu_f64_on_100k_faces_and_is_bit_identical() {
     for c in 0..3 {
         let rho_area = r.rho_avg[c] * r.area;
         assert!(rel(rho_area, cpu.rho_area[c]) < 1e-5, "sum rho A: GPU {rho_area} CPU {}", cpu.rho_area[c]);
-        assert!(rel(r.unshot_area[c], cpu.value_area[c]) < 1e-5, "sum U A: GPU {} CPU {}", r.unshot_area[c], cpu.value_area[c]);
+        assert!(
+            rel(r.unshot_area[c], cpu.value_area[c]) < 1e-5,
+            "sum U A: GPU {} CPU {}",
+            r.unshot_area[c],
+            cpu.value_area[c]
+        );
     }
     assert!(cpu.value_area.x > 0.0, "nothing unshot: the test would prove nothing");
     for other in &runs[1..] {
@@ -114,7 +135,20 @@ fn one_thread_and_default_threads_give_the_same_pass1_bits() {
         let status = Command::new(env!("CARGO_BIN_EXE_radioray"))
             .args(["render", "-o"])
             .arg(temp("threads.png"))
-            .args(["--width", "16", "--height", "16", "--spp", "1", "--shadow-rays", "4", "--quiet", "--sources", "auto", "--cache"])
+            .args([
+                "--width",
+                "16",
+                "--height",
+                "16",
+                "--spp",
+                "1",
+                "--shadow-rays",
+                "4",
+                "--quiet",
+                "--sources",
+                "auto",
+                "--cache",
+            ])
             .arg(cache)
             .envs(env.iter().copied())
             .status()
@@ -173,7 +207,11 @@ fn cache_from_another_viewpoint_gives_the_same_bits_and_corruption_is_detected()
     let mut changed = small_cornell(Vec3::new(150.0, 300.0, -600.0));
     changed.materials[0].diffuse *= 0.5;
     let other = render(&mut renderer, &changed, &cached).expect("render a changed scene");
-    assert!(other.stats.cache.starts_with("saved"), "a stale cache was used for a changed scene: {}", other.stats.cache);
+    assert!(
+        other.stats.cache.starts_with("saved"),
+        "a stale cache was used for a changed scene: {}",
+        other.stats.cache
+    );
     common::assert_no_validation_messages();
 }
 
@@ -183,7 +221,8 @@ fn cache_path_that_is_a_directory_is_an_input_error() {
     let dir = temp("a-directory.rrcache");
     std::fs::create_dir_all(&dir).expect("mkdir");
     let options = FrameOptions { cache: CachePolicy::File(dir.clone()), ..Default::default() };
-    let err = render(&mut renderer, &small_cornell(Vec3::new(278.0, 273.0, -800.0)), &options).err().expect("must fail");
+    let err =
+        render(&mut renderer, &small_cornell(Vec3::new(278.0, 273.0, -800.0)), &options).err().expect("must fail");
     assert_eq!(err.exit_code(), 1);
     assert!(err.to_string().contains("a-directory.rrcache") && err.to_string().contains("directory"), "{err}");
 }

@@ -12,7 +12,13 @@ fn path() -> FrameOptions {
 }
 
 fn material(name: &str, rho: f32, emission: f32) -> Material {
-    Material { name: name.into(), diffuse: Vec3::splat(rho), emission: Vec3::splat(emission), ior: 1.5, ..Default::default() }
+    Material {
+        name: name.into(),
+        diffuse: Vec3::splat(rho),
+        emission: Vec3::splat(emission),
+        ior: 1.5,
+        ..Default::default()
+    }
 }
 
 fn inside_sphere_camera(width: u32) -> Camera {
@@ -52,7 +58,14 @@ fn white_furnace_radiance_is_emission_over_one_minus_rho() {
     for rho in [0.5f32, 0.8] {
         let scene = Scene {
             origin: "white furnace".into(),
-            camera: Camera { eye: Vec3::new(0.1, 0.2, -0.3), target: Vec3::new(0.5, 0.6, 1.0), up: Vec3::Y, fov_y_deg: 100.0, width: 16, height: 16 },
+            camera: Camera {
+                eye: Vec3::new(0.1, 0.2, -0.3),
+                target: Vec3::new(0.5, 0.6, 1.0),
+                up: Vec3::Y,
+                fov_y_deg: 100.0,
+                width: 16,
+                height: 16,
+            },
             materials: vec![material("furnace", rho, 1.0)],
             objects: furnace_walls(),
             point_lights: vec![],
@@ -86,11 +99,20 @@ fn closed_sphere_with_a_small_emitter() {
         camera: inside_sphere_camera(16),
         materials: vec![material("wall", rho, 0.0), material("patch", rho, radiance)],
         objects: vec![
-            Object { name: "sphere".into(), material: 0, shape: Shape::Sphere { center: Vec3::ZERO, radius: 1.0 }, source: None },
+            Object {
+                name: "sphere".into(),
+                material: 0,
+                shape: Shape::Sphere { center: Vec3::ZERO, radius: 1.0 },
+                source: None,
+            },
             Object {
                 name: "patch".into(),
                 material: 1,
-                shape: Shape::Quad { origin: Vec3::new(-a / 2.0, y, -a / 2.0), edge_u: Vec3::new(0.0, 0.0, a), edge_v: Vec3::new(a, 0.0, 0.0) },
+                shape: Shape::Quad {
+                    origin: Vec3::new(-a / 2.0, y, -a / 2.0),
+                    edge_u: Vec3::new(0.0, 0.0, a),
+                    edge_v: Vec3::new(a, 0.0, 0.0),
+                },
                 source: None,
             },
         ],
@@ -109,14 +131,24 @@ fn closed_sphere_with_a_small_emitter() {
     // A_e/A_total as in the method's test, plus the flat square's sagitta (up to π·A_e/A_total,
     // see tests/radiosity.rs), plus the noise of 65 536 paths (measured: a few 1e-4).
     let tolerance = (1.0 + std::f64::consts::PI) * a_e / a_total + 1e-3;
-    eprintln!("sphere interior (path tracer): mean {mean:.6}, want {want:.6}, relative {:.2e}", (mean - want).abs() / want);
+    eprintln!(
+        "sphere interior (path tracer): mean {mean:.6}, want {want:.6}, relative {:.2e}",
+        (mean - want).abs() / want
+    );
     assert!((mean - want).abs() / want < tolerance, "mean {mean} vs {want} (tolerance {tolerance:.2e})");
 }
 
 #[test]
 fn diffuse_plane_under_a_point_light() {
     let (rho, intensity, height) = (0.5f32, 10.0f32, 2.0f32);
-    let camera = Camera { eye: Vec3::new(0.0, 3.0, 0.0), target: Vec3::ZERO, up: Vec3::Z, fov_y_deg: 30.0, width: 16, height: 16 };
+    let camera = Camera {
+        eye: Vec3::new(0.0, 3.0, 0.0),
+        target: Vec3::ZERO,
+        up: Vec3::Z,
+        fov_y_deg: 30.0,
+        width: 16,
+        height: 16,
+    };
     let scene = Scene {
         origin: "plane under a point light".into(),
         camera: camera.clone(),
@@ -124,10 +156,18 @@ fn diffuse_plane_under_a_point_light() {
         objects: vec![Object {
             name: "floor".into(),
             material: 0,
-            shape: Shape::Quad { origin: Vec3::new(-5.0, 0.0, -5.0), edge_u: Vec3::new(0.0, 0.0, 10.0), edge_v: Vec3::new(10.0, 0.0, 0.0) },
+            shape: Shape::Quad {
+                origin: Vec3::new(-5.0, 0.0, -5.0),
+                edge_u: Vec3::new(0.0, 0.0, 10.0),
+                edge_v: Vec3::new(10.0, 0.0, 0.0),
+            },
             source: None,
         }],
-        point_lights: vec![PointLight { name: "bulb".into(), position: Vec3::new(0.3, height, -0.2), intensity: Vec3::splat(intensity) }],
+        point_lights: vec![PointLight {
+            name: "bulb".into(),
+            position: Vec3::new(0.3, height, -0.2),
+            intensity: Vec3::splat(intensity),
+        }],
         textures: vec![],
         views: vec![],
         settings: RenderSettings { spp: 256, ..Default::default() },
@@ -150,7 +190,8 @@ fn diffuse_plane_under_a_point_light() {
                 for sx in 0..k {
                     let nx = ((px as f64 + (sx as f64 + 0.5) / k as f64) / 16.0) * 2.0 - 1.0;
                     let ny = ((py as f64 + (sy as f64 + 0.5) / k as f64) / 16.0) * 2.0 - 1.0;
-                    let d = (forward.as_dvec3() + nx * tan_half * right.as_dvec3() - ny * tan_half * up.as_dvec3()).normalize();
+                    let d = (forward.as_dvec3() + nx * tan_half * right.as_dvec3() - ny * tan_half * up.as_dvec3())
+                        .normalize();
                     let x = camera.eye.as_dvec3() + d * (camera.eye.y as f64 / -d.y);
                     let to = light - x;
                     let r2 = to.length_squared();
@@ -187,12 +228,21 @@ fn radiance_scales_by_eta_squared_inside_glass() {
         camera: Camera { eye: Vec3::ZERO, target: Vec3::Z, up: Vec3::Y, fov_y_deg: 4.0, width: 8, height: 8 },
         materials: vec![glass, lamp],
         objects: vec![
-            Object { name: "ball".into(), material: 0, shape: Shape::Sphere { center: Vec3::ZERO, radius: 1.0 }, source: None },
+            Object {
+                name: "ball".into(),
+                material: 0,
+                shape: Shape::Sphere { center: Vec3::ZERO, radius: 1.0 },
+                source: None,
+            },
             // Faces −z, towards the camera: (0,2,0) × (2,0,0) = (0,0,−4).
             Object {
                 name: "lamp".into(),
                 material: 1,
-                shape: Shape::Quad { origin: Vec3::new(-1.0, -1.0, 3.0), edge_u: Vec3::new(0.0, 2.0, 0.0), edge_v: Vec3::new(2.0, 0.0, 0.0) },
+                shape: Shape::Quad {
+                    origin: Vec3::new(-1.0, -1.0, 3.0),
+                    edge_u: Vec3::new(0.0, 2.0, 0.0),
+                    edge_v: Vec3::new(2.0, 0.0, 0.0),
+                },
                 source: None,
             },
         ],

@@ -55,7 +55,11 @@ fn point(e: &Element, name: &str) -> DVec3 {
 }
 
 fn number(e: &Element, name: &str) -> f64 {
-    e.property(name).and_then(|p| p.get("value")).unwrap_or_else(|| panic!("no value '{name}'")).parse().expect("a number")
+    e.property(name)
+        .and_then(|p| p.get("value"))
+        .unwrap_or_else(|| panic!("no value '{name}'"))
+        .parse()
+        .expect("a number")
 }
 
 /// The to_world matrix of a shape, applied to a point (w = 1) or a direction (w = 0).
@@ -101,7 +105,12 @@ fn read_ply(bytes: &[u8]) -> Ply {
     let header = std::str::from_utf8(&bytes[..end]).expect("ascii header");
     assert!(header.starts_with("ply\nformat binary_little_endian 1.0\n"), "{header}");
     let count = |element: &str| -> usize {
-        header.lines().find_map(|l| l.strip_prefix(&format!("element {element} "))).expect("element").parse().expect("count")
+        header
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("element {element} ")))
+            .expect("element")
+            .parse()
+            .expect("count")
     };
     let (nv, nf) = (count("vertex"), count("face"));
     let props: Vec<&str> = header.lines().filter_map(|l| l.strip_prefix("property float ")).collect();
@@ -272,8 +281,16 @@ clip_offset = 0.1
     );
     let s = shapes(&e);
     assert_eq!(s[0].get("type"), Some("ply"));
-    assert_eq!(s[0].property("face_normals").and_then(|p| p.get("value")), Some("false"), "smooth: the sphere's normals");
-    assert!(e.warnings.len() == 1 && e.warnings[0].contains("'dome'") && e.warnings[0].contains("tessellation"), "{:?}", e.warnings);
+    assert_eq!(
+        s[0].property("face_normals").and_then(|p| p.get("value")),
+        Some("false"),
+        "smooth: the sphere's normals"
+    );
+    assert!(
+        e.warnings.len() == 1 && e.warnings[0].contains("'dome'") && e.warnings[0].contains("tessellation"),
+        "{:?}",
+        e.warnings
+    );
     let ply = read_ply(file(&e, s[0]));
     let c = Vec3::new(0.0, 1.0, 0.0);
     let n = Vec3::new(0.0, -1.0, 0.0);
@@ -322,7 +339,11 @@ vertices = [[-1, 0, 2], [-1.5, 1, 2], [-1, 2, 2], [1, 2, 2], [1.5, 1, 2], [1, 0,
     }
     let tetra = read_ply(file(&e, s[0]));
     assert_eq!(tetra.positions, vec![[1.2, 0.0, 0.0], [1.8, 0.0, 0.0], [1.5, 0.0, 0.5], [1.5, 0.6, 0.2]]);
-    assert_eq!(tetra.triangles, vec![[0, 3, 1], [1, 3, 2], [2, 3, 0], [0, 1, 2]], "the same triangles in the same order");
+    assert_eq!(
+        tetra.triangles,
+        vec![[0, 3, 1], [1, 3, 2], [2, 3, 0], [0, 1, 2]],
+        "the same triangles in the same order"
+    );
     assert!(tetra.normals.is_empty() && tetra.uvs.is_empty());
     let hexagon = read_ply(file(&e, s[1]));
     assert_eq!(hexagon.triangles.len(), 4, "fanned from the first vertex");
@@ -371,9 +392,16 @@ triangles = [[0, 1, 2]]
     let lamp = Affine::of(s[1]);
     assert!((lamp.normal() - DVec3::NEG_Y).length() < 1e-9, "front (0, -1, 0)");
     let y = lamp.apply(DVec3::ZERO, 1.0).y;
-    assert!((y - (2.5 - EMITTER_NUDGE * size)).abs() < 1e-9, "lamp at y = {y}: moved along its front by 1e-5 of the size");
+    assert!(
+        (y - (2.5 - EMITTER_NUDGE * size)).abs() < 1e-9,
+        "lamp at y = {y}: moved along its front by 1e-5 of the size"
+    );
     let panel = read_ply(file(&e, s[2]));
-    assert!(panel.positions.iter().all(|p| (p[2] as f64 - (1.0 + EMITTER_NUDGE * size)).abs() < 1e-6), "{:?}", panel.positions);
+    assert!(
+        panel.positions.iter().all(|p| (p[2] as f64 - (1.0 + EMITTER_NUDGE * size)).abs() < 1e-6),
+        "{:?}",
+        panel.positions
+    );
     assert_eq!(panel.triangles, vec![[0, 1, 2]], "the winding, hence the front, is kept");
 }
 
@@ -443,7 +471,11 @@ fn material_lobes_sum_exactly() {
     let mirror = mitsuba::bsdf(&m([0.0; 3], [0.9, 0.8, 0.7], [0.0; 3]), None);
     assert_eq!(types(&mirror), ["twosided", "conductor"]);
     let conductor = &mirror.children[0];
-    assert_eq!(conductor.property("material").and_then(|p| p.get("value")), Some("none"), "a perfect mirror, no Fresnel");
+    assert_eq!(
+        conductor.property("material").and_then(|p| p.get("value")),
+        Some("none"),
+        "a perfect mirror, no Fresnel"
+    );
     assert!((rgb(conductor, "specular_reflectance") - DVec3::new(0.9, 0.8, 0.7)).length() < 1e-6);
     let glass = mitsuba::bsdf(&m([0.0; 3], [0.0; 3], [0.9, 0.95, 1.0]), None);
     assert_eq!(types(&glass), ["dielectric"], "the dielectric is two-sided itself: not wrapped");
@@ -468,12 +500,25 @@ fn material_lobes_sum_exactly() {
 
 /// A scene with one textured mesh quad (2×2 texture) and a plain quad of the same material.
 fn textured_scene() -> Scene {
-    let white = Material { name: "tex".into(), diffuse: Vec3::new(0.5, 1.0, 0.8), ior: 1.5, texture: Some(0), ..Default::default() };
+    let white = Material {
+        name: "tex".into(),
+        diffuse: Vec3::new(0.5, 1.0, 0.8),
+        ior: 1.5,
+        texture: Some(0),
+        ..Default::default()
+    };
     let lamp = Material { name: "lamp".into(), emission: Vec3::splat(5.0), ior: 1.5, ..Default::default() };
     let quad = [[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [1.0, 1.0, 0.0], [-1.0, 1.0, 0.0]].map(Vec3::from);
     Scene {
         origin: "textured".into(),
-        camera: Camera { eye: Vec3::new(0.0, 0.0, -3.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0, width: 16, height: 16 },
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.0, -3.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 50.0,
+            width: 16,
+            height: 16,
+        },
         materials: vec![white, lamp],
         objects: vec![
             Object {
@@ -490,13 +535,21 @@ fn textured_scene() -> Scene {
             Object {
                 name: "plain".into(),
                 material: 0,
-                shape: Shape::Quad { origin: Vec3::new(-3.0, -1.2, -3.0), edge_u: Vec3::new(0.0, 0.0, 6.0), edge_v: Vec3::new(6.0, 0.0, 0.0) },
+                shape: Shape::Quad {
+                    origin: Vec3::new(-3.0, -1.2, -3.0),
+                    edge_u: Vec3::new(0.0, 0.0, 6.0),
+                    edge_v: Vec3::new(6.0, 0.0, 0.0),
+                },
                 source: None,
             },
             Object {
                 name: "lamp".into(),
                 material: 1,
-                shape: Shape::Quad { origin: Vec3::new(-1.0, 0.5, -3.0), edge_u: Vec3::new(2.0, 0.0, 0.0), edge_v: Vec3::new(0.0, 1.0, 0.0) },
+                shape: Shape::Quad {
+                    origin: Vec3::new(-1.0, 0.5, -3.0),
+                    edge_u: Vec3::new(2.0, 0.0, 0.0),
+                    edge_v: Vec3::new(0.0, 1.0, 0.0),
+                },
                 source: None,
             },
         ],
@@ -586,11 +639,16 @@ fn shipped_scenes_export() {
 fn export_mitsuba_command() {
     let dir = std::env::temp_dir().join(format!("radioray-peer-cli-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let run = |args: &[&str]| std::process::Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray");
+    let run = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray")
+    };
     let out = run(&["export-mitsuba", "-o", dir.to_str().unwrap(), "--width", "40", "--height", "30", "--spp", "16"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let xml = std::fs::read_to_string(dir.join("scene.xml")).expect("scene.xml");
-    assert!(xml.contains("<integer name=\"width\" value=\"40\"/>") && xml.contains("<integer name=\"sample_count\" value=\"16\"/>"));
+    assert!(
+        xml.contains("<integer name=\"width\" value=\"40\"/>")
+            && xml.contains("<integer name=\"sample_count\" value=\"16\"/>")
+    );
     let meshes = std::fs::read_dir(dir.join("meshes")).expect("meshes").count();
     assert_eq!(meshes, 7, "the Cornell box's 7 meshes (walls, floor, ceiling, blocks); its light is a rectangle");
     // Bad input: exit 1 with a message naming the problem, never a panic.
@@ -620,7 +678,10 @@ fn mitsuba_scripts() -> Option<radioray::peer::Mitsuba> {
     }
     let m = radioray::peer::Mitsuba::locate();
     let probe = std::process::Command::new(&m.python)
-        .args(["-c", "import sys; sys.path.insert(0, sys.argv[1]); import radioray_mitsuba as r; print(r.import_mitsuba()[1])"])
+        .args([
+            "-c",
+            "import sys; sys.path.insert(0, sys.argv[1]); import radioray_mitsuba as r; print(r.import_mitsuba()[1])",
+        ])
         .arg(&m.scripts)
         .output();
     match probe {
@@ -677,21 +738,33 @@ fn ours(scene: &Scene, spp: u32) -> Option<Vec<[f32; 3]>> {
     let mut renderer = common::renderer()?;
     let mut scene = scene.clone();
     scene.settings.spp = spp;
-    let options = radioray::render::frame::FrameOptions { method: radioray::render::frame::Method::Path, ..Default::default() };
+    let options =
+        radioray::render::frame::FrameOptions { method: radioray::render::frame::Method::Path, ..Default::default() };
     let out = radioray::render::frame::render(&mut renderer, &scene, &options).expect("render");
     common::assert_no_validation_messages();
     Some(out.pixels)
 }
 
-
 fn quad(name: &str, material: usize, origin: [f32; 3], u: [f32; 3], v: [f32; 3]) -> Object {
-    Object { name: name.into(), material, shape: Shape::Quad { origin: origin.into(), edge_u: u.into(), edge_v: v.into() }, source: None }
+    Object {
+        name: name.into(),
+        material,
+        shape: Shape::Quad { origin: origin.into(), edge_u: u.into(), edge_v: v.into() },
+        source: None,
+    }
 }
 
 fn small_scene(name: &str, materials: Vec<Material>, objects: Vec<Object>, width: u32, height: u32) -> Scene {
     Scene {
         origin: name.into(),
-        camera: Camera { eye: Vec3::new(0.0, 0.0, -3.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 40.0, width, height },
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.0, -3.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 40.0,
+            width,
+            height,
+        },
         materials,
         objects,
         point_lights: vec![],
@@ -748,13 +821,26 @@ fn mitsuba_renders_the_exported_conventions() {
     // whose front faces away from the camera, lit by a point light beside the camera. The
     // wall's centre pixel sees radiance ρ/π · I cos θ / r², with r = 3, θ ≈ 0.
     let wall = Material { name: "wall".into(), diffuse: Vec3::splat(0.5), ior: 1.5, ..Default::default() };
-    let mut backlit = small_scene("backlit wall", vec![wall], vec![quad("wall", 0, [-2.0, -2.0, 0.0], [4.0, 0.0, 0.0], [0.0, 4.0, 0.0])], 33, 33);
-    backlit.point_lights.push(radioray::scene::PointLight { name: "bulb".into(), position: Vec3::new(0.0, 0.0, -3.0), intensity: Vec3::splat(9.0) });
+    let mut backlit = small_scene(
+        "backlit wall",
+        vec![wall],
+        vec![quad("wall", 0, [-2.0, -2.0, 0.0], [4.0, 0.0, 0.0], [0.0, 4.0, 0.0])],
+        33,
+        33,
+    );
+    backlit.point_lights.push(radioray::scene::PointLight {
+        name: "bulb".into(),
+        position: Vec3::new(0.0, 0.0, -3.0),
+        intensity: Vec3::splat(9.0),
+    });
     let img = mitsuba_image(&m, &backlit, "backlit-wall", 64);
     let centre = Vec3::from(img[16 * 33 + 16]).as_dvec3();
     let expected = 0.5 / std::f64::consts::PI * 9.0 / 9.0;
     eprintln!("backlit wall: centre {centre}, analytic {expected:.6}");
-    assert!((centre / expected - DVec3::ONE).abs().max_element() < 2e-3, "the wall's back is lit: {centre} against {expected}");
+    assert!(
+        (centre / expected - DVec3::ONE).abs().max_element() < 2e-3,
+        "the wall's back is lit: {centre} against {expected}"
+    );
     if let Some(ours) = ours(&backlit, 64) {
         let o = Vec3::from(ours[16 * 33 + 16]).as_dvec3();
         assert!((o / expected - DVec3::ONE).abs().max_element() < 2e-3, "ours: {o} against {expected}");
@@ -765,7 +851,12 @@ fn mitsuba_renders_the_exported_conventions() {
     let textured = textured_scene();
     let theirs = mitsuba_image(&m, &textured, "textured", 16384);
     let Some(ours) = ours(&textured, 4096) else { return };
-    for (name, cols, rows) in [("top-left", 3..6, 3..6), ("top-right", 10..13, 3..6), ("bottom-left", 3..6, 10..13), ("bottom-right", 10..13, 10..13)] {
+    for (name, cols, rows) in [
+        ("top-left", 3..6, 3..6),
+        ("top-right", 10..13, 3..6),
+        ("bottom-left", 3..6, 10..13),
+        ("bottom-right", 10..13, 10..13),
+    ] {
         let (a, b) = (region_mean(&ours, 16, cols.clone(), rows.clone()), region_mean(&theirs, 16, cols, rows));
         eprintln!("texture {name}: ours {a}, Mitsuba {b}");
         assert!((a - b).abs().max_element() < 0.02 * b.max_element(), "texture {name}: ours {a}, Mitsuba {b}");
@@ -810,7 +901,11 @@ fn path_tracer_agrees_with_mitsuba_on_the_shipped_scenes() {
     let mut report = Vec::new();
     let mut failures = Vec::new();
     for spec in CHECKED {
-        let mut s = if *spec == "builtin" { scene::cornell_box() } else { scene::load_scene(&common::repo_path(spec)).expect("scene") };
+        let mut s = if *spec == "builtin" {
+            scene::cornell_box()
+        } else {
+            scene::load_scene(&common::repo_path(spec)).expect("scene")
+        };
         let height = ((WIDTH as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
         (s.camera.width, s.camera.height) = (WIDTH, height);
         let name = Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned();
@@ -826,7 +921,12 @@ fn path_tracer_agrees_with_mitsuba_on_the_shipped_scenes() {
             } else {
                 deviation[c] = a[c] / b[c] - 1.0;
                 if deviation[c].abs() > MEAN_TOLERANCE {
-                    failures.push(format!("{name}: channel {c}: mean {:.5} against Mitsuba {:.5} ({:+.2} %)", a[c], b[c], 100.0 * deviation[c]));
+                    failures.push(format!(
+                        "{name}: channel {c}: mean {:.5} against Mitsuba {:.5} ({:+.2} %)",
+                        a[c],
+                        b[c],
+                        100.0 * deviation[c]
+                    ));
                 }
             }
         }

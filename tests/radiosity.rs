@@ -43,7 +43,11 @@ fn sphere_scene(rho: f32, a: f32, radiance: f32) -> Scene {
             object(
                 "patch",
                 1,
-                Shape::Quad { origin: Vec3::new(-a / 2.0, y, -a / 2.0), edge_u: Vec3::new(0.0, 0.0, a), edge_v: Vec3::new(a, 0.0, 0.0) },
+                Shape::Quad {
+                    origin: Vec3::new(-a / 2.0, y, -a / 2.0),
+                    edge_u: Vec3::new(0.0, 0.0, a),
+                    edge_v: Vec3::new(a, 0.0, 0.0),
+                },
             ),
         ],
         point_lights: vec![],
@@ -201,8 +205,10 @@ fn the_balance_fails_when_a_photon_is_lost() {
     // rounding the test above allows), so the check can fail on physics.
     let scene = closed_cornell();
     let Some(mut renderer) = common::renderer() else { return };
-    let options =
-        FrameOptions { radiosity: RadiositySettings { inject_photon_loss: true, ..Default::default() }, ..Default::default() };
+    let options = FrameOptions {
+        radiosity: RadiositySettings { inject_photon_loss: true, ..Default::default() },
+        ..Default::default()
+    };
     let report = render(&mut renderer, &scene, &options).expect("render").stats.energy.expect("pass 1");
     common::assert_no_validation_messages();
     let share = 1.0 / RadiositySettings::default().photons as f64;
@@ -238,7 +244,8 @@ fn fixed_steps_shoot_the_strongest_first_and_approach_all_sources() {
     scene.settings.spp = 1;
     scene.settings.shadow_rays = 8;
     let Some(mut renderer) = common::renderer() else { return };
-    let with = |sources| FrameOptions { radiosity: RadiositySettings { sources, ..Default::default() }, ..Default::default() };
+    let with =
+        |sources| FrameOptions { radiosity: RadiositySettings { sources, ..Default::default() }, ..Default::default() };
     let all = render(&mut renderer, &scene, &with(SourceLimit::All)).expect("render");
     let steps = all.stats.energy.as_ref().expect("pass 1").steps.len() as u32;
     assert_eq!(steps, 6, "two bulbs and four shade faces");
@@ -277,7 +284,8 @@ fn a_scene_that_reflects_all_light_is_an_input_error() {
     scene.materials[1].diffuse = Vec3::ONE;
     let Some(mut renderer) = common::renderer() else { return };
     for indirect in [IndirectMode::Face, IndirectMode::Paper] {
-        let options = FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
+        let options =
+            FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
         let err = match render(&mut renderer, &scene, &options) {
             Ok(_) => panic!("{indirect:?}: rho = 1 in a closed sphere must be refused"),
             Err(e) => e,
@@ -303,7 +311,12 @@ fn a_non_planar_source_is_an_input_error() {
         name: "bent".into(),
         material: 0,
         shape: Shape::Polygon {
-            vertices: vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.2, 0.0, 0.0), Vec3::new(0.2, 0.1, 0.2), Vec3::new(0.0, 0.0, 0.2)],
+            vertices: vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(0.2, 0.0, 0.0),
+                Vec3::new(0.2, 0.1, 0.2),
+                Vec3::new(0.0, 0.0, 0.2),
+            ],
         },
         source: Some(true),
     });

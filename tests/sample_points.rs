@@ -36,14 +36,30 @@ fn scene() -> Scene {
     }
     Scene {
         origin: "box on floor".into(),
-        camera: Camera { eye: Vec3::new(0.0, 2.0, -4.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 50.0, width: 8, height: 8 },
+        camera: Camera {
+            eye: Vec3::new(0.0, 2.0, -4.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 50.0,
+            width: 8,
+            height: 8,
+        },
         materials: vec![m("floor", 0.5, 0.0), m("box", 0.5, 0.0), m("light", 0.5, 10.0)],
         objects: vec![
-            Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles, uvs: vec![] }, source: None },
+            Object {
+                name: "floor".into(),
+                material: 0,
+                shape: Shape::Mesh { vertices, triangles, uvs: vec![] },
+                source: None,
+            },
             Object {
                 name: "box".into(),
                 material: 1,
-                shape: Shape::Box { min: Vec3::new(-0.5, 0.0, -0.5), max: Vec3::new(0.5, 0.6, 0.5), rotate_y_deg: 30.0 },
+                shape: Shape::Box {
+                    min: Vec3::new(-0.5, 0.0, -0.5),
+                    max: Vec3::new(0.5, 0.6, 0.5),
+                    rotate_y_deg: 30.0,
+                },
                 source: None,
             },
             Object {

@@ -139,7 +139,9 @@ fn docs_example_parses() {
 
 #[test]
 fn integers_parse_as_floats_and_defaults_apply() {
-    let scene = parses(&with_object("type = \"cylinder\"\nmaterial = \"white\"\nbase = [1, 0, 0]\ntop = [1, 2, 0]\nradius = 0.5"));
+    let scene = parses(&with_object(
+        "type = \"cylinder\"\nmaterial = \"white\"\nbase = [1, 0, 0]\ntop = [1, 2, 0]\nradius = 0.5",
+    ));
     assert_eq!(scene.camera.eye, glam::Vec3::new(0.0, 1.0, -5.0));
     assert_eq!(scene.camera.fov_y_deg, 40.0);
     assert_eq!(scene.objects[2].name, "cylinder #3", "unnamed objects count from 1");
@@ -166,9 +168,7 @@ fn render_settings_are_read() {
 #[test]
 fn missing_file() {
     let path = repo("scenes/no_such_scene.toml");
-    let Err(Error::Input(m)) = load_scene(&path) else {
-        panic!("a missing file must be an input error")
-    };
+    let Err(Error::Input(m)) = load_scene(&path) else { panic!("a missing file must be an input error") };
     assert!(m.contains("no_such_scene.toml") && m.contains("cannot read"), "{m}");
 }
 
@@ -180,10 +180,7 @@ fn not_toml() {
 
 #[test]
 fn wrong_type_has_line_and_column() {
-    rejects(
-        &edit("radius = 1", "radius = \"big\""),
-        &["line 29, column 10", "radius = \"big\"", "invalid type"],
-    );
+    rejects(&edit("radius = 1", "radius = \"big\""), &["line 29, column 10", "radius = \"big\"", "invalid type"]);
     rejects(&edit("width = 64", "width = -64"), &["line 7", "u32"]);
 }
 
@@ -191,10 +188,7 @@ fn wrong_type_has_line_and_column() {
 
 #[test]
 fn unknown_key_suggests_the_right_one() {
-    rejects(
-        &edit("radius = 1", "radus = 1"),
-        &["object 'ball'", "unknown key 'radus'", "did you mean 'radius'?"],
-    );
+    rejects(&edit("radius = 1", "radus = 1"), &["object 'ball'", "unknown key 'radus'", "did you mean 'radius'?"]);
     rejects(&edit("fov_y_deg", "fov_deg"), &["camera", "'fov_deg'", "did you mean 'fov_y_deg'?"]);
     rejects(
         &edit("[materials.white]\n", "[materials.white]\ndifuse = [0, 0, 0]\n"),
@@ -218,22 +212,14 @@ fn unknown_type_and_missing_keys() {
     );
     rejects(&edit("radius = 1\n", ""), &["object 'ball'", "missing key 'radius'"]);
     rejects(&edit("height = 48\n", ""), &["camera", "missing key 'height'"]);
-    rejects(
-        &edit("name = \"ball\"\ntype = \"sphere\"\n", ""),
-        &["object 'object #2'", "missing key 'type'"],
-    );
+    rejects(&edit("name = \"ball\"\ntype = \"sphere\"\n", ""), &["object 'object #2'", "missing key 'type'"]);
 }
 
 #[test]
 fn unknown_material_lists_known_ones() {
     rejects(
         &edit("material = \"white\"\ncenter", "material = \"whte\"\ncenter"),
-        &[
-            "object 'ball'",
-            "unknown material 'whte'",
-            "did you mean 'white'?",
-            "known materials: lamp, white",
-        ],
+        &["object 'ball'", "unknown material 'whte'", "did you mean 'white'?", "known materials: lamp, white"],
     );
 }
 
@@ -245,11 +231,11 @@ fn negative_number() {
         &edit("diffuse = [0.7, 0.7, 0.7]", "diffuse = [0.7, -0.1, 0.7]"),
         &["material 'white'", "diffuse", "-0.1 in the green channel", "≥ 0"],
     );
+    rejects(&edit("emission = [10, 10, 10]", "emission = [10, 10, -1]"), &["material 'lamp'", "emission", "blue"]);
     rejects(
-        &edit("emission = [10, 10, 10]", "emission = [10, 10, -1]"),
-        &["material 'lamp'", "emission", "blue"],
+        &format!("{BASE}\n[[point_lights]]\nname = \"bulb\"\nposition = [0, 3, 0]\nintensity = [-5, 1, 1]"),
+        &["point light 'bulb'", "intensity", "≥ 0"],
     );
-    rejects(&format!("{BASE}\n[[point_lights]]\nname = \"bulb\"\nposition = [0, 3, 0]\nintensity = [-5, 1, 1]"), &["point light 'bulb'", "intensity", "≥ 0"]);
     rejects(
         &edit("[materials.white]\n", "[materials.white]\nior = -1.5\n"),
         &["material 'white'", "ior = -1.5", "> 0"],
@@ -258,15 +244,9 @@ fn negative_number() {
 
 #[test]
 fn nan_number() {
-    rejects(
-        &edit("center = [0, 1, 0]", "center = [0, nan, 0]"),
-        &["object 'ball'", "center", "NaN", "not a finite"],
-    );
+    rejects(&edit("center = [0, 1, 0]", "center = [0, nan, 0]"), &["object 'ball'", "center", "NaN", "not a finite"]);
     rejects(&edit("fov_y_deg = 40", "fov_y_deg = nan"), &["camera", "fov_y_deg", "not a finite"]);
-    rejects(
-        &edit("edge_u = [0, 0, 4]", "edge_u = [0, 0, inf]"),
-        &["object 'floor'", "edge_u", "not a finite"],
-    );
+    rejects(&edit("edge_u = [0, 0, 4]", "edge_u = [0, 0, inf]"), &["object 'floor'", "edge_u", "not a finite"]);
 }
 
 #[test]
@@ -281,16 +261,10 @@ fn reflectance_above_one() {
 fn mix_weights_above_one() {
     rejects(
         &edit("diffuse = [0.7, 0.7, 0.7]", "diffuse = [0.7, 0.7, 0.7]\nmirror = [0.5, 0.2, 0.2]"),
-        &[
-            "material 'white'",
-            "weights diffuse + mirror + transmission sum to 1.2 in the red channel, must be ≤ 1",
-        ],
+        &["material 'white'", "weights diffuse + mirror + transmission sum to 1.2 in the red channel, must be ≤ 1"],
     );
     // Exactly 1 is fine, even where f32 rounds 0.7 + 0.3 above it.
-    parses(&edit(
-        "diffuse = [0.7, 0.7, 0.7]",
-        "diffuse = [0.7, 0.7, 0.7]\ntransmission = [0.3, 0.3, 0.3]",
-    ));
+    parses(&edit("diffuse = [0.7, 0.7, 0.7]", "diffuse = [0.7, 0.7, 0.7]\ntransmission = [0.3, 0.3, 0.3]"));
 }
 
 // ---- geometry ----
@@ -306,46 +280,29 @@ fn degenerate_mesh_triangle() {
     let mesh = "name = \"tri\"\ntype = \"mesh\"\nmaterial = \"white\"\n\
                 vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0]]\ntriangles = [[0, 1, 2], [0, 1, 3]]";
     rejects(&with_object(mesh), &["object 'tri'", "triangle 1 [0, 1, 3]", "degenerate"]);
-    rejects(
-        &with_object(&mesh.replace("[0, 1, 3]", "[2, 2, 0]")),
-        &["object 'tri'", "triangle 1", "degenerate"],
-    );
-    rejects(
-        &with_object(&mesh.replace("[[0, 1, 2], [0, 1, 3]]", "[]")),
-        &["object 'tri'", "no triangles"],
-    );
+    rejects(&with_object(&mesh.replace("[0, 1, 3]", "[2, 2, 0]")), &["object 'tri'", "triangle 1", "degenerate"]);
+    rejects(&with_object(&mesh.replace("[[0, 1, 2], [0, 1, 3]]", "[]")), &["object 'tri'", "no triangles"]);
 }
 
 #[test]
 fn mesh_index_out_of_range() {
     let mesh = "name = \"tri\"\ntype = \"mesh\"\nmaterial = \"white\"\n\
                 vertices = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]\ntriangles = [[0, 1, 2], [0, 1, 3]]";
-    rejects(
-        &with_object(mesh),
-        &["object 'tri'", "triangle 1", "index 3", "out of range", "3 vertices"],
-    );
+    rejects(&with_object(mesh), &["object 'tri'", "triangle 1", "index 3", "out of range", "3 vertices"]);
 }
 
 fn polygon(vertices: &str) -> String {
-    with_object(&format!(
-        "name = \"panel\"\ntype = \"polygon\"\nmaterial = \"white\"\nvertices = {vertices}"
-    ))
+    with_object(&format!("name = \"panel\"\ntype = \"polygon\"\nmaterial = \"white\"\nvertices = {vertices}"))
 }
 
 #[test]
 fn non_planar_polygon() {
-    rejects(
-        &polygon("[[0, 0, 0], [1, 0, 0], [1, 1, 0.2], [0, 1, 0]]"),
-        &["object 'panel'", "not planar", "vertex"],
-    );
+    rejects(&polygon("[[0, 0, 0], [1, 0, 0], [1, 1, 0.2], [0, 1, 0]]"), &["object 'panel'", "not planar", "vertex"]);
 }
 
 #[test]
 fn non_convex_polygon() {
-    rejects(
-        &polygon("[[0, 0, 0], [2, 0, 0], [1, 0.5, 0], [1, 2, 0]]"),
-        &["object 'panel'", "not convex", "vertex 2"],
-    );
+    rejects(&polygon("[[0, 0, 0], [2, 0, 0], [1, 0.5, 0], [1, 2, 0]]"), &["object 'panel'", "not convex", "vertex 2"]);
     // Same turns everywhere but twice around: a pentagram.
     let star = "[[1, 0, 0], [-0.809, 0.588, 0], [0.309, -0.951, 0], [0.309, 0.951, 0], [-0.809, -0.588, 0]]";
     rejects(&polygon(star), &["object 'panel'", "self-intersecting"]);
@@ -356,10 +313,7 @@ fn non_convex_polygon() {
             format!("[{}, {}, 1]", a.cos(), a.sin())
         })
         .collect();
-    rejects(
-        &polygon(&format!("[{}]", many.join(", "))),
-        &["object 'panel'", "at most 64 vertices"],
-    );
+    rejects(&polygon(&format!("[{}]", many.join(", "))), &["object 'panel'", "at most 64 vertices"]);
     // Either winding is a valid front; a convex polygon parses.
     parses(&polygon("[[0, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0]]"));
 }
@@ -372,37 +326,28 @@ fn sphere_radius_not_positive() {
 
 #[test]
 fn other_degenerate_primitives() {
-    let cyl = "name = \"pipe\"\ntype = \"cylinder\"\nmaterial = \"white\"\nbase = [1, 0, 0]\ntop = [1, 0, 0]\nradius = 0.5";
+    let cyl =
+        "name = \"pipe\"\ntype = \"cylinder\"\nmaterial = \"white\"\nbase = [1, 0, 0]\ntop = [1, 0, 0]\nradius = 0.5";
     rejects(&with_object(cyl), &["object 'pipe'", "base and top are the same point"]);
-    let bx =
-        "name = \"crate\"\ntype = \"box\"\nmaterial = \"white\"\nmin = [0, 0, 0]\nmax = [1, 0, 1]";
+    let bx = "name = \"crate\"\ntype = \"box\"\nmaterial = \"white\"\nmin = [0, 0, 0]\nmax = [1, 0, 1]";
     rejects(&with_object(bx), &["object 'crate'", "min.y = 0 is not less than max.y = 0"]);
 }
 
 #[test]
 fn unnamed_object_is_named_by_type_and_position() {
-    rejects(
-        &edit("name = \"ball\"\n", "").replace("radius = 1", "radius = 0"),
-        &["object 'sphere #2'", "radius"],
-    );
+    rejects(&edit("name = \"ball\"\n", "").replace("radius = 1", "radius = 0"), &["object 'sphere #2'", "radius"]);
 }
 
 // ---- camera and render settings ----
 
 #[test]
 fn camera_eye_equals_target() {
-    rejects(
-        &edit("target = [0, 1, 0]", "target = [0, 1, -5]"),
-        &["camera", "eye and target are the same point"],
-    );
+    rejects(&edit("target = [0, 1, 0]", "target = [0, 1, -5]"), &["camera", "eye and target are the same point"]);
 }
 
 #[test]
 fn camera_up_parallel_to_view() {
-    rejects(
-        &edit("up = [0, 1, 0]", "up = [0, 0, 2]"),
-        &["camera", "up = [0, 0, 2] is parallel to the view direction"],
-    );
+    rejects(&edit("up = [0, 1, 0]", "up = [0, 0, 2]"), &["camera", "up = [0, 0, 2] is parallel to the view direction"]);
     rejects(&edit("up = [0, 1, 0]", "up = [0, 0, 0]"), &["camera", "up is the zero vector"]);
 }
 
@@ -425,10 +370,7 @@ fn camera_size_out_of_range() {
 
 #[test]
 fn render_settings_out_of_range() {
-    rejects(
-        &format!("{BASE}\n[render]\nspp = 0"),
-        &["render settings", "spp = 0 is out of range", "65536"],
-    );
+    rejects(&format!("{BASE}\n[render]\nspp = 0"), &["render settings", "spp = 0 is out of range", "65536"]);
     rejects(&format!("{BASE}\n[render]\nmax_depth = 17"), &["render settings", "max_depth = 17"]);
     rejects(&format!("{BASE}\n[render]\nshadow_rays = 0"), &["render settings", "shadow_rays = 0"]);
     rejects(&format!("{BASE}\n[render]\nform_factor = \"aera\""), &["form_factor", "area"]);
@@ -451,10 +393,7 @@ fn emissive_sphere() {
 
 #[test]
 fn source_must_be_planar() {
-    rejects(
-        &edit("radius = 1", "radius = 1\nsource = true"),
-        &["object 'ball'", "a source surface must be planar"],
-    );
+    rejects(&edit("radius = 1", "radius = 1\nsource = true"), &["object 'ball'", "a source surface must be planar"]);
     // A non-emitting planar reflector may be a source.
     parses(&edit("edge_v = [4, 0, 0]", "edge_v = [4, 0, 0]\nsource = true"));
 }

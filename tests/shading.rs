@@ -12,7 +12,14 @@ use radioray::scene::*;
 fn scene(objects: Vec<Object>, point_lights: Vec<PointLight>) -> Scene {
     Scene {
         origin: "test".into(),
-        camera: Camera { eye: Vec3::new(0.0, 1.0, -5.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 45.0, width: 8, height: 8 },
+        camera: Camera {
+            eye: Vec3::new(0.0, 1.0, -5.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 45.0,
+            width: 8,
+            height: 8,
+        },
         materials: vec![Material {
             name: "grey".into(),
             diffuse: Vec3::splat(0.5),
@@ -52,12 +59,17 @@ fn probe(scene: &Scene, mode: u32, queries: &[GpuProbeQuery]) -> Option<Vec<[f32
 
 #[test]
 fn point_light_irradiance_is_intensity_cos_over_r_squared() {
-    let light = PointLight { name: "bulb".into(), position: Vec3::new(0.3, 2.0, -0.1), intensity: Vec3::new(10.0, 5.0, 1.0) };
+    let light =
+        PointLight { name: "bulb".into(), position: Vec3::new(0.3, 2.0, -0.1), intensity: Vec3::new(10.0, 5.0, 1.0) };
     // The floor is far below the query points, so nothing blocks the light.
     let floor = Object {
         name: "floor".into(),
         material: 0,
-        shape: Shape::Quad { origin: Vec3::new(-5.0, -1.0, -5.0), edge_u: Vec3::new(0.0, 0.0, 10.0), edge_v: Vec3::new(10.0, 0.0, 0.0) },
+        shape: Shape::Quad {
+            origin: Vec3::new(-5.0, -1.0, -5.0),
+            edge_u: Vec3::new(0.0, 0.0, 10.0),
+            edge_v: Vec3::new(10.0, 0.0, 0.0),
+        },
         source: None,
     };
     let s = scene(vec![floor], vec![light.clone()]);
@@ -84,7 +96,12 @@ fn point_light_irradiance_is_intensity_cos_over_r_squared() {
 #[test]
 fn point_light_is_shadowed_by_a_blocker() {
     let light = PointLight { name: "bulb".into(), position: Vec3::new(0.0, 3.0, 0.0), intensity: Vec3::ONE };
-    let blocker = Object { name: "ball".into(), material: 0, shape: Shape::Sphere { center: Vec3::new(0.0, 1.5, 0.0), radius: 0.5 }, source: None };
+    let blocker = Object {
+        name: "ball".into(),
+        material: 0,
+        shape: Shape::Sphere { center: Vec3::new(0.0, 1.5, 0.0), radius: 0.5 },
+        source: None,
+    };
     let s = scene(vec![blocker], vec![light]);
     let queries = [q(Vec3::ZERO, 0.0, Vec3::Y), q(Vec3::new(3.0, 0.0, 0.0), 0.0, Vec3::Y)];
     let Some(out) = probe(&s, probe_mode::POINT_LIGHTS, &queries) else { return };
@@ -146,7 +163,12 @@ fn fresnel_matches_reference_and_total_internal_reflection_past_the_critical_ang
             }
             None => {
                 assert!(*eta > 1.0 && *theta > critical, "reference TIR only past the critical angle");
-                assert_eq!((r[0], r[1]), (1.0, 1.0), "θ = {deg:.1}° past the critical angle {:.2}°: must be TIR", critical.to_degrees());
+                assert_eq!(
+                    (r[0], r[1]),
+                    (1.0, 1.0),
+                    "θ = {deg:.1}° past the critical angle {:.2}°: must be TIR",
+                    critical.to_degrees()
+                );
             }
         }
     }

@@ -54,7 +54,8 @@ fn analytic(mut scene: Scene) -> Scene {
 fn run(name: &str, scene: &Scene, indirect: IndirectMode) -> Option<RenderOutput> {
     scene::validate(scene).unwrap_or_else(|e| panic!("{name}: {e}"));
     let mut renderer = common::renderer()?;
-    let options = FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
+    let options =
+        FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
     let started = std::time::Instant::now();
     let out = render(&mut renderer, scene, &options).unwrap_or_else(|e| panic!("{name}: the render failed: {e}"));
     drop(renderer);
@@ -121,7 +122,8 @@ fn object_index(scene: &Scene, name: &str) -> usize {
 }
 
 fn set_ior(scene: &mut Scene, material: &str, ior: f32) {
-    let m = scene.materials.iter_mut().find(|m| m.name == material).unwrap_or_else(|| panic!("no material '{material}'"));
+    let m =
+        scene.materials.iter_mut().find(|m| m.name == material).unwrap_or_else(|| panic!("no material '{material}'"));
     m.ior = ior;
 }
 
@@ -132,11 +134,27 @@ fn set_ior(scene: &mut Scene, material: &str, ior: f32) {
 #[derive(Clone, Debug)]
 enum Prim {
     /// a + s·u + t·v, s, t in [0, 1] (parallelogram) or s, t ≥ 0, s + t ≤ 1 (triangle).
-    Planar { a: DVec3, u: DVec3, v: DVec3, parallelogram: bool },
-    Sphere { c: DVec3, r: f64 },
+    Planar {
+        a: DVec3,
+        u: DVec3,
+        v: DVec3,
+        parallelogram: bool,
+    },
+    Sphere {
+        c: DVec3,
+        r: f64,
+    },
     /// The open side from base to base + axis.
-    Cylinder { base: DVec3, axis: DVec3, r: f64 },
-    Disc { c: DVec3, r: f64, n: DVec3 },
+    Cylinder {
+        base: DVec3,
+        axis: DVec3,
+        r: f64,
+    },
+    Disc {
+        c: DVec3,
+        r: f64,
+        n: DVec3,
+    },
 }
 
 impl Prim {
@@ -524,12 +542,25 @@ fn oracle_pixels(oracle: &Oracle, out: &RenderOutput, grid: usize, step: u32) ->
 
 /// Asserts that every decided pixel matches (lit: within `rel` of Lambert, plus `abs`;
 /// umbra: exactly black); returns them for the caller's counts.
-fn assert_oracle(name: &str, scene: &Scene, out: &RenderOutput, grid: usize, step: u32, rel: f64, abs: f64) -> Vec<Checked> {
+fn assert_oracle(
+    name: &str,
+    scene: &Scene,
+    out: &RenderOutput,
+    grid: usize,
+    step: u32,
+    rel: f64,
+    abs: f64,
+) -> Vec<Checked> {
     let oracle = Oracle::new(scene);
     let checked = oracle_pixels(&oracle, out, grid, step);
     let bad: Vec<&Checked> = checked.iter().filter(|c| !c.ok(rel, abs)).collect();
     let lit = checked.iter().filter(|c| !c.umbra).count();
-    eprintln!("{name}: oracle decided {} pixels ({lit} lit, {} umbra), {} wrong", checked.len(), checked.len() - lit, bad.len());
+    eprintln!(
+        "{name}: oracle decided {} pixels ({lit} lit, {} umbra), {} wrong",
+        checked.len(),
+        checked.len() - lit,
+        bad.len()
+    );
     for c in bad.iter().take(12) {
         eprintln!(
             "  pixel ({}, {}) on '{}' at {:.5}: got {:.6}, expected {}",
@@ -567,7 +598,8 @@ fn pass1_samples(scene: &Scene) -> Option<Vec<(usize, Vec3, Vec3, f32)>> {
         for k in face.first_sample..face.first_sample + face.sample_count {
             let s = &arrays.samples[k as usize];
             // Both sides together: what the point received from anywhere.
-            let (f, b) = (solved.pass1.sample_radiosity[2 * k as usize], solved.pass1.sample_radiosity[2 * k as usize + 1]);
+            let (f, b) =
+                (solved.pass1.sample_radiosity[2 * k as usize], solved.pass1.sample_radiosity[2 * k as usize + 1]);
             let b = [f[0] + b[0], f[1] + b[1], f[2] + b[2]];
             out.push((
                 face.object as usize,
@@ -608,19 +640,30 @@ fn box_on_floor() {
         }
     }
     // A quad face has 9 points: its 4 corners, its centroid and 4 points half-way to it.
-    assert_eq!((under, bottom, corners), (4, 9, 4), "(floor samples under the box, box-bottom samples, lit lower corners)");
+    assert_eq!(
+        (under, bottom, corners),
+        (4, 9, 4),
+        "(floor samples under the box, box-bottom samples, lit lower corners)"
+    );
 
     // Pass 2 against the oracle: the floor next to the box on the lit side and the lit
     // faces down to their lower edge.
     let Some(out) = run("box_on_floor", &scene, IndirectMode::None) else { return };
     let checked = assert_oracle("box_on_floor", &scene, &out, 6, 1, 0.02, 1e-6);
     let near_lit_floor = count(&checked, |c| {
-        c.object == floor && !c.umbra && c.points.iter().all(|p| (p.x < -0.4 && p.x > -0.7 && p.z < 0.4) || (p.z < -0.4 && p.z > -0.7 && p.x < 0.4))
+        c.object == floor
+            && !c.umbra
+            && c.points
+                .iter()
+                .all(|p| (p.x < -0.4 && p.x > -0.7 && p.z < 0.4) || (p.z < -0.4 && p.z > -0.7 && p.x < 0.4))
     });
     let low_lit_faces = count(&checked, |c| c.object == bx && !c.umbra && c.points.iter().all(|p| p.y < 0.25));
     let umbra = count(&checked, |c| c.umbra);
     eprintln!("box_on_floor: {near_lit_floor} lit floor pixels within 0.3 m of the box, {low_lit_faces} on its lit faces below 0.25 m, {umbra} in its umbra");
-    assert!(near_lit_floor >= 10 && low_lit_faces >= 10 && umbra >= 2, "the oracle decided too few pixels where it matters");
+    assert!(
+        near_lit_floor >= 10 && low_lit_faces >= 10 && umbra >= 2,
+        "the oracle decided too few pixels where it matters"
+    );
 }
 
 #[test]
@@ -641,16 +684,22 @@ fn leg_through_floor() {
             assert_eq!(b, 0.0, "leg sample {p} under the floor received light");
         }
     }
-    eprintln!("leg_through_floor: {inside} floor samples inside the leg, {below} leg samples under the floor, all unlit");
+    eprintln!(
+        "leg_through_floor: {inside} floor samples inside the leg, {below} leg samples under the floor, all unlit"
+    );
     assert!(inside == 4 && below >= 8, "({inside}, {below}) samples inside the leg / under the floor");
 
     let Some(out) = run("leg_through_floor", &scene, IndirectMode::None) else { return };
     let checked = assert_oracle("leg_through_floor", &scene, &out, 6, 1, 0.02, 1e-6);
-    let low_legs = count(&checked, |c| (c.object == round || c.object == square) && !c.umbra && c.points.iter().all(|p| p.y < 0.25));
+    let low_legs = count(&checked, |c| {
+        (c.object == round || c.object == square) && !c.umbra && c.points.iter().all(|p| p.y < 0.25)
+    });
     let floor_near = count(&checked, |c| {
         c.object == floor && c.points.iter().all(|p| p.x.hypot(p.z) < 0.4 || (p.x - 0.675).hypot(p.z + 0.225) < 0.4)
     });
-    eprintln!("leg_through_floor: {low_legs} lit leg pixels below 0.25 m, {floor_near} floor pixels within 0.3 m of a leg");
+    eprintln!(
+        "leg_through_floor: {low_legs} lit leg pixels below 0.25 m, {floor_near} floor pixels within 0.3 m of a leg"
+    );
     assert!(low_legs >= 4 && floor_near >= 10, "the oracle decided too few pixels where it matters");
 }
 
@@ -665,18 +714,24 @@ fn floating_1e_4() {
     let contact = count(&checked, |c| {
         c.object == floor
             && c.umbra
-            && c.points.iter().all(|p| (p.x > 0.3 && p.x < 0.9 && p.z < -0.3 && p.z > -0.6) || (p.x + 0.6).hypot(p.z) < 0.4)
+            && c.points
+                .iter()
+                .all(|p| (p.x > 0.3 && p.x < 0.9 && p.z < -0.3 && p.z > -0.6) || (p.x + 0.6).hypot(p.z) < 0.4)
     });
     let open: Vec<f64> = checked.iter().filter(|c| c.object == floor && !c.umbra).map(|c| c.got).collect();
     let open_mean = open.iter().sum::<f64>() / open.len().max(1) as f64;
     eprintln!("floating_1e-4: {contact} floor pixels in the contact umbrae (black), {} open floor pixels (mean {open_mean:.4})", open.len());
-    assert!(contact >= 5 && open.len() >= 100 && open_mean > 0.05, "the oracle decided too few pixels where it matters");
+    assert!(
+        contact >= 5 && open.len() >= 100 && open_mean > 0.05,
+        "the oracle decided too few pixels where it matters"
+    );
 }
 
 #[test]
 fn coplanar_light() {
     let scene = analytic(small(load("coplanar_light")));
-    let (lamp, ceiling, floor) = (object_index(&scene, "lamp"), object_index(&scene, "ceiling"), object_index(&scene, "floor"));
+    let (lamp, ceiling, floor) =
+        (object_index(&scene, "lamp"), object_index(&scene, "ceiling"), object_index(&scene, "floor"));
     let Some(out) = run("coplanar_light", &scene, IndirectMode::None) else { return };
     // The floor and walls are lit through the ceiling's plane; the ceiling (coplanar with
     // the lamp) gets nothing from it, even at its edge.
@@ -712,7 +767,11 @@ fn coplanar_light() {
             }
         }
     }
-    eprintln!("coplanar_light: {} of {lamp_pixels} lamp pixels do not show the lamp: {:?}", hidden.len(), &hidden[..hidden.len().min(8)]);
+    eprintln!(
+        "coplanar_light: {} of {lamp_pixels} lamp pixels do not show the lamp: {:?}",
+        hidden.len(),
+        &hidden[..hidden.len().min(8)]
+    );
     assert!(lamp_pixels >= 20, "only {lamp_pixels} pixels inside the lamp");
     assert!(
         hidden.is_empty(),
@@ -727,7 +786,9 @@ fn grazing_light() {
     let (wall, ball) = (object_index(&scene, "back wall"), object_index(&scene, "ball"));
     let Some(out) = run("grazing_light", &scene, IndirectMode::None) else { return };
     let checked = assert_oracle("grazing_light", &scene, &out, 6, 1, 0.02, 1e-5);
-    let wall_under_lamp = count(&checked, |c| c.object == wall && !c.umbra && c.points.iter().all(|p| p.x.abs() < 0.5 && p.y < 2.0 && p.y > 0.8));
+    let wall_under_lamp = count(&checked, |c| {
+        c.object == wall && !c.umbra && c.points.iter().all(|p| p.x.abs() < 0.5 && p.y < 2.0 && p.y > 0.8)
+    });
     let ball_lit = count(&checked, |c| c.object == ball && !c.umbra && c.lo > 0.0);
     eprintln!("grazing_light: {wall_under_lamp} wall pixels under the lamp, {ball_lit} lit ball pixels");
     assert!(wall_under_lamp >= 30 && ball_lit >= 3, "the oracle decided too few pixels where it matters");
@@ -783,7 +844,10 @@ fn near_small_source_with_each_estimator() {
         max(exact)
     );
     assert!(max(disc) <= 1.5 * max(exact), "the disc estimator has fireflies near the source");
-    assert!(mean(area) > mean(exact) / 3.0 && mean(area) < mean(exact) * 3.0, "the area estimator's mean is far from the exact one");
+    assert!(
+        mean(area) > mean(exact) / 3.0 && mean(area) < mean(exact) * 3.0,
+        "the area estimator's mean is far from the exact one"
+    );
 }
 
 #[test]
@@ -809,10 +873,18 @@ fn rho_098_is_finite_with_an_energy_factor_of_50() {
     // (imbalance 7e-7).
     let phi = PI;
     for c in 0..3 {
-        assert!((paper.energy_factor[c] - 50.0).abs() < 0.05, "the paper's energy factor {} (expected 50)", paper.energy_factor[c]);
+        assert!(
+            (paper.energy_factor[c] - 50.0).abs() < 0.05,
+            "the paper's energy factor {} (expected 50)",
+            paper.energy_factor[c]
+        );
         assert!(e.imbalance()[c].abs() < 1e-5, "energy imbalance {}", e.imbalance()[c]);
         // Only what slips through the f32 cracks at the walls' edges (measured 1.4e-5).
-        assert!(e.photons.escaped[c] / e.photons.shot[c] < 1e-4, "photons escaped the closed room: {:?}", e.photons.escaped);
+        assert!(
+            e.photons.escaped[c] / e.photons.shot[c] < 1e-4,
+            "photons escaped the closed room: {:?}",
+            e.photons.escaped
+        );
         assert!((e.tail_q[c] - 0.98).abs() < 1e-3, "tail q {} (expected rho = 0.98)", e.tail_q[c]);
         let landed = e.indirect_landed[c] / (49.0 * phi);
         assert!((landed - 1.0).abs() < 5e-3, "indirect landed {} of 49 Φ", landed);
@@ -857,7 +929,10 @@ fn facing_mirrors_at_max_depth_16() {
     let (mut grew, mut deeper_sum, mut sum) = (0, 0.0, 0.0);
     for i in 0..deep.pixels.len() {
         let (a, b, c) = (lum(deep.pixels[i]), lum(d15.pixels[i]), lum(d1.pixels[i]));
-        assert!(a >= b * (1.0 - 1e-5) - 1e-7 && b >= c * (1.0 - 1e-5) - 1e-7, "pixel {i}: depth 16 {a} < depth 15 {b} or depth 1 {c}");
+        assert!(
+            a >= b * (1.0 - 1e-5) - 1e-7 && b >= c * (1.0 - 1e-5) - 1e-7,
+            "pixel {i}: depth 16 {a} < depth 15 {b} or depth 1 {c}"
+        );
         assert!(a - b <= 0.9f64.powi(16) * 30.0, "pixel {i}: the 16th bounce added {}", a - b);
         if a > b {
             grew += 1;
@@ -896,7 +971,8 @@ fn glass_tir_traps_light() {
                 // sin of the incidence at the first hit, over the footprint (the eye is inside).
                 let sines: Vec<f64> = (0..9)
                     .map(|k| {
-                        let (o, d) = oracle.camera_ray(col as f64 + (k % 3) as f64 * 0.5, row as f64 + (k / 3) as f64 * 0.5);
+                        let (o, d) =
+                            oracle.camera_ray(col as f64 + (k % 3) as f64 * 0.5, row as f64 + (k / 3) as f64 * 0.5);
                         (o - c).cross(d).length() / r
                     })
                     .collect();
@@ -914,9 +990,17 @@ fn glass_tir_traps_light() {
                 }
             }
         }
-        eprintln!("{name}: {trapped} pixels totally reflected ({} not black), {escaping} refracted out ({} black)", leaks.len(), dark.len());
+        eprintln!(
+            "{name}: {trapped} pixels totally reflected ({} not black), {escaping} refracted out ({} black)",
+            leaks.len(),
+            dark.len()
+        );
         assert!(trapped >= 200 && escaping >= 200, "the camera does not see both regimes");
-        assert!(leaks.is_empty(), "{name}: light leaks out of total internal reflection: {:?}", &leaks[..leaks.len().min(8)]);
+        assert!(
+            leaks.is_empty(),
+            "{name}: light leaks out of total internal reflection: {:?}",
+            &leaks[..leaks.len().min(8)]
+        );
         assert!(dark.is_empty(), "{name}: refracted pixels are black: {:?}", &dark[..dark.len().min(8)]);
     }
 }
@@ -951,14 +1035,29 @@ fn slivers_render_like_quads() {
     // The same floor and wall as one quad each.
     let mut quads = scene.clone();
     for (name, shape) in [
-        ("floor", Shape::Quad { origin: Vec3::new(-2.0, 0.0, -2.0), edge_u: Vec3::new(0.0, 0.0, 4.0), edge_v: Vec3::new(4.0, 0.0, 0.0) }),
-        ("back wall", Shape::Quad { origin: Vec3::new(-2.0, 0.0, 1.5), edge_u: Vec3::new(0.0, 2.5, 0.0), edge_v: Vec3::new(4.0, 0.0, 0.0) }),
+        (
+            "floor",
+            Shape::Quad {
+                origin: Vec3::new(-2.0, 0.0, -2.0),
+                edge_u: Vec3::new(0.0, 0.0, 4.0),
+                edge_v: Vec3::new(4.0, 0.0, 0.0),
+            },
+        ),
+        (
+            "back wall",
+            Shape::Quad {
+                origin: Vec3::new(-2.0, 0.0, 1.5),
+                edge_u: Vec3::new(0.0, 2.5, 0.0),
+                edge_v: Vec3::new(4.0, 0.0, 0.0),
+            },
+        ),
     ] {
         let i = object_index(&quads, name);
         quads.objects[i].shape = shape;
     }
     let Some(reference) = run("slivers (as quads)", &quads, IndirectMode::None) else { return };
-    let holes: Vec<usize> = (0..out.pixels.len()).filter(|&i| lum(reference.pixels[i]) > 0.0 && lum(out.pixels[i]) == 0.0).collect();
+    let holes: Vec<usize> =
+        (0..out.pixels.len()).filter(|&i| lum(reference.pixels[i]) > 0.0 && lum(out.pixels[i]) == 0.0).collect();
     let (mean, p99) = flip(&out, &reference);
     eprintln!("slivers: {} holes; FLIP against quads mean {mean:.5}, 99th percentile {p99:.5}", holes.len());
     assert!(holes.is_empty(), "slivers: rays fall through the sliver triangles at pixels {holes:?}");
@@ -988,7 +1087,12 @@ fn camera_inside_a_closed_box_sees_no_direct_light() {
     // Decided: the box is closed and unlit inside. Direct light only: exactly black.
     let Some(direct) = run("camera_inside (direct only)", &scene, IndirectMode::None) else { return };
     let lit: Vec<(usize, f64)> = direct.pixels.iter().map(|&p| lum(p)).enumerate().filter(|&(_, v)| v != 0.0).collect();
-    eprintln!("camera_inside: {} of {} pixels lit by direct light: {:?}", lit.len(), direct.pixels.len(), &lit[..lit.len().min(8)]);
+    eprintln!(
+        "camera_inside: {} of {} pixels lit by direct light: {:?}",
+        lit.len(),
+        direct.pixels.len(),
+        &lit[..lit.len().min(8)]
+    );
     assert!(lit.is_empty(), "camera_inside: light leaks into the closed box at {} pixels", lit.len());
     // The same, zoomed on an inner edge: the eye looks at the top edge of the box's +x wall
     // (fov 2 degrees, a pixel is 0.5 mm there), where a shadow ray from the wall towards
@@ -1004,8 +1108,16 @@ fn camera_inside_a_closed_box_sees_no_direct_light() {
         .filter(|(_, p)| lum(**p) != 0.0)
         .map(|(i, p)| (i as u32 % WIDTH, i as u32 / WIDTH, lum(*p)))
         .collect();
-    eprintln!("camera_inside: zoomed on the inner edge, {} pixels lit by direct light: {:?}", lit.len(), &lit[..lit.len().min(8)]);
-    assert!(lit.is_empty(), "camera_inside: light leaks into the closed box along its inner edge at {} pixels", lit.len());
+    eprintln!(
+        "camera_inside: zoomed on the inner edge, {} pixels lit by direct light: {:?}",
+        lit.len(),
+        &lit[..lit.len().min(8)]
+    );
+    assert!(
+        lit.is_empty(),
+        "camera_inside: light leaks into the closed box along its inner edge at {} pixels",
+        lit.len()
+    );
     // With the indirect term: no photon reaches the inside of the closed box, so every
     // face's inner side gets nothing: exactly black, as a path tracer sees it.
     let Some(full) = run("camera_inside", &scene, IndirectMode::Face) else { return };
@@ -1018,9 +1130,13 @@ fn camera_inside_a_closed_box_sees_no_direct_light() {
     let ambient = paper.stats.energy.as_ref().expect("pass 1 ran").paper.expect("R exists").ambient;
     let rho = scene.materials[scene.objects[object_index(&scene, "box")].material].diffuse.as_dvec3();
     let expected = (rho * DVec3::from_array(ambient)).dot(DVec3::ONE) / 3.0 / PI;
-    let (min, max) = paper.pixels.iter().map(|&p| lum(p)).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    let (min, max) =
+        paper.pixels.iter().map(|&p| lum(p)).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
     eprintln!("camera_inside: the paper's ambient, pixels in [{min:.6}, {max:.6}], rho * ambient / pi = {expected:.6}");
-    assert!(expected > 0.0 && min >= expected * (1.0 - 1e-4) && max <= expected * (1.0 + 1e-4), "the paper's inside is not its uniform ambient");
+    assert!(
+        expected > 0.0 && min >= expected * (1.0 - 1e-4) && max <= expected * (1.0 + 1e-4),
+        "the paper's inside is not its uniform ambient"
+    );
 }
 
 // ---------------------------------------------------------------------------------------

@@ -10,21 +10,48 @@ use radioray::scene::*;
 /// A camera-facing square textured with a 2 × 1 texture: red on the left half of the
 /// texture, blue on the right, under a point light at the camera.
 fn scene() -> Scene {
-    let vertices = vec![Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(1.0, 1.0, 0.0), Vec3::new(-1.0, 1.0, 0.0)];
+    let vertices = vec![
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
     // The camera looks along +z with up +y, so image right is world −x: texture u = 0 at x = +1.
     let uvs = vec![[1.0, 1.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]];
     Scene {
         origin: "texture test".into(),
-        camera: Camera { eye: Vec3::new(0.0, 0.0, -3.0), target: Vec3::ZERO, up: Vec3::Y, fov_y_deg: 40.0, width: 32, height: 32 },
-        materials: vec![Material { name: "checker".into(), diffuse: Vec3::splat(0.8), ior: 1.5, texture: Some(0), ..Default::default() }],
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.0, -3.0),
+            target: Vec3::ZERO,
+            up: Vec3::Y,
+            fov_y_deg: 40.0,
+            width: 32,
+            height: 32,
+        },
+        materials: vec![Material {
+            name: "checker".into(),
+            diffuse: Vec3::splat(0.8),
+            ior: 1.5,
+            texture: Some(0),
+            ..Default::default()
+        }],
         objects: vec![Object {
             name: "card".into(),
             material: 0,
             shape: Shape::Mesh { vertices, triangles: vec![[0, 2, 1], [0, 3, 2]], uvs },
             source: None,
         }],
-        point_lights: vec![PointLight { name: "flash".into(), position: Vec3::new(0.0, 0.0, -3.0), intensity: Vec3::splat(20.0) }],
-        textures: vec![Texture { name: "red-blue".into(), width: 2, height: 1, texels: vec![[255, 0, 0, 255], [0, 0, 255, 255]] }],
+        point_lights: vec![PointLight {
+            name: "flash".into(),
+            position: Vec3::new(0.0, 0.0, -3.0),
+            intensity: Vec3::splat(20.0),
+        }],
+        textures: vec![Texture {
+            name: "red-blue".into(),
+            width: 2,
+            height: 1,
+            texels: vec![[255, 0, 0, 255], [0, 0, 255, 255]],
+        }],
         views: vec![],
         settings: RenderSettings { spp: 1, ..Default::default() },
     }

@@ -21,15 +21,7 @@ impl Xvfb {
     /// safe against other servers starting at the same time), or panics.
     fn start() -> Xvfb {
         let child = Command::new("Xvfb")
-            .args([
-                "-displayfd",
-                "1",
-                "-screen",
-                "0",
-                "1024x768x24",
-                "-nolisten",
-                "tcp",
-            ])
+            .args(["-displayfd", "1", "-screen", "0", "1024x768x24", "-nolisten", "tcp"])
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn();
@@ -42,10 +34,7 @@ impl Xvfb {
         let stdout = child.stdout.take().expect("piped stdout");
         let read = BufReader::new(stdout).read_line(&mut line);
         match (read, line.trim().parse::<u32>()) {
-            (Ok(_), Ok(n)) => Xvfb {
-                child,
-                display: format!(":{n}"),
-            },
+            (Ok(_), Ok(n)) => Xvfb { child, display: format!(":{n}") },
             (r, _) => {
                 let _ = child.kill();
                 let status = child.wait();
@@ -82,10 +71,7 @@ fn ok(display: Option<&str>, args: &[&str]) -> String {
     let out = radioray(display, args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{args:?} failed: {stderr}");
-    assert!(
-        !stderr.contains("vulkan validation"),
-        "{args:?}: validation messages: {stderr}"
-    );
+    assert!(!stderr.contains("vulkan validation"), "{args:?}: validation messages: {stderr}");
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
@@ -109,74 +95,23 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
     let one = temp("one.exr");
     ok(
         Some(&x.display),
-        &[
-            &[
-                "view",
-                "--frames",
-                "1",
-                "--spp",
-                "4",
-                "--screenshot",
-                one.to_str().unwrap(),
-            ],
-            &size[..],
-        ]
-        .concat(),
+        &[&["view", "--frames", "1", "--spp", "4", "--screenshot", one.to_str().unwrap()], &size[..]].concat(),
     );
     let render4 = temp("render4.exr");
-    ok(
-        None,
-        &[
-            &[
-                "render",
-                "-q",
-                "--spp",
-                "4",
-                "-o",
-                render4.to_str().unwrap(),
-            ],
-            &size[..],
-        ]
-        .concat(),
-    );
-    let (a, b) = (
-        radioray::image_io::read_rgb(&one).unwrap(),
-        radioray::image_io::read_rgb(&render4).unwrap(),
-    );
+    ok(None, &[&["render", "-q", "--spp", "4", "-o", render4.to_str().unwrap()], &size[..]].concat());
+    let (a, b) = (radioray::image_io::read_rgb(&one).unwrap(), radioray::image_io::read_rgb(&render4).unwrap());
     assert_eq!((a.0, a.1), (96, 80));
-    let differing =
-        a.2.iter()
-            .zip(&b.2)
-            .filter(|(p, q)| p.map(f32::to_bits) != q.map(f32::to_bits))
-            .count();
-    assert_eq!(
-        differing, 0,
-        "the viewer's first frame differs from the render in {differing} pixels"
-    );
+    let differing = a.2.iter().zip(&b.2).filter(|(p, q)| p.map(f32::to_bits) != q.map(f32::to_bits)).count();
+    assert_eq!(differing, 0, "the viewer's first frame differs from the render in {differing} pixels");
 
     // Eight frames of 8 spp against one render of 64 spp: the same estimate from other
     // samples (at 4 x 4 against 16 the two images' own noise alone gives a FLIP of 0.012).
     let eight = temp("eight.exr");
-    let view_args = [
-        "view",
-        "--frames",
-        "8",
-        "--spp",
-        "8",
-        "--screenshot",
-        eight.to_str().unwrap(),
-    ];
+    let view_args = ["view", "--frames", "8", "--spp", "8", "--screenshot", eight.to_str().unwrap()];
     let stdout = ok(Some(&x.display), &[&view_args[..], &size[..]].concat());
     assert!(stdout.contains("64 spp accumulated"), "{stdout}");
     let render64 = temp("render64.exr");
-    let render_args = [
-        "render",
-        "-q",
-        "--spp",
-        "64",
-        "-o",
-        render64.to_str().unwrap(),
-    ];
+    let render_args = ["render", "-q", "--spp", "64", "-o", render64.to_str().unwrap()];
     ok(None, &[&render_args[..], &size[..]].concat());
     let (w, h, viewer) = srgb(&eight);
     let (_, _, render) = srgb(&render64);
@@ -189,17 +124,7 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
     ok(
         Some(&x.display),
         &[
-            &[
-                "view",
-                "--method",
-                "path",
-                "--frames",
-                "3",
-                "--spp",
-                "2",
-                "--screenshot",
-                path.to_str().unwrap(),
-            ],
+            &["view", "--method", "path", "--frames", "3", "--spp", "2", "--screenshot", path.to_str().unwrap()],
             &size[..],
         ]
         .concat(),
@@ -208,17 +133,7 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
     ok(
         Some(&x.display),
         &[
-            &[
-                "view",
-                "--method",
-                "path",
-                "--frames",
-                "1",
-                "--spp",
-                "1",
-                "--screenshot",
-                path_png.to_str().unwrap(),
-            ],
+            &["view", "--method", "path", "--frames", "1", "--spp", "1", "--screenshot", path_png.to_str().unwrap()],
             &size[..],
         ]
         .concat(),
@@ -227,33 +142,12 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
     let render6 = temp("render6.exr");
     ok(
         None,
-        &[
-            &[
-                "render",
-                "-q",
-                "--method",
-                "path",
-                "--spp",
-                "6",
-                "-o",
-                render6.to_str().unwrap(),
-            ],
-            &size[..],
-        ]
-        .concat(),
+        &[&["render", "-q", "--method", "path", "--spp", "6", "-o", render6.to_str().unwrap()], &size[..]].concat(),
     );
-    let (va, vb) = (
-        radioray::image_io::read_rgb(&path).unwrap().2,
-        radioray::image_io::read_rgb(&render6).unwrap().2,
-    );
-    let mean = |v: &[[f32; 3]]| {
-        v.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>() / v.len() as f64
-    };
+    let (va, vb) = (radioray::image_io::read_rgb(&path).unwrap().2, radioray::image_io::read_rgb(&render6).unwrap().2);
+    let mean = |v: &[[f32; 3]]| v.iter().map(|p| (p[0] + p[1] + p[2]) as f64).sum::<f64>() / v.len() as f64;
     let (ma, mb) = (mean(&va), mean(&vb));
-    assert!(
-        (ma - mb).abs() < 0.1 * mb,
-        "path tracer: viewer mean {ma} against render mean {mb}"
-    );
+    assert!((ma - mb).abs() < 0.1 * mb, "path tracer: viewer mean {ma} against render mean {mb}");
 }
 
 #[test]
@@ -289,15 +183,8 @@ fn a_scripted_camera_path_runs_pass1_once_and_resizes_cleanly() {
         ],
     );
     assert!(stdout.contains("10 frames"), "{stdout}");
-    assert!(
-        stdout.contains("pass 1 ran 1 time "),
-        "moving the camera must not rerun pass 1: {stdout}"
-    );
-    assert_eq!(
-        stdout.matches("radioray view: pass 1").count(),
-        1,
-        "{stdout}"
-    );
+    assert!(stdout.contains("pass 1 ran 1 time "), "moving the camera must not rerun pass 1: {stdout}");
+    assert_eq!(stdout.matches("radioray view: pass 1").count(), 1, "{stdout}");
     // Two resizes: three swapchains at least, the last frame at the last size.
     let swapchains: u32 = stdout
         .split(" swapchain")
@@ -363,19 +250,9 @@ fn scripted_switches_of_method_indirect_and_estimator() {
         single.to_str().unwrap(),
     ];
     ok(Some(&x.display), &args);
-    let (a, b) = (
-        radioray::image_io::read_rgb(&shot).unwrap().2,
-        radioray::image_io::read_rgb(&single).unwrap().2,
-    );
-    let differing = a
-        .iter()
-        .zip(&b)
-        .filter(|(p, q)| p.map(f32::to_bits) != q.map(f32::to_bits))
-        .count();
-    assert_eq!(
-        differing, 0,
-        "after switching back, the frames are the untouched viewer's: {differing} pixels differ"
-    );
+    let (a, b) = (radioray::image_io::read_rgb(&shot).unwrap().2, radioray::image_io::read_rgb(&single).unwrap().2);
+    let differing = a.iter().zip(&b).filter(|(p, q)| p.map(f32::to_bits) != q.map(f32::to_bits)).count();
+    assert_eq!(differing, 0, "after switching back, the frames are the untouched viewer's: {differing} pixels differ");
 }
 
 #[test]
@@ -383,10 +260,7 @@ fn without_a_display_the_viewer_points_to_render() {
     let out = radioray(None, &["view", "--frames", "1"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("radioray render") && stderr.contains("display"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("radioray render") && stderr.contains("display"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
 
@@ -395,10 +269,7 @@ fn bad_view_options_are_input_errors() {
     for (args, want) in [
         (vec!["view", "--frames", "0"], "--frames 0"),
         (vec!["view", "--screenshot", "shot.bmp"], "shot.bmp"),
-        (
-            vec!["view", "--script", "/nonexistent/poses.toml"],
-            "poses.toml",
-        ),
+        (vec!["view", "--script", "/nonexistent/poses.toml"], "poses.toml"),
     ] {
         let out = radioray(None, &args);
         let stderr = String::from_utf8_lossy(&out.stderr);

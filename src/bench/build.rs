@@ -27,7 +27,10 @@ pub const BUILD_COLUMNS: &[&str] = &["triangles", "threads", "median_ms", "mtris
 
 impl BuildRow {
     pub fn csv_line(&self) -> String {
-        format!("{},{},{:.3},{:.4},{:.3}", self.triangles, self.threads, self.median_ms, self.mtris_per_s, self.sah_cost)
+        format!(
+            "{},{},{:.3},{:.4},{:.3}",
+            self.triangles, self.threads, self.median_ms, self.mtris_per_s, self.sah_cost
+        )
     }
 }
 
@@ -61,7 +64,15 @@ pub fn random_triangles(n: usize, seed: u64) -> Vec<GpuPrimitive> {
             let e1 = (rng.vec() - 0.5) * size;
             let e2 = (rng.vec() - 0.5) * size;
             let v4 = |v: Vec3| [v.x, v.y, v.z, 0.0];
-            GpuPrimitive { p0: v4(a), p1: v4(e1), p2: v4(e2), kind: kind::TRIANGLE, material: 0, face: i as u32, object: 0 }
+            GpuPrimitive {
+                p0: v4(a),
+                p1: v4(e1),
+                p2: v4(e2),
+                kind: kind::TRIANGLE,
+                material: 0,
+                face: i as u32,
+                object: 0,
+            }
         })
         .collect()
 }

@@ -158,12 +158,30 @@ macro_rules! with_marker {
     ($kind:expr, $at:expr, $c:expr, |$el:ident| $draw:expr) => {{
         let (at, c) = ($at, $c);
         match $kind % MARKERS {
-            0 => { let $el = EmptyElement::at(at) + Circle::new((0, 0), 4, c.filled()); $draw }
-            1 => { let $el = EmptyElement::at(at) + TriangleMarker::new((0, 0), 5, c.filled()); $draw }
-            2 => { let $el = EmptyElement::at(at) + Rectangle::new([(-4, -4), (4, 4)], c.filled()); $draw }
-            3 => { let $el = EmptyElement::at(at) + Polygon::new(vec![(0, -6), (5, 0), (0, 6), (-5, 0)], c.filled()); $draw }
-            4 => { let $el = EmptyElement::at(at) + Cross::new((0, 0), 4, c.stroke_width(2)); $draw }
-            _ => { let $el = EmptyElement::at(at) + Circle::new((0, 0), 5, c.stroke_width(2)); $draw }
+            0 => {
+                let $el = EmptyElement::at(at) + Circle::new((0, 0), 4, c.filled());
+                $draw
+            }
+            1 => {
+                let $el = EmptyElement::at(at) + TriangleMarker::new((0, 0), 5, c.filled());
+                $draw
+            }
+            2 => {
+                let $el = EmptyElement::at(at) + Rectangle::new([(-4, -4), (4, 4)], c.filled());
+                $draw
+            }
+            3 => {
+                let $el = EmptyElement::at(at) + Polygon::new(vec![(0, -6), (5, 0), (0, 6), (-5, 0)], c.filled());
+                $draw
+            }
+            4 => {
+                let $el = EmptyElement::at(at) + Cross::new((0, 0), 4, c.stroke_width(2));
+                $draw
+            }
+            _ => {
+                let $el = EmptyElement::at(at) + Circle::new((0, 0), 5, c.stroke_width(2));
+                $draw
+            }
         }
     }};
 }
@@ -243,11 +261,8 @@ pub fn log_log_chart(
     })
 }
 
-type LogChart<'a, 'b> = ChartContext<
-    'a,
-    BitMapBackend<'b>,
-    Cartesian2d<WithKeyPoints<LogCoord<f64>>, WithKeyPoints<LogCoord<f64>>>,
->;
+type LogChart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<WithKeyPoints<LogCoord<f64>>, WithKeyPoints<LogCoord<f64>>>>;
 
 /// The Pareto front: the staircase bounding the dominated region (from each point right
 /// along its error to the next point's time, then down to it), dashed black through rings.
@@ -371,7 +386,8 @@ pub fn grouped_chart(
         let grey = RGBColor(90, 90, 90);
         let mut y = 20;
         let heading = |y: &mut i32, text: &str| -> Result<()> {
-            side.draw(&Text::new(text.to_string(), (4, *y - 8), (FONT, 14).into_font().style(FontStyle::Bold))).map_err(e)?;
+            side.draw(&Text::new(text.to_string(), (4, *y - 8), (FONT, 14).into_font().style(FontStyle::Bold)))
+                .map_err(e)?;
             *y += 20;
             Ok(())
         };
@@ -428,12 +444,24 @@ pub fn grouped_chart(
 /// A dashed segment in the legend's pixel coordinates.
 trait DashedSegment {
     type Error: std::error::Error + Send + Sync;
-    fn draw_series_dashed(&self, seg: Vec<(i32, i32)>, size: i32, spacing: i32, style: ShapeStyle) -> std::result::Result<(), DrawingAreaErrorKind<Self::Error>>;
+    fn draw_series_dashed(
+        &self,
+        seg: Vec<(i32, i32)>,
+        size: i32,
+        spacing: i32,
+        style: ShapeStyle,
+    ) -> std::result::Result<(), DrawingAreaErrorKind<Self::Error>>;
 }
 
 impl<DB: DrawingBackend> DashedSegment for DrawingArea<DB, Shift> {
     type Error = DB::ErrorType;
-    fn draw_series_dashed(&self, seg: Vec<(i32, i32)>, size: i32, spacing: i32, style: ShapeStyle) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    fn draw_series_dashed(
+        &self,
+        seg: Vec<(i32, i32)>,
+        size: i32,
+        spacing: i32,
+        style: ShapeStyle,
+    ) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
         for element in DashedLineSeries::new(seg, size, spacing, style) {
             self.draw(&element)?;
         }

@@ -268,9 +268,12 @@ struct BenchScene {
 
 fn load(spec: &SceneSpec, width: u32, taken: &[String]) -> Result<BenchScene> {
     let (mut name, mut scene, bytes) = match spec {
-        SceneSpec::Cornell => ("cornell".to_string(), scene::cornell_box(), reference::CORNELL_TEXT.as_bytes().to_vec()),
+        SceneSpec::Cornell => {
+            ("cornell".to_string(), scene::cornell_box(), reference::CORNELL_TEXT.as_bytes().to_vec())
+        }
         SceneSpec::File(path) => {
-            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read the scene: {e}", path.display())))?;
+            let bytes = std::fs::read(path)
+                .map_err(|e| Error::Input(format!("{}: cannot read the scene: {e}", path.display())))?;
             let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned());
             let name: String =
                 stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
@@ -309,7 +312,8 @@ fn measure(renderer: &mut Renderer, s: &BenchScene, config: &Config, runs: u32, 
     if let Some(i) = config.indirect {
         radiosity.indirect = i;
     }
-    let options = FrameOptions { method: config.method, progress: false, radiosity, cache: CachePolicy::Off, rows: None };
+    let options =
+        FrameOptions { method: config.method, progress: false, radiosity, cache: CachePolicy::Off, rows: None };
     let what = format!("{} {}", s.name, config.label());
     let mut image: Option<Vec<[f32; 3]>> = None;
     let mut stats: Vec<RenderStats> = Vec::new();
@@ -474,9 +478,13 @@ pub fn pareto_table(rows: &[Row], metric: Metric) -> String {
 /// The Markdown table of Mitsuba's curve (CPU wall ms, not comparable to our GPU ms as a
 /// speed of the same hardware, but measured on the same machine).
 pub fn mitsuba_table(points: &[peer::MitsubaPoint]) -> String {
-    let mut md = String::from("| Mitsuba | spp | CPU wall ms | relMSE | SMAPE | mean FLIP |\n|---|---:|---:|---:|---:|---:|\n");
+    let mut md =
+        String::from("| Mitsuba | spp | CPU wall ms | relMSE | SMAPE | mean FLIP |\n|---|---:|---:|---:|---:|---:|\n");
     for p in points {
-        md += &format!("| {} | {} | {:.2} | {:.4e} | {:.4} | {:.4} |\n", p.mitsuba, p.spp, p.wall_ms, p.relmse, p.smape, p.flip_mean);
+        md += &format!(
+            "| {} | {} | {:.2} | {:.4e} | {:.4} | {:.4} |\n",
+            p.mitsuba, p.spp, p.wall_ms, p.relmse, p.smape, p.flip_mean
+        );
     }
     md
 }
@@ -497,16 +505,26 @@ struct PeerSettings<'a> {
 
 /// Our path tracer's reference of every scene against Mitsuba's (rendered where missing):
 /// peer.csv and peer.md. Returns the rows.
-fn peer_check(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], out: &Path, peer_settings: &PeerSettings, quiet: bool) -> Result<Vec<peer::PeerRow>> {
+fn peer_check(
+    renderer: &mut Renderer,
+    preset: &Preset,
+    scenes: &[SceneSpec],
+    out: &Path,
+    peer_settings: &PeerSettings,
+    quiet: bool,
+) -> Result<Vec<peer::PeerRow>> {
     let mut rows = Vec::new();
     let mut names: Vec<String> = Vec::new();
     for spec in scenes {
         let s = load(spec, preset.width, &names)?;
         names.push(s.name.clone());
-        let Some(mitsuba) = peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, true)? else {
+        let Some(mitsuba) =
+            peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, true)?
+        else {
             continue;
         };
-        let ours = reference::reference(renderer, &s.scene, &s.bytes, preset.reference_spp, &out.join("references"), !quiet)?;
+        let ours =
+            reference::reference(renderer, &s.scene, &s.bytes, preset.reference_spp, &out.join("references"), !quiet)?;
         let row = peer::PeerRow::new(&s.name, ours.width, ours.height, preset.reference_spp, &ours.pixels, &mitsuba);
         print_peer_row(&row);
         rows.push(row);
@@ -549,7 +567,15 @@ fn write_peer(out: &Path, rows: &[peer::PeerRow]) -> Result<()> {
 
 /// The error sweep: bench.csv, the charts, pareto.md, and peer.csv / peer.md for the
 /// scenes with a Mitsuba reference. Returns the rows.
-fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u32, out: &Path, peer_settings: &PeerSettings, quiet: bool) -> Result<Vec<Row>> {
+fn sweep(
+    renderer: &mut Renderer,
+    preset: &Preset,
+    scenes: &[SceneSpec],
+    runs: u32,
+    out: &Path,
+    peer_settings: &PeerSettings,
+    quiet: bool,
+) -> Result<Vec<Row>> {
     let configs = preset.configurations();
     let csv_path = out.join("bench.csv");
     let io = |e: std::io::Error| Error::Input(format!("{}: cannot write: {e}", csv_path.display()));
@@ -574,7 +600,8 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
         let s = load(spec, preset.width, &names)?;
         names.push(s.name.clone());
         let (w, h) = (s.scene.camera.width, s.scene.camera.height);
-        let reference = reference::reference(renderer, &s.scene, &s.bytes, preset.reference_spp, &out.join("references"), !quiet)?;
+        let reference =
+            reference::reference(renderer, &s.scene, &s.bytes, preset.reference_spp, &out.join("references"), !quiet)?;
         println!(
             "{}: {w}x{h}, path-traced reference {} ({}, {:.1} s)",
             s.name,
@@ -585,7 +612,14 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
         let mitsuba = if peer_settings.off {
             None
         } else {
-            peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, peer_settings.render)?
+            peer::mitsuba_reference(
+                &s.name,
+                &s.scene,
+                peer_settings.spp,
+                out,
+                peer_settings.cache,
+                peer_settings.render,
+            )?
         };
         let axis = match &mitsuba {
             Some(m) => {
@@ -618,7 +652,16 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
         let (curve, curve_note) = match &mitsuba {
             None if peer_settings.off => (Vec::new(), "No Mitsuba curve (--no-mitsuba).".to_string()),
             None => (Vec::new(), "No Mitsuba curve: Mitsuba or its reference of this scene is missing.".to_string()),
-            Some(_) => match peer::mitsuba_curve(&s.name, out, &preset.path_spp, runs, &out.join("mitsuba-curve"), axis.pixels, &axis.label, (w, h)) {
+            Some(_) => match peer::mitsuba_curve(
+                &s.name,
+                out,
+                &preset.path_spp,
+                runs,
+                &out.join("mitsuba-curve"),
+                axis.pixels,
+                &axis.label,
+                (w, h),
+            ) {
                 Ok(points) => {
                     for p in &points {
                         println!(
@@ -649,16 +692,31 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
             chart::grouped_chart(
                 &out.join(format!("{}-{}.png", s.name, metric.name())),
                 &format!("{} {w}x{h}: {} against time (reference: {})", s.name, metric.title(), axis.label),
-                if curve.is_empty() { "pass 1 + reduction + pass 2 GPU ms" } else { "ms: ours pass 1 + reduction + pass 2 GPU, Mitsuba CPU wall" },
+                if curve.is_empty() {
+                    "pass 1 + reduction + pass 2 GPU ms"
+                } else {
+                    "ms: ours pass 1 + reduction + pass 2 GPU, Mitsuba CPU wall"
+                },
                 metric.title(),
                 &groups.curves,
                 &groups.legend,
                 Some(&front),
             )?;
-            md += &format!("\n## {} ({w}x{h}), {}, against {}\n\n{}", s.name, metric.title(), axis.label, pareto_table(&rows, metric));
+            md += &format!(
+                "\n## {} ({w}x{h}), {}, against {}\n\n{}",
+                s.name,
+                metric.title(),
+                axis.label,
+                pareto_table(&rows, metric)
+            );
         }
         if !curve.is_empty() {
-            md += &format!("\n## {} ({w}x{h}), Mitsuba's path integrator against {}\n\n{}", s.name, axis.label, mitsuba_table(&curve));
+            md += &format!(
+                "\n## {} ({w}x{h}), Mitsuba's path integrator against {}\n\n{}",
+                s.name,
+                axis.label,
+                mitsuba_table(&curve)
+            );
         }
         all_rows.extend(rows);
     }
@@ -669,7 +727,8 @@ fn sweep(renderer: &mut Renderer, preset: &Preset, scenes: &[SceneSpec], runs: u
 }
 
 fn create_out(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out).map_err(|e| Error::Input(format!("{}: cannot create the output folder: {e}", out.display())))
+    std::fs::create_dir_all(out)
+        .map_err(|e| Error::Input(format!("{}: cannot create the output folder: {e}", out.display())))
 }
 
 /// `radioray bench --part build`: the BVH build rates, without a device.
@@ -682,7 +741,11 @@ fn run_build(args: &BenchArgs, preset: &Preset, started: std::time::Instant) -> 
         build::thread_counts()
     );
     build::run(&preset.throughput.bvh_triangles, runs, &args.out)?;
-    println!("radioray bench: done in {:.0} s; results in {}", started.elapsed().as_secs_f64(), args.out.join("build.csv").display());
+    println!(
+        "radioray bench: done in {:.0} s; results in {}",
+        started.elapsed().as_secs_f64(),
+        args.out.join("build.csv").display()
+    );
     Ok(())
 }
 
@@ -693,14 +756,19 @@ fn mitsuba_references(preset: &Preset, scenes: &[SceneSpec], out: &Path, peer_se
         let s = load(spec, preset.width, &names)?;
         names.push(s.name.clone());
         let started = std::time::Instant::now();
-        if let Some(m) = peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, true)? {
+        if let Some(m) = peer::mitsuba_reference(&s.name, &s.scene, peer_settings.spp, out, peer_settings.cache, true)?
+        {
             println!(
                 "{}: {}x{} {} {} ({:.1} s)",
                 s.name,
                 m.answer.width,
                 m.answer.height,
                 m.label(),
-                if m.answer.rendered { format!("rendered into {}", m.answer.exr.display()) } else { "in the cache".into() },
+                if m.answer.rendered {
+                    format!("rendered into {}", m.answer.exr.display())
+                } else {
+                    "in the cache".into()
+                },
                 started.elapsed().as_secs_f64()
             );
         }
@@ -723,20 +791,32 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         render: matches!(args.part, Part::Mitsuba | Part::Peer),
         off: args.no_mitsuba,
     };
-    let scenes: Vec<SceneSpec> =
-        if args.scenes.is_empty() { preset.scenes.clone() } else { args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect() };
+    let scenes: Vec<SceneSpec> = if args.scenes.is_empty() {
+        preset.scenes.clone()
+    } else {
+        args.scenes.iter().map(|p| SceneSpec::from_arg(p)).collect()
+    };
     let runs = args.runs.unwrap_or(preset.runs);
     create_out(&args.out)?;
     if args.part == Part::Mitsuba {
         mitsuba_references(&preset, &scenes, &args.out, &peer_settings)?;
-        println!("radioray bench: done in {:.0} s; references in {}", started.elapsed().as_secs_f64(), args.mitsuba_cache.display());
+        println!(
+            "radioray bench: done in {:.0} s; references in {}",
+            started.elapsed().as_secs_f64(),
+            args.mitsuba_cache.display()
+        );
         return Ok(());
     }
     // A missing font fails now, not after minutes of rendering (the rays and peer parts draw no chart).
     if !matches!(args.part, Part::Rays | Part::Peer) {
         chart::load_font()?;
     }
-    let mut renderer = Renderer::new(&DeviceRequest { device: args.device.clone(), validation: false, accel: args.accel, ..Default::default() })?;
+    let mut renderer = Renderer::new(&DeviceRequest {
+        device: args.device.clone(),
+        validation: false,
+        accel: args.accel,
+        ..Default::default()
+    })?;
     println!(
         "radioray bench --preset {} on {}: {} scenes × {} configurations × {runs} runs",
         presets::value_name(&args.preset),

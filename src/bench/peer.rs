@@ -120,7 +120,14 @@ pub fn channel_means(pixels: &[[f32; 3]]) -> [f64; 3] {
 }
 
 impl PeerRow {
-    pub fn new(scene: &str, width: u32, height: u32, path_spp: u32, path: &[[f32; 3]], mitsuba: &MitsubaReference) -> PeerRow {
+    pub fn new(
+        scene: &str,
+        width: u32,
+        height: u32,
+        path_spp: u32,
+        path: &[[f32; 3]],
+        mitsuba: &MitsubaReference,
+    ) -> PeerRow {
         PeerRow {
             scene: scene.into(),
             width,
@@ -199,8 +206,20 @@ pub struct MitsubaPoint {
 }
 
 /// The columns of mitsuba_curve.csv (bench.csv's columns are ours: GPU passes, rays).
-pub const MITSUBA_CURVE_COLUMNS: &[&str] =
-    &["scene", "method", "spp", "seed", "width", "height", "wall_ms", "relmse", "smape", "flip_mean", "mitsuba", "reference"];
+pub const MITSUBA_CURVE_COLUMNS: &[&str] = &[
+    "scene",
+    "method",
+    "spp",
+    "seed",
+    "width",
+    "height",
+    "wall_ms",
+    "relmse",
+    "smape",
+    "flip_mean",
+    "mitsuba",
+    "reference",
+];
 
 impl MitsubaPoint {
     pub fn metric(&self, m: super::Metric) -> f64 {
@@ -255,9 +274,9 @@ pub fn mitsuba_curve(
                 answer.exr.display()
             )));
         }
-        let wall_s = answer.wall_seconds().ok_or_else(|| {
-            crate::error::Error::Input(format!("{}: no wall_s", answer.json.display()))
-        })?;
+        let wall_s = answer
+            .wall_seconds()
+            .ok_or_else(|| crate::error::Error::Input(format!("{}: no wall_s", answer.json.display())))?;
         points.push(MitsubaPoint {
             scene: name.into(),
             spp,

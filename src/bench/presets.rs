@@ -159,7 +159,9 @@ fn shipped_scenes() -> Vec<SceneSpec> {
 
 fn scenes_in(dir: Option<PathBuf>) -> Vec<SceneSpec> {
     let Some(dir) = dir else {
-        eprintln!("radioray bench: warning: no scenes/ folder here; the full preset benches the built-in Cornell box only");
+        eprintln!(
+            "radioray bench: warning: no scenes/ folder here; the full preset benches the built-in Cornell box only"
+        );
         return Vec::new();
     };
     let mut files: Vec<PathBuf> = match std::fs::read_dir(&dir) {
@@ -168,7 +170,10 @@ fn scenes_in(dir: Option<PathBuf>) -> Vec<SceneSpec> {
             .filter(|p| p.extension().is_some_and(|e| e == "toml") && p.file_stem().is_some_and(|s| s != "cornell"))
             .collect(),
         Err(e) => {
-            eprintln!("radioray bench: warning: {}: cannot list the scenes ({e}); benching the built-in Cornell box only", dir.display());
+            eprintln!(
+                "radioray bench: warning: {}: cannot list the scenes ({e}); benching the built-in Cornell box only",
+                dir.display()
+            );
             Vec::new()
         }
     };

@@ -196,7 +196,8 @@ fn default_scenes(out: &Path) -> Result<Vec<SceneSpec>> {
     let dir = out.join("scenes");
     std::fs::create_dir_all(&dir).map_err(|e| Error::Input(format!("{}: cannot create: {e}", dir.display())))?;
     let mesh = dir.join("bumpy_torus.toml");
-    std::fs::write(&mesh, bumpy_torus_toml()).map_err(|e| Error::Input(format!("{}: cannot write: {e}", mesh.display())))?;
+    std::fs::write(&mesh, bumpy_torus_toml())
+        .map_err(|e| Error::Input(format!("{}: cannot write: {e}", mesh.display())))?;
     scenes.push(SceneSpec::File(mesh));
     Ok(scenes)
 }
@@ -213,7 +214,8 @@ fn load(spec: &SceneSpec, out: &Path, taken: &[String]) -> Result<RaysScene> {
         SceneSpec::Cornell => {
             let file = out.join("scenes").join("cornell.toml");
             if let Some(dir) = file.parent() {
-                std::fs::create_dir_all(dir).map_err(|e| Error::Input(format!("{}: cannot create: {e}", dir.display())))?;
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| Error::Input(format!("{}: cannot create: {e}", dir.display())))?;
             }
             std::fs::write(&file, super::reference::CORNELL_TEXT)
                 .map_err(|e| Error::Input(format!("{}: cannot write: {e}", file.display())))?;
@@ -221,7 +223,8 @@ fn load(spec: &SceneSpec, out: &Path, taken: &[String]) -> Result<RaysScene> {
         }
         SceneSpec::File(path) => {
             let stem = path.file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned());
-            let name = stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+            let name =
+                stem.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
             (name, scene::load_scene(path)?, path.clone())
         }
     };
@@ -282,7 +285,12 @@ fn fingerprint(words: &[u32]) -> u64 {
 /// dispatches. Returns (median ms, fraction of rays that hit, median process CPU ms) per kind.
 /// The scene is prepared under `accel` (which builds the acceleration structures for
 /// `rayquery`), and the kernel is that traversal's variant of bench_rays.comp.
-fn cast(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays, accel: AccelKind) -> Result<Vec<(Kind, f64, f64, Option<f64>)>> {
+fn cast(
+    renderer: &mut Renderer,
+    s: &RaysScene,
+    rays: &SceneRays,
+    accel: AccelKind,
+) -> Result<Vec<(Kind, f64, f64, Option<f64>)>> {
     renderer.ctx.set_accel(accel)?;
     let mut stats = RenderStats::default();
     let prepared = frame::prepare(renderer, &s.scene, &mut stats)?;
@@ -299,7 +307,8 @@ fn cast(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays, accel: AccelKi
     for kind in Kind::ALL {
         // The scene's primitive kinds, as every renderer kernel gets them (features.rs).
         let spec = [(7, prepared.arrays.primitive_kinds()), (20, kind as u32)];
-        let kernel = renderer.kernels.get(&renderer.ctx, "bench_rays", shaders::BENCH_RAYS, &bindings, push_size, &spec)?;
+        let kernel =
+            renderer.kernels.get(&renderer.ctx, "bench_rays", shaders::BENCH_RAYS, &bindings, push_size, &spec)?;
         let ctx = &renderer.ctx;
         let mut set = prepared.buffers.bindings();
         set.extend([(binding::OUTPUT, &results), (binding::PROBE, &rays.buffer)]);
@@ -319,7 +328,10 @@ fn cast(renderer: &mut Renderer, s: &RaysScene, rays: &SceneRays, accel: AccelKi
             })?;
             let cpu_ms = process_cpu_ms().zip(cpu_before).map(|(a, b)| a - b);
             let ns = timestamps.elapsed_ns(ctx, 0, 1)?.ok_or_else(|| {
-                Error::Gpu(format!("{}: the device has no timestamps on its compute queue; the rays bench needs them", ctx.info.name))
+                Error::Gpu(format!(
+                    "{}: the device has no timestamps on its compute queue; the rays bench needs them",
+                    ctx.info.name
+                ))
             })?;
             let words: Vec<u32> = results.read_as(ctx)?;
             let print = fingerprint(&words);
@@ -445,7 +457,11 @@ fn cast_mitsuba(s: &RaysScene, rays: &SceneRays, out: &Path) -> std::result::Res
     );
     std::fs::write(&meta, meta_text).map_err(|e| format!("{}: cannot write: {e}", meta.display()))?;
     // The any-hit segment length goes as --maxt where the script takes it.
-    let help = Command::new("python3").arg(&script).arg("--help").output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
+    let help = Command::new("python3")
+        .arg(&script)
+        .arg("--help")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
     let takes_maxt = help.as_deref().is_ok_and(|h| h.contains("--maxt"));
     let mut cmd = Command::new("python3");
     cmd.arg(&script).arg(&scene_dir).arg(&bin).arg(&json);
@@ -462,7 +478,9 @@ fn cast_mitsuba(s: &RaysScene, rays: &SceneRays, out: &Path) -> std::result::Res
     let mut rows = Vec::new();
     match closest {
         Some(ms) => rows.push((Kind::Closest, ms)),
-        None => eprintln!("radioray bench: {}: no closest-hit time in {}; no Mitsuba closest row", s.name, json.display()),
+        None => {
+            eprintln!("radioray bench: {}: no closest-hit time in {}; no Mitsuba closest row", s.name, json.display())
+        }
     }
     match (any, takes_maxt) {
         (Some(ms), true) => rows.push((Kind::Any, ms)),
@@ -513,7 +531,13 @@ pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], count: usize, out: &Pa
         let mut scene_rows: Vec<(RaysRow, String)> = Vec::new();
         for &accel in &accels {
             for (kind, ms, hits, cpu) in cast(renderer, &s, &rays, accel)? {
-                let row = RaysRow { scene: s.name.clone(), accel: accel.name().into(), kind, rays: count as u64, median_ms: ms };
+                let row = RaysRow {
+                    scene: s.name.clone(),
+                    accel: accel.name().into(),
+                    kind,
+                    rays: count as u64,
+                    median_ms: ms,
+                };
                 let cpu = cpu.map_or(String::new(), |c| format!(", CPU {c:.0} ms"));
                 scene_rows.push((row, format!("  ({:.1} % hit{cpu})", hits * 100.0)));
             }
@@ -522,7 +546,13 @@ pub fn run(renderer: &mut Renderer, scenes: &[SceneSpec], count: usize, out: &Pa
             match cast_mitsuba(&s, &rays, out) {
                 Ok(m) => {
                     for (kind, ms) in m {
-                        let row = RaysRow { scene: s.name.clone(), accel: "mitsuba".into(), kind, rays: count as u64, median_ms: ms };
+                        let row = RaysRow {
+                            scene: s.name.clone(),
+                            accel: "mitsuba".into(),
+                            kind,
+                            rays: count as u64,
+                            median_ms: ms,
+                        };
                         scene_rows.push((row, String::new()));
                     }
                 }

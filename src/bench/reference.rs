@@ -69,7 +69,9 @@ pub fn reference(
                 let ms = started.elapsed().as_secs_f64() * 1e3;
                 return Ok(Reference { width, height, pixels, path, rendered: false, ms });
             }
-            Ok((w, h, _)) => eprintln!("radioray bench: {}: is {w}x{h}, not {width}x{height}; rendering it again", path.display()),
+            Ok((w, h, _)) => {
+                eprintln!("radioray bench: {}: is {w}x{h}, not {width}x{height}; rendering it again", path.display())
+            }
             Err(e) => eprintln!("radioray bench: {e}; rendering it again"),
         }
     }
@@ -78,7 +80,8 @@ pub fn reference(
     scene.settings.seed = seed;
     let options = FrameOptions { method: Method::Path, progress, cache: CachePolicy::Off, ..Default::default() };
     let out = frame::render(renderer, &scene, &options)?;
-    std::fs::create_dir_all(dir).map_err(|e| Error::Input(format!("{}: cannot create the folder: {e}", dir.display())))?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Error::Input(format!("{}: cannot create the folder: {e}", dir.display())))?;
     // Written beside, then renamed: an interrupted bench never leaves a truncated reference.
     let partial = path.with_extension("partial.exr");
     image_io::write_image(&partial, out.width, out.height, &out.pixels, 0.0)?;

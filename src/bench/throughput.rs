@@ -56,7 +56,13 @@ impl ThroughputRow {
 }
 
 /// Renders `runs` times, checks the images are bit-identical, returns every run's stats.
-fn repeat(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, runs: u32, what: &str) -> Result<Vec<RenderStats>> {
+fn repeat(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    options: &FrameOptions,
+    runs: u32,
+    what: &str,
+) -> Result<Vec<RenderStats>> {
     let mut first: Option<Vec<[f32; 3]>> = None;
     let mut stats = Vec::new();
     for run in 0..runs {
@@ -174,8 +180,12 @@ pub fn pass1_scene(k: u32, n: u32, shadow_rays: u32) -> Scene {
             triangles.push([at(i + 1, j), at(i, j + 1), at(i + 1, j + 1)]);
         }
     }
-    let mut objects =
-        vec![Object { name: "floor".into(), material: 0, shape: Shape::Mesh { vertices, triangles, uvs: vec![] }, source: None }];
+    let mut objects = vec![Object {
+        name: "floor".into(),
+        material: 0,
+        shape: Shape::Mesh { vertices, triangles, uvs: vec![] },
+        source: None,
+    }];
     let side = (k as f32).sqrt().ceil() as u32;
     let size = 0.1;
     for l in 0..k {
@@ -269,7 +279,12 @@ pub fn run(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32, out: &Path)
         .map(|r| (r.setting.split(' ').take_while(|w| !w.contains('x')).collect::<Vec<_>>().join(" "), r.rate))
         .collect();
     let (w, h) = p.size;
-    chart::bar_chart(&out.join("throughput.png"), &format!("Pass-2 throughput, Cornell box {w}x{h}"), "Mrays/s", &bars)?;
+    chart::bar_chart(
+        &out.join("throughput.png"),
+        &format!("Pass-2 throughput, Cornell box {w}x{h}"),
+        "Mrays/s",
+        &bars,
+    )?;
 
     let mut series: Vec<Series> = Vec::new();
     for t in super::build::thread_counts() {

@@ -27,7 +27,7 @@ use std::time::Instant;
 use glam::{DVec3, Vec3, Vec4, Vec4Swizzles};
 use rayon::prelude::*;
 
-use super::binning::{best_split, median_split, partition, Bins, Binning, NodeInfo, PrimRef, CHUNK};
+use super::binning::{best_split, median_split, partition, Binning, Bins, NodeInfo, PrimRef, CHUNK};
 use super::flatten::{self, BuildContent, BuildNode};
 use super::sweep::{self, Sweep, SWEEP_BELOW};
 use super::{Aabb, Bvh, BvhStats, MAX_DEPTH, MAX_LEAF_SIZE, MIN_LEAF_SIZE};
@@ -205,7 +205,8 @@ fn node(task: Task, out: &mut Vec<BuildNode>, scratch: &mut Scratch) -> u32 {
 fn split<'a>(task: Task<'a>, bins: &mut Bins) -> Result<[Task<'a>; 2], BuildNode> {
     let Task { refs, first, info, depth } = task;
     let n = refs.len();
-    let leaf = BuildNode { bounds: info.bounds.aabb(), content: BuildContent::Leaf { first: first as u32, count: n as u32 } };
+    let leaf =
+        BuildNode { bounds: info.bounds.aabb(), content: BuildContent::Leaf { first: first as u32, count: n as u32 } };
     if n <= MIN_LEAF_SIZE || depth >= MAX_DEPTH {
         return Err(leaf);
     }

@@ -15,8 +15,13 @@ pub struct BuildNode {
 #[derive(Clone, Copy, Debug)]
 pub enum BuildContent {
     /// Primitives `first .. first + count` of the build's (final) primitive order.
-    Leaf { first: u32, count: u32 },
-    Interior { children: [u32; 2] },
+    Leaf {
+        first: u32,
+        count: u32,
+    },
+    Interior {
+        children: [u32; 2],
+    },
 }
 
 /// A child slot that holds nothing: a box collapsed at +∞ and [`bvh_ref::EMPTY`]. An

@@ -82,7 +82,16 @@ fn quadratic_roots(a: f32, b: f32, c: f32, disc: f32) -> Option<(f32, f32)> {
 
 /// A sphere cut by a plane: each root in order kept if (x − centre) · n ≤ offset.
 #[allow(clippy::too_many_arguments)]
-fn intersect_clipped_sphere(centre: Vec3, radius: f32, n: Vec3, offset: f32, o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Option<f32> {
+fn intersect_clipped_sphere(
+    centre: Vec3,
+    radius: f32,
+    n: Vec3,
+    offset: f32,
+    o: Vec3,
+    d: Vec3,
+    tmin: f32,
+    tmax: f32,
+) -> Option<f32> {
     let f = o - centre;
     let a = d.dot(d);
     let b = -f.dot(d);

@@ -56,7 +56,14 @@ fn ordered(x: f32) -> u32 {
 /// Builds the subtree of `refs` (fewer than [`SWEEP_BELOW`], with bounds `bounds`, starting
 /// at `first` in the final order, root at `depth`) into `out` and returns its root's id.
 /// Leaves `refs` in leaf order.
-pub fn subtree(refs: &mut [PrimRef], first: usize, bounds: Box4, depth: usize, out: &mut Vec<BuildNode>, s: &mut Sweep) -> u32 {
+pub fn subtree(
+    refs: &mut [PrimRef],
+    first: usize,
+    bounds: Box4,
+    depth: usize,
+    out: &mut Vec<BuildNode>,
+    s: &mut Sweep,
+) -> u32 {
     let n = refs.len();
     debug_assert!(n < SWEEP_BELOW);
     for axis in 0..3 {
@@ -151,7 +158,13 @@ impl Node<'_, '_> {
                 // The median split (of the depth bound, or of centroids all equal: then by
                 // position, the lists' tie rule) on the axis of the largest centroid extent.
                 let [x, y, z] = extent;
-                let axis = if x >= y && x >= z { 0 } else if y >= z { 1 } else { 2 };
+                let axis = if x >= y && x >= z {
+                    0
+                } else if y >= z {
+                    1
+                } else {
+                    2
+                };
                 let last = n / 2 - 1;
                 (axis, last, self.bounds(&self.s.lists[axis][lo..lo + last + 1]))
             }

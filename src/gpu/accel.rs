@@ -64,16 +64,10 @@ const MAX_CUSTOM_INDEX: usize = 1 << 24;
 pub fn resolve(request: Option<Accel>, info: &DeviceInfo) -> Result<AccelKind> {
     let requested = match request {
         Some(a) => a,
-        None => match std::env::var("RADIORAY_ACCEL")
-            .ok()
-            .filter(|s| !s.is_empty())
-        {
+        None => match std::env::var("RADIORAY_ACCEL").ok().filter(|s| !s.is_empty()) {
             None => Accel::Auto,
-            Some(v) => <Accel as clap::ValueEnum>::from_str(&v, true).map_err(|_| {
-                Error::Input(format!(
-                    "RADIORAY_ACCEL={v}: expected auto, bvh or rayquery"
-                ))
-            })?,
+            Some(v) => <Accel as clap::ValueEnum>::from_str(&v, true)
+                .map_err(|_| Error::Input(format!("RADIORAY_ACCEL={v}: expected auto, bvh or rayquery")))?,
         },
     };
     let cpu = info.device_type == vk::PhysicalDeviceType::CPU;
@@ -97,8 +91,7 @@ pub fn resolve(request: Option<Accel>, info: &DeviceInfo) -> Result<AccelKind> {
 /// GpuContext::set_accel).
 pub(crate) fn enable_ray_query(request: Option<Accel>, info: &DeviceInfo) -> bool {
     let bvh = request == Some(Accel::Bvh)
-        || (request.is_none()
-            && std::env::var("RADIORAY_ACCEL").is_ok_and(|v| v.eq_ignore_ascii_case("bvh")));
+        || (request.is_none() && std::env::var("RADIORAY_ACCEL").is_ok_and(|v| v.eq_ignore_ascii_case("bvh")));
     info.ray_query_missing.is_none() && !bvh
 }
 
@@ -135,13 +128,8 @@ fn blas_inputs(primitives: &[GpuPrimitive]) -> Vec<BlasInput> {
             max_z: b.max.z,
         };
         let a = glam::Vec3::from_slice(&p.p0[..3]);
-        let (e1, e2) = (
-            glam::Vec3::from_slice(&p.p1[..3]),
-            glam::Vec3::from_slice(&p.p2[..3]),
-        );
-        let tri = |x: glam::Vec3, y: glam::Vec3, z: glam::Vec3| {
-            [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z]
-        };
+        let (e1, e2) = (glam::Vec3::from_slice(&p.p1[..3]), glam::Vec3::from_slice(&p.p2[..3]));
+        let tri = |x: glam::Vec3, y: glam::Vec3, z: glam::Vec3| [x.x, x.y, x.z, y.x, y.y, y.z, z.x, z.y, z.z];
         if p.p2[3] != 0.0 {
             emitters.push(aabb);
             emitter_prims.push(i);
@@ -158,21 +146,9 @@ fn blas_inputs(primitives: &[GpuPrimitive]) -> Vec<BlasInput> {
         }
     }
     [
-        BlasInput {
-            geometry: Geometry::Triangles(tris),
-            prims: tri_prims,
-            mask: MASK_SURFACES,
-        },
-        BlasInput {
-            geometry: Geometry::Aabbs(boxes),
-            prims: box_prims,
-            mask: MASK_SURFACES,
-        },
-        BlasInput {
-            geometry: Geometry::Aabbs(emitters),
-            prims: emitter_prims,
-            mask: MASK_EMITTERS,
-        },
+        BlasInput { geometry: Geometry::Triangles(tris), prims: tri_prims, mask: MASK_SURFACES },
+        BlasInput { geometry: Geometry::Aabbs(boxes), prims: box_prims, mask: MASK_SURFACES },
+        BlasInput { geometry: Geometry::Aabbs(emitters), prims: emitter_prims, mask: MASK_EMITTERS },
     ]
     .into_iter()
     .filter(|b| !b.prims.is_empty())
@@ -207,10 +183,7 @@ impl AccelStructure {
             ))
         })?;
         let inputs = blas_inputs(primitives);
-        let map: Vec<u32> = inputs
-            .iter()
-            .flat_map(|b| b.prims.iter().copied())
-            .collect();
+        let map: Vec<u32> = inputs.iter().flat_map(|b| b.prims.iter().copied()).collect();
         if map.len() >= MAX_CUSTOM_INDEX {
             return Err(Error::Input(format!(
                 "the scene has {} ray-query primitives, above the {MAX_CUSTOM_INDEX} an instance's custom index can \
@@ -241,9 +214,7 @@ impl AccelStructure {
                     let buffer = input_buffer(ctx, "ray-query triangles", bytemuck::cast_slice(t))?;
                     let data = vk::AccelerationStructureGeometryTrianglesDataKHR::default()
                         .vertex_format(vk::Format::R32G32B32_SFLOAT)
-                        .vertex_data(vk::DeviceOrHostAddressConstKHR {
-                            device_address: buffer.device_address(ctx),
-                        })
+                        .vertex_data(vk::DeviceOrHostAddressConstKHR { device_address: buffer.device_address(ctx) })
                         .vertex_stride(12)
                         .max_vertex((t.len() * 3 - 1) as u32)
                         .index_type(vk::IndexType::NONE_KHR);
@@ -262,19 +233,14 @@ impl AccelStructure {
                         .collect();
                     let buffer = input_buffer(ctx, "ray-query boxes", &bytes)?;
                     let data = vk::AccelerationStructureGeometryAabbsDataKHR::default()
-                        .data(vk::DeviceOrHostAddressConstKHR {
-                            device_address: buffer.device_address(ctx),
-                        })
+                        .data(vk::DeviceOrHostAddressConstKHR { device_address: buffer.device_address(ctx) })
                         .stride(24);
                     keep.push(buffer);
                     // Our exact test runs once per candidate either way; no duplicates keeps the count down.
                     let g = vk::AccelerationStructureGeometryKHR::default()
                         .geometry_type(vk::GeometryTypeKHR::AABBS)
                         .geometry(vk::AccelerationStructureGeometryDataKHR { aabbs: data })
-                        .flags(
-                            vk::GeometryFlagsKHR::OPAQUE
-                                | vk::GeometryFlagsKHR::NO_DUPLICATE_ANY_HIT_INVOCATION,
-                        );
+                        .flags(vk::GeometryFlagsKHR::OPAQUE | vk::GeometryFlagsKHR::NO_DUPLICATE_ANY_HIT_INVOCATION);
                     (g, b.len() as u32)
                 }
             };
@@ -298,8 +264,7 @@ impl AccelStructure {
         for (input, handle) in inputs.iter().zip(&blases) {
             let address = unsafe {
                 loader.get_acceleration_structure_device_address(
-                    &vk::AccelerationStructureDeviceAddressInfoKHR::default()
-                        .acceleration_structure(*handle),
+                    &vk::AccelerationStructureDeviceAddressInfoKHR::default().acceleration_structure(*handle),
                 )
             };
             let identity: [f32; 12] = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
@@ -316,9 +281,7 @@ impl AccelStructure {
             .geometry(vk::AccelerationStructureGeometryDataKHR {
                 instances: vk::AccelerationStructureGeometryInstancesDataKHR::default()
                     .array_of_pointers(false)
-                    .data(vk::DeviceOrHostAddressConstKHR {
-                        device_address: instances.device_address(ctx),
-                    }),
+                    .data(vk::DeviceOrHostAddressConstKHR { device_address: instances.device_address(ctx) }),
             });
         keep.push(instances);
         let instance_count = blases.len() as u32;
@@ -351,14 +314,9 @@ impl AccelStructure {
             .iter()
             .enumerate()
             .map(|(k, handle)| {
-                build_info(
-                    vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL,
-                    std::slice::from_ref(&geometries[k]),
-                )
-                .dst_acceleration_structure(*handle)
-                .scratch_data(vk::DeviceOrHostAddressKHR {
-                    device_address: scratch_addresses[k],
-                })
+                build_info(vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL, std::slice::from_ref(&geometries[k]))
+                    .dst_acceleration_structure(*handle)
+                    .scratch_data(vk::DeviceOrHostAddressKHR { device_address: scratch_addresses[k] })
             })
             .collect();
         let blas_ranges: Vec<[vk::AccelerationStructureBuildRangeInfoKHR; 1]> = counts
@@ -367,17 +325,10 @@ impl AccelStructure {
             .collect();
         let blas_range_refs: Vec<&[vk::AccelerationStructureBuildRangeInfoKHR]> =
             blas_ranges.iter().map(|r| &r[..]).collect();
-        let tlas_info = [build_info(
-            vk::AccelerationStructureTypeKHR::TOP_LEVEL,
-            std::slice::from_ref(&tlas_geometry),
-        )
-        .dst_acceleration_structure(tlas)
-        .scratch_data(vk::DeviceOrHostAddressKHR {
-            device_address: scratch_addresses[blases.len()],
-        })];
-        let tlas_range = [
-            vk::AccelerationStructureBuildRangeInfoKHR::default().primitive_count(instance_count)
-        ];
+        let tlas_info = [build_info(vk::AccelerationStructureTypeKHR::TOP_LEVEL, std::slice::from_ref(&tlas_geometry))
+            .dst_acceleration_structure(tlas)
+            .scratch_data(vk::DeviceOrHostAddressKHR { device_address: scratch_addresses[blases.len()] })];
+        let tlas_range = [vk::AccelerationStructureBuildRangeInfoKHR::default().primitive_count(instance_count)];
         ctx.submit("build acceleration structures", |device, cmd| unsafe {
             if !blas_infos.is_empty() {
                 loader.cmd_build_acceleration_structures(cmd, &blas_infos, &blas_range_refs);
@@ -436,8 +387,7 @@ impl AccelStructure {
             ctx,
             &format!("{name} storage"),
             sizes.acceleration_structure_size.max(256),
-            vk::BufferUsageFlags::ACCELERATION_STRUCTURE_STORAGE_KHR
-                | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
+            vk::BufferUsageFlags::ACCELERATION_STRUCTURE_STORAGE_KHR | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
             MemoryLocation::GpuOnly,
         )?;
         let create = vk::AccelerationStructureCreateInfoKHR::default()
@@ -483,11 +433,7 @@ fn input_buffer(ctx: &GpuContext, name: &str, bytes: &[u8]) -> Result<Buffer> {
 fn scratch_alignment(ctx: &GpuContext) -> u64 {
     let mut accel = vk::PhysicalDeviceAccelerationStructurePropertiesKHR::default();
     let mut props = vk::PhysicalDeviceProperties2::default().push_next(&mut accel);
-    unsafe {
-        ctx.shared
-            .instance
-            .get_physical_device_properties2(ctx.shared.physical, &mut props)
-    };
+    unsafe { ctx.shared.instance.get_physical_device_properties2(ctx.shared.physical, &mut props) };
     (accel.min_acceleration_structure_scratch_offset_alignment as u64).max(256)
 }
 

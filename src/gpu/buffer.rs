@@ -22,20 +22,27 @@ pub struct Buffer {
 }
 
 impl Buffer {
-    fn new(ctx: &GpuContext, name: &str, size: u64, usage: vk::BufferUsageFlags, location: MemoryLocation) -> Result<Buffer> {
+    fn new(
+        ctx: &GpuContext,
+        name: &str,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        location: MemoryLocation,
+    ) -> Result<Buffer> {
         let device = ctx.device();
         let info = vk::BufferCreateInfo::default().size(size).usage(usage).sharing_mode(vk::SharingMode::EXCLUSIVE);
         let raw = unsafe { device.create_buffer(&info, None) }.vk(&format!("creating buffer '{name}'"))?;
         let requirements = unsafe { device.get_buffer_memory_requirements(raw) };
-        let allocated = ctx.shared.allocator.lock().map_err(|_| Error::Gpu("allocator lock poisoned".into()))?.allocate(
-            &AllocationCreateDesc {
-                name,
-                requirements,
-                location,
-                linear: true,
-                allocation_scheme: AllocationScheme::GpuAllocatorManaged,
-            },
-        );
+        let allocated =
+            ctx.shared.allocator.lock().map_err(|_| Error::Gpu("allocator lock poisoned".into()))?.allocate(
+                &AllocationCreateDesc {
+                    name,
+                    requirements,
+                    location,
+                    linear: true,
+                    allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+                },
+            );
         let allocation = match allocated {
             Ok(a) => a,
             Err(e) => {
@@ -110,8 +117,9 @@ impl Buffer {
     fn new_storage(ctx: &GpuContext, name: &str, size: u64) -> Result<Buffer> {
         let size = size.max(16);
         Self::check_storage_size(ctx, name, size)?;
-        let usage =
-            vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::TRANSFER_DST | vk::BufferUsageFlags::TRANSFER_SRC;
+        let usage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::TRANSFER_DST
+            | vk::BufferUsageFlags::TRANSFER_SRC;
         Self::new(ctx, name, size, usage, MemoryLocation::GpuOnly)
     }
 

@@ -103,26 +103,15 @@ mod tests {
     fn every_constant_once_in_the_header() {
         let header = glsl_header();
         for (name, value) in GLSL {
-            assert_eq!(
-                header.matches(&format!("#define {name} ")).count(),
-                1,
-                "{name}"
-            );
-            assert!(
-                header.contains(&format!("#define {name} {value}")),
-                "{name}"
-            );
+            assert_eq!(header.matches(&format!("#define {name} ")).count(), 1, "{name}");
+            assert!(header.contains(&format!("#define {name} {value}")), "{name}");
         }
         let mut names: Vec<_> = GLSL.iter().map(|(n, _)| n).collect();
         names.sort();
         names.dedup();
         assert_eq!(names.len(), GLSL.len(), "a shader name twice");
         // Binding numbers are distinct: two buffers on one binding would alias.
-        let mut bindings: Vec<u32> = GLSL
-            .iter()
-            .filter(|(n, _)| n.starts_with("BINDING_"))
-            .map(|(_, v)| *v)
-            .collect();
+        let mut bindings: Vec<u32> = GLSL.iter().filter(|(n, _)| n.starts_with("BINDING_")).map(|(_, v)| *v).collect();
         bindings.sort();
         let count = bindings.len();
         bindings.dedup();

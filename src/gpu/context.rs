@@ -188,8 +188,7 @@ pub struct GpuContext {
 }
 
 fn load_entry() -> Result<ash::Entry> {
-    unsafe { ash::Entry::load() }
-        .map_err(|e| Error::NoDevice(format!("no Vulkan loader found ({e}): {INSTALL_HINT}")))
+    unsafe { ash::Entry::load() }.map_err(|e| Error::NoDevice(format!("no Vulkan loader found ({e}): {INSTALL_HINT}")))
 }
 
 fn validation_wanted(request: &DeviceRequest) -> bool {
@@ -212,7 +211,8 @@ fn create_instance(entry: &ash::Entry, validation: bool, window: Option<&WindowH
         .api_version(vk::API_VERSION_1_2);
     let mut layers = Vec::new();
     if validation {
-        let available = unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
+        let available =
+            unsafe { entry.enumerate_instance_layer_properties() }.vk("vkEnumerateInstanceLayerProperties")?;
         let found = available.iter().any(|l| l.layer_name_as_c_str().is_ok_and(|n| n == VALIDATION_LAYER));
         if !found {
             return Err(Error::NoDevice(
@@ -223,7 +223,8 @@ fn create_instance(entry: &ash::Entry, validation: bool, window: Option<&WindowH
         }
         layers.push(VALIDATION_LAYER.as_ptr());
     }
-    let extensions = unsafe { entry.enumerate_instance_extension_properties(None) }.vk("vkEnumerateInstanceExtensionProperties")?;
+    let extensions =
+        unsafe { entry.enumerate_instance_extension_properties(None) }.vk("vkEnumerateInstanceExtensionProperties")?;
     let has_debug_utils = extensions.iter().any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == debug_utils::NAME));
     let mut names = Vec::new();
     if has_debug_utils {
@@ -231,7 +232,9 @@ fn create_instance(entry: &ash::Entry, validation: bool, window: Option<&WindowH
     }
     if let Some(w) = window {
         let surface = ash_window::enumerate_required_extensions(w.display).map_err(|e| {
-            Error::NoDevice(format!("this display has no Vulkan surface extension ({e}); render to a file with `radioray render`"))
+            Error::NoDevice(format!(
+                "this display has no Vulkan surface extension ({e}); render to a file with `radioray render`"
+            ))
         })?;
         names.extend_from_slice(surface);
     }
@@ -333,7 +336,8 @@ fn ray_query_missing(instance: &ash::Instance, pd: vk::PhysicalDevice, api_versi
         let mut accel = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default();
         let mut query = vk::PhysicalDeviceRayQueryFeaturesKHR::default();
         let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
-        let mut features = vk::PhysicalDeviceFeatures2::default().push_next(&mut accel).push_next(&mut query).push_next(&mut v12);
+        let mut features =
+            vk::PhysicalDeviceFeatures2::default().push_next(&mut accel).push_next(&mut query).push_next(&mut v12);
         unsafe { instance.get_physical_device_features2(pd, &mut features) };
         for (have, name) in [
             (accel.acceleration_structure, "the accelerationStructure feature"),
@@ -391,17 +395,15 @@ fn choose_device(
             }
             found
         }
-        None => devices
-            .iter()
-            .filter(|(_, d)| usable(d))
-            .min_by_key(|(_, d)| (d.preference(), d.index))
-            .ok_or_else(|| {
+        None => devices.iter().filter(|(_, d)| usable(d)).min_by_key(|(_, d)| (d.preference(), d.index)).ok_or_else(
+            || {
                 Error::NoDevice(if devices.is_empty() {
                     format!("no Vulkan device found: {INSTALL_HINT}")
                 } else {
                     format!("no Vulkan 1.2 device with a compute queue (found: {}): {INSTALL_HINT}", listing())
                 })
-            })?,
+            },
+        )?,
     };
     Ok(chosen.clone())
 }
@@ -412,8 +414,11 @@ fn create_surface(
     instance: &ash::Instance,
     w: &WindowHandles,
 ) -> Result<(ash::khr::surface::Instance, vk::SurfaceKHR)> {
-    let surface = unsafe { ash_window::create_surface(entry, instance, w.display, w.window, None) }
-        .map_err(|e| Error::NoDevice(format!("creating the window's Vulkan surface failed ({e}); render to a file with `radioray render`")))?;
+    let surface = unsafe { ash_window::create_surface(entry, instance, w.display, w.window, None) }.map_err(|e| {
+        Error::NoDevice(format!(
+            "creating the window's Vulkan surface failed ({e}); render to a file with `radioray render`"
+        ))
+    })?;
     Ok((ash::khr::surface::Instance::new(entry, instance), surface))
 }
 
@@ -505,7 +510,8 @@ impl GpuContext {
                 )
                 .pfn_user_callback(Some(debug_callback))
                 .user_data(Arc::as_ptr(&counter) as *mut c_void);
-            let messenger = unsafe { loader.create_debug_utils_messenger(&info, None) }.vk("vkCreateDebugUtilsMessengerEXT")?;
+            let messenger =
+                unsafe { loader.create_debug_utils_messenger(&info, None) }.vk("vkCreateDebugUtilsMessengerEXT")?;
             Some((loader, messenger))
         } else {
             None
@@ -516,7 +522,8 @@ impl GpuContext {
         // (so `auto` on a CPU device can still switch to them: the rays bench does).
         let ray_query = super::accel::enable_ray_query(request.accel, &info);
         let priorities = [1.0f32];
-        let queue_info = [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
+        let queue_info =
+            [vk::DeviceQueueCreateInfo::default().queue_family_index(family).queue_priorities(&priorities)];
         // Ray queries' extensions and features are enabled only where they may be used, so
         // `--accel bvh` creates the device it always did; a window adds VK_KHR_swapchain.
         let mut extension_names: Vec<*const std::ffi::c_char> =
@@ -524,7 +531,8 @@ impl GpuContext {
         if surface.is_some() {
             extension_names.push(ash::khr::swapchain::NAME.as_ptr());
         }
-        let mut accel_features = vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
+        let mut accel_features =
+            vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
         let mut query_features = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
         let mut v12_features = vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
         let mut device_info =
@@ -536,16 +544,18 @@ impl GpuContext {
         let device = unsafe { instance.create_device(physical, &device_info, None) }.vk("vkCreateDevice")?;
         partial.device = Some(device.clone());
         let queue = unsafe { device.get_device_queue(family, 0) };
-        partial.allocator = Some(Allocator::new(&AllocatorCreateDesc {
-            instance: instance.clone(),
-            device: device.clone(),
-            physical_device: physical,
-            debug_settings: Default::default(),
-            // Acceleration-structure inputs and storage are addressed by device address.
-            buffer_device_address: ray_query,
-            allocation_sizes: Default::default(),
-        })
-        .map_err(|e| Error::Gpu(format!("creating the memory allocator failed: {e}")))?);
+        partial.allocator = Some(
+            Allocator::new(&AllocatorCreateDesc {
+                instance: instance.clone(),
+                device: device.clone(),
+                physical_device: physical,
+                debug_settings: Default::default(),
+                // Acceleration-structure inputs and storage are addressed by device address.
+                buffer_device_address: ray_query,
+                allocation_sizes: Default::default(),
+            })
+            .map_err(|e| Error::Gpu(format!("creating the memory allocator failed: {e}")))?,
+        );
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(family)
             .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
@@ -710,7 +720,10 @@ impl GpuContext {
 fn abandon(shared: &Shared, name: &str, e: vk::Result) -> Error {
     shared.abandoned.store(true, Ordering::SeqCst);
     let what = if e == vk::Result::TIMEOUT {
-        format!("did not finish within {} s (a hung device, or a shader that never ends)", FENCE_TIMEOUT_NS / 1_000_000_000)
+        format!(
+            "did not finish within {} s (a hung device, or a shader that never ends)",
+            FENCE_TIMEOUT_NS / 1_000_000_000
+        )
     } else {
         format!("failed while waiting: {e}")
     };

@@ -16,10 +16,8 @@ use crate::error::{Error, Result, VkContext};
 /// `$XDG_CACHE_HOME/radioray`, else `~/.cache/radioray`; one file per device and driver.
 fn pipeline_cache_path(info: &DeviceInfo) -> Option<PathBuf> {
     let dir = crate::cache_dir::user_cache_dir()?;
-    let device: String =
-        info.name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
-    let driver: String =
-        info.driver_info.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+    let device: String = info.name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+    let driver: String = info.driver_info.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
     Some(dir.join(format!("pipelines-{device}-{driver}.bin")))
 }
 
@@ -82,7 +80,10 @@ impl ComputeKernel {
         let started = std::time::Instant::now();
         let device = ctx.device();
         if !spirv.len().is_multiple_of(4) {
-            return Err(Error::Gpu(format!("shader '{name}' is not SPIR-V (size {} is not a multiple of 4)", spirv.len())));
+            return Err(Error::Gpu(format!(
+                "shader '{name}' is not SPIR-V (size {} is not a multiple of 4)",
+                spirv.len()
+            )));
         }
         let words: Vec<u32> = bytemuck::pod_collect_to_vec(spirv);
         let module = unsafe { device.create_shader_module(&vk::ShaderModuleCreateInfo::default().code(&words), None) }
@@ -124,13 +125,19 @@ impl ComputeKernel {
             })
             .collect();
         self.set_layout = unsafe {
-            device.create_descriptor_set_layout(&vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings), None)
+            device.create_descriptor_set_layout(
+                &vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings),
+                None,
+            )
         }
         .vk("vkCreateDescriptorSetLayout")?;
         ctx.shared.name(self.set_layout, name);
 
         let set_layouts = [self.set_layout];
-        let ranges = [vk::PushConstantRange::default().stage_flags(vk::ShaderStageFlags::COMPUTE).offset(0).size(self.push_size)];
+        let ranges = [vk::PushConstantRange::default()
+            .stage_flags(vk::ShaderStageFlags::COMPUTE)
+            .offset(0)
+            .size(self.push_size)];
         let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
         if self.push_size > 0 {
             layout_info = layout_info.push_constant_ranges(&ranges);
@@ -156,10 +163,15 @@ impl ComputeKernel {
         ctx.shared.name(self.pipeline, name);
 
         let tlas = self.bindings.iter().filter(|&&b| b == TLAS_BINDING).count() as u32;
-        let mut sizes =
-            vec![vk::DescriptorPoolSize { ty: vk::DescriptorType::STORAGE_BUFFER, descriptor_count: (self.bindings.len() as u32 - tlas).max(1) }];
+        let mut sizes = vec![vk::DescriptorPoolSize {
+            ty: vk::DescriptorType::STORAGE_BUFFER,
+            descriptor_count: (self.bindings.len() as u32 - tlas).max(1),
+        }];
         if tlas > 0 {
-            sizes.push(vk::DescriptorPoolSize { ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR, descriptor_count: tlas });
+            sizes.push(vk::DescriptorPoolSize {
+                ty: vk::DescriptorType::ACCELERATION_STRUCTURE_KHR,
+                descriptor_count: tlas,
+            });
         }
         self.pool = unsafe {
             device.create_descriptor_pool(&vk::DescriptorPoolCreateInfo::default().max_sets(1).pool_sizes(&sizes), None)
@@ -167,7 +179,9 @@ impl ComputeKernel {
         .vk("vkCreateDescriptorPool")?;
         ctx.shared.name(self.pool, name);
         self.set = unsafe {
-            device.allocate_descriptor_sets(&vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&set_layouts))
+            device.allocate_descriptor_sets(
+                &vk::DescriptorSetAllocateInfo::default().descriptor_pool(self.pool).set_layouts(&set_layouts),
+            )
         }
         .vk("vkAllocateDescriptorSets")?[0];
         ctx.shared.name(self.set, name);
@@ -212,7 +226,10 @@ impl ComputeKernel {
         let buffers: Vec<(u32, &Buffer)> = buffers.iter().copied().filter(|(b, _)| self.bindings.contains(b)).collect();
         if let Some((_, map)) = buffers.iter().find(|(b, _)| *b == ACCEL_PRIMS_BINDING) {
             if map.attached_tlas == vk::AccelerationStructureKHR::null() {
-                return Err(Error::Gpu(format!("kernel '{}': the buffer at binding {ACCEL_PRIMS_BINDING} is no primitive map", self.name)));
+                return Err(Error::Gpu(format!(
+                    "kernel '{}': the buffer at binding {ACCEL_PRIMS_BINDING} is no primitive map",
+                    self.name
+                )));
             }
             self.write_tlas(ctx, map.attached_tlas);
         }
@@ -258,9 +275,9 @@ fn descriptor_type(binding: u32) -> vk::DescriptorType {
 
 /// Makes the writes of one dispatch visible to the next (and to transfers).
 pub fn record_compute_barrier(device: &ash::Device, cmd: vk::CommandBuffer) {
-    let barrier = [vk::MemoryBarrier::default()
-        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_READ)];
+    let barrier = [vk::MemoryBarrier::default().src_access_mask(vk::AccessFlags::SHADER_WRITE).dst_access_mask(
+        vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE | vk::AccessFlags::TRANSFER_READ,
+    )];
     unsafe {
         device.cmd_pipeline_barrier(
             cmd,

@@ -38,7 +38,11 @@ pub const RAYQUERY: &[(&str, &str, &[u8])] = &[
 
 /// The kernel to create for `name` under this traversal: its ray-query variant where it has
 /// one and ray queries are in use, else itself. The bool says whether it is a variant.
-pub fn variant(name: &'static str, spirv: &'static [u8], accel: super::AccelKind) -> (&'static str, &'static [u8], bool) {
+pub fn variant(
+    name: &'static str,
+    spirv: &'static [u8],
+    accel: super::AccelKind,
+) -> (&'static str, &'static [u8], bool) {
     match RAYQUERY.iter().find(|(base, _, _)| *base == name) {
         Some((_, rq_name, rq)) if accel == super::AccelKind::RayQuery => (rq_name, rq, true),
         _ => (name, spirv, false),

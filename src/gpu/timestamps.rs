@@ -56,7 +56,12 @@ impl Timestamps {
         // Only the queries up to `end`: the others may not have been written this time.
         let mut data = vec![0u64; (begin.max(end) + 1).min(self.count) as usize];
         unsafe {
-            ctx.device().get_query_pool_results(self.pool, 0, &mut data, vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT)
+            ctx.device().get_query_pool_results(
+                self.pool,
+                0,
+                &mut data,
+                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            )
         }
         .vk("vkGetQueryPoolResults")?;
         let (b, e) = (data[begin as usize], data[end as usize]);

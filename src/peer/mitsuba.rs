@@ -124,11 +124,7 @@ fn rgb(name: &str, v: Vec3) -> Element {
 }
 
 fn point(name: &str, v: Vec3) -> Element {
-    Element::new("point")
-        .attr("name", name)
-        .attr("x", num32(v.x))
-        .attr("y", num32(v.y))
-        .attr("z", num32(v.z))
+    Element::new("point").attr("name", name).attr("x", num32(v.x)).attr("y", num32(v.y)).attr("z", num32(v.z))
 }
 
 /// `<transform name="to_world">` with the affine map whose columns are x, y, z and translation t.
@@ -140,7 +136,8 @@ fn to_world(x: DVec3, y: DVec3, z: DVec3, t: DVec3) -> Element {
 
 /// An identifier Mitsuba accepts: letters, digits, '_' and '-'.
 fn id_part(name: &str) -> String {
-    let s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    let s: String =
+        name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
     s.chars().take(48).collect()
 }
 
@@ -161,15 +158,12 @@ pub fn bsdf(material: &Material, texture: Option<&str>) -> Element {
     let mut lobes: Vec<(f32, Element)> = Vec::new();
     if material.diffuse.max_element() > 0.0 || texture.is_some() {
         let reflectance = match texture {
-            Some(file) => Element::new("texture")
-                .attr("type", "bitmap")
-                .attr("name", "reflectance")
-                .children([
-                    string("filename", file),
-                    boolean("raw", true),
-                    string("filter_type", "bilinear"),
-                    string("wrap_mode", "repeat"),
-                ]),
+            Some(file) => Element::new("texture").attr("type", "bitmap").attr("name", "reflectance").children([
+                string("filename", file),
+                boolean("raw", true),
+                string("filter_type", "bilinear"),
+                string("wrap_mode", "repeat"),
+            ]),
             None => rgb("reflectance", material.diffuse),
         };
         lobes.push((
@@ -321,8 +315,7 @@ impl Exporter<'_> {
 
     fn emitter(&self, material: usize) -> Option<Element> {
         let m = &self.scene.materials[material];
-        m.is_emissive()
-            .then(|| Element::new("emitter").attr("type", "area").child(rgb("radiance", m.emission)))
+        m.is_emissive().then(|| Element::new("emitter").attr("type", "area").child(rgb("radiance", m.emission)))
     }
 
     fn is_emissive(&self, material: usize) -> bool {
@@ -357,7 +350,15 @@ impl Exporter<'_> {
         self.shape("disk", id, material, false, vec![transform])
     }
 
-    fn ply(&mut self, id: String, file: String, material: usize, textured: bool, mesh: &PlyMesh, face_normals: bool) -> Element {
+    fn ply(
+        &mut self,
+        id: String,
+        file: String,
+        material: usize,
+        textured: bool,
+        mesh: &PlyMesh,
+        face_normals: bool,
+    ) -> Element {
         self.files.push((file.clone(), mesh.to_bytes()));
         let properties = vec![string("filename", &file), boolean("face_normals", face_normals)];
         self.shape("ply", id, material, textured, properties)
@@ -437,17 +438,15 @@ impl Exporter<'_> {
     fn texture_file(&mut self, material: usize) -> Result<String> {
         let m = &self.scene.materials[material];
         let t = &self.scene.textures[m.texture.unwrap_or(0)];
-        let data: Vec<f32> = t
-            .texels
-            .iter()
-            .flat_map(|p| [0, 1, 2].map(|c| m.diffuse[c] * srgb_to_linear(p[c])))
-            .collect();
-        let image = image::Rgb32FImage::from_raw(t.width, t.height, data)
-            .ok_or_else(|| Error::Input(format!("{}: texture '{}': size does not match its texels", self.scene.origin, t.name)))?;
+        let data: Vec<f32> =
+            t.texels.iter().flat_map(|p| [0, 1, 2].map(|c| m.diffuse[c] * srgb_to_linear(p[c]))).collect();
+        let image = image::Rgb32FImage::from_raw(t.width, t.height, data).ok_or_else(|| {
+            Error::Input(format!("{}: texture '{}': size does not match its texels", self.scene.origin, t.name))
+        })?;
         let mut bytes = std::io::Cursor::new(Vec::new());
-        image
-            .write_to(&mut bytes, image::ImageFormat::OpenExr)
-            .map_err(|e| Error::Input(format!("{}: texture '{}': cannot encode as EXR: {e}", self.scene.origin, t.name)))?;
+        image.write_to(&mut bytes, image::ImageFormat::OpenExr).map_err(|e| {
+            Error::Input(format!("{}: texture '{}': cannot encode as EXR: {e}", self.scene.origin, t.name))
+        })?;
         let file = format!("textures/mat{material}.exr");
         self.files.push((file.clone(), bytes.into_inner()));
         Ok(file)
@@ -469,7 +468,8 @@ pub fn export(scene: &Scene) -> Result<Export> {
     let scene = moved.as_ref().unwrap_or(scene);
     let (lo, hi) = bounds(scene);
     let size = (hi - lo).as_dvec3().length().max(f64::MIN_POSITIVE);
-    let mut ex = Exporter { scene, nudge: EMITTER_NUDGE * size, files: Vec::new(), bsdfs: Vec::new(), clipped: Vec::new() };
+    let mut ex =
+        Exporter { scene, nudge: EMITTER_NUDGE * size, files: Vec::new(), bsdfs: Vec::new(), clipped: Vec::new() };
     let shapes: Vec<Element> = (0..scene.objects.len()).flat_map(|i| ex.object(i)).collect();
 
     let c = &scene.camera;
@@ -486,7 +486,9 @@ pub fn export(scene: &Scene) -> Result<Export> {
                 .attr("target", vec_text(c.target))
                 .attr("up", vec_text(c.up)),
         ),
-        Element::new("sampler").attr("type", "independent").children([integer("sample_count", s.spp as i64), integer("seed", s.seed as i64)]),
+        Element::new("sampler")
+            .attr("type", "independent")
+            .children([integer("sample_count", s.spp as i64), integer("seed", s.seed as i64)]),
         Element::new("film").attr("type", "hdrfilm").children([
             integer("width", c.width as i64),
             integer("height", c.height as i64),
@@ -506,7 +508,9 @@ pub fn export(scene: &Scene) -> Result<Export> {
         bsdfs.push(bsdf(&scene.materials[material], texture.as_deref()).attr("id", bsdf_id(material, textured)));
     }
     let lights = scene.point_lights.iter().map(|l| {
-        Element::new("emitter").attr("type", "point").children([point("position", l.position), rgb("intensity", l.intensity)])
+        Element::new("emitter")
+            .attr("type", "point")
+            .children([point("position", l.position), rgb("intensity", l.intensity)])
     });
     let mut comment = format!(
         "radioray export-mitsuba of {} (radioray {}). Needs the radioray_lobes BSDF of ci/mitsuba/radioray_mitsuba.py \

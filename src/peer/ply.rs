@@ -28,7 +28,8 @@ impl PlyMesh {
         if !self.uvs.is_empty() {
             header += "property float u\nproperty float v\n";
         }
-        header += &format!("element face {}\nproperty list uchar int vertex_indices\nend_header\n", self.triangles.len());
+        header +=
+            &format!("element face {}\nproperty list uchar int vertex_indices\nend_header\n", self.triangles.len());
         let stride = 12 + if self.normals.is_empty() { 0 } else { 12 } + if self.uvs.is_empty() { 0 } else { 8 };
         let mut out = Vec::with_capacity(header.len() + n * stride + self.triangles.len() * 13);
         out.extend_from_slice(header.as_bytes());

@@ -77,7 +77,11 @@ impl Mitsuba {
     fn run(&self, script: &str, args: &[&std::ffi::OsStr]) -> Result<String> {
         let path = self.scripts.join(script);
         let output = Command::new(&self.python).arg(&path).args(args).output().map_err(|e| {
-            Error::Input(format!("cannot run {} {}: {e} (install Mitsuba with ci/mitsuba_setup.sh)", self.python.display(), path.display()))
+            Error::Input(format!(
+                "cannot run {} {}: {e} (install Mitsuba with ci/mitsuba_setup.sh)",
+                self.python.display(),
+                path.display()
+            ))
         })?;
         if !output.status.success() {
             let stderr = String::from_utf8_lossy(&output.stderr);
@@ -94,7 +98,14 @@ impl Mitsuba {
 
     /// The Mitsuba reference of the scene exported in `scene_dir` at `spp`: rendered into
     /// `cache` if missing, or with `lookup` only where it would be and whether it is there.
-    pub fn reference(&self, scene_dir: &Path, spp: u32, seed: u32, cache: &Path, lookup: bool) -> Result<ReferenceAnswer> {
+    pub fn reference(
+        &self,
+        scene_dir: &Path,
+        spp: u32,
+        seed: u32,
+        cache: &Path,
+        lookup: bool,
+    ) -> Result<ReferenceAnswer> {
         self.ask(scene_dir, spp, seed, cache, if lookup { &["--lookup"] } else { &[] })
     }
 

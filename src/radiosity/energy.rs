@@ -65,7 +65,11 @@ impl PhotonBalance {
     pub fn imbalance(&self) -> [f64; 3] {
         std::array::from_fn(|c| {
             let e = self.shot[c];
-            let accounted = self.absorbed[c] + self.escaped[c] + self.passed[c] + self.in_flight[c] + self.capped[c]
+            let accounted = self.absorbed[c]
+                + self.escaped[c]
+                + self.passed[c]
+                + self.in_flight[c]
+                + self.capped[c]
                 + self.roulette_lost[c]
                 - self.roulette_gained[c];
             if e > 0.0 {

@@ -16,12 +16,14 @@ use glam::DVec3;
 
 use super::energy::{EnergyReport, PaperAmbient, PhotonBalance, StepReport};
 use super::photons::{self, PhotonPass};
-use super::vertex::{self, add_ms, lum};
 use super::reduce::{self, ReductionPlan};
 use super::sources::{source_set, Shooter};
+use super::vertex::{self, add_ms, lum};
 use super::{RadiositySettings, SourceLimit};
 use crate::error::{Error, Result};
-use crate::gpu::layout::{pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuSource, NEVER_SHOT};
+use crate::gpu::layout::{
+    pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuSource, NEVER_SHOT,
+};
 use crate::gpu::{shaders, Buffer, Timestamps};
 use crate::render::frame::PreparedScene;
 use crate::render::scene_arrays::SceneArrays;
@@ -142,7 +144,12 @@ fn unshot_of_photons(bins: &[[[[f64; 3]; 4]; 2]], faces: &[GpuFace], shot_direct
             std::array::from_fn(|side| {
                 let direct = DVec3::from_array(b[side][photon::DIRECT as usize]) - shot[side];
                 let u = if area > 0.0 { direct.max(DVec3::ZERO) / area } else { DVec3::ZERO };
-                [(u.x * f.rho_area[0] as f64) as f32, (u.y * f.rho_area[1] as f64) as f32, (u.z * f.rho_area[2] as f64) as f32, 0.0]
+                [
+                    (u.x * f.rho_area[0] as f64) as f32,
+                    (u.y * f.rho_area[1] as f64) as f32,
+                    (u.z * f.rho_area[2] as f64) as f32,
+                    0.0,
+                ]
             })
         })
         .collect()
@@ -170,7 +177,14 @@ pub fn run(
     let mut pass1_bindings = binding::SCENE.to_vec();
     pass1_bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY]);
     let push = std::mem::size_of::<GpuPass1Params>() as u32;
-    renderer.kernels.get(ctx, "pass1_vertex_radiosity", shaders::PASS1_VERTEX_RADIOSITY, &pass1_bindings, push, specialization)?;
+    renderer.kernels.get(
+        ctx,
+        "pass1_vertex_radiosity",
+        shaders::PASS1_VERTEX_RADIOSITY,
+        &pass1_bindings,
+        push,
+        specialization,
+    )?;
     // Pass 1 reads the candidate sources in place of the scene's source buffer.
     let mut scene_set: Vec<(u32, &Buffer)> =
         prepared.buffers.bindings().into_iter().filter(|(b, _)| *b != binding::SOURCES).collect();
@@ -179,7 +193,17 @@ pub fn run(
     vertex_set.extend([(binding::SAMPLES, &prepared.buffers.samples), (binding::SAMPLE_RADIOSITY, &radiosity_buf)]);
 
     // 1. The vertex-radiosity steps.
-    let steps = vertex::steps(renderer, &vertex_set, &set, &sources_buf, &radiosity_buf, &mut faces, settings, seed, specialization)?;
+    let steps = vertex::steps(
+        renderer,
+        &vertex_set,
+        &set,
+        &sources_buf,
+        &radiosity_buf,
+        &mut faces,
+        settings,
+        seed,
+        specialization,
+    )?;
     let (candidates, shot) = (&set.candidates, &steps.shot);
     let (mut shots, radiosity) = (steps.shots, steps.radiosity);
     let mut pass1_ms = steps.gpu_ms;
@@ -189,7 +213,9 @@ pub fn run(
     // (`--sources N`): they light pass 2 directly and their light bounces all the same.
     for (c, _) in candidates.iter().zip(shot).filter(|(c, s)| !**s && c.emission.max_element() > 0.0) {
         let (shooter, power, surface) = match c.shooter {
-            Shooter::Surface(i) => (i as u32, c.emission.as_dvec3() * c.area as f64, Some((set.records[i], c.face.unwrap_or(0), 0))),
+            Shooter::Surface(i) => {
+                (i as u32, c.emission.as_dvec3() * c.area as f64, Some((set.records[i], c.face.unwrap_or(0), 0)))
+            }
             Shooter::PointLight(i) => {
                 (i as u32 | pass1_mode::POINT_LIGHT_BIT, c.emission.as_dvec3() * 4.0 * std::f64::consts::PI, None)
             }
@@ -232,14 +258,22 @@ pub fn run(
             // stopped there, so no watt is lost or counted twice (the vertex radiosity's
             // estimate from a few corners can be far off on a large face).
             // (Photon-only shooters took no step: nothing was stopped for them.)
-            let direct = if shot.photon.vertex_step { pass.bin(renderer, face, side as u32, photon::DIRECT)? } else { DVec3::ZERO };
+            let direct = if shot.photon.vertex_step {
+                pass.bin(renderer, face, side as u32, photon::DIRECT)?
+            } else {
+                DVec3::ZERO
+            };
             let f = &faces[face as usize];
             let area = f.rho_area[3] as f64;
             let albedo = DVec3::new(f.rho_area[0] as f64, f.rho_area[1] as f64, f.rho_area[2] as f64);
             let b = shot.own_emission / area + albedo * direct / area;
             record.radiosity = [b.x as f32, b.y as f32, b.z as f32, 0.0];
             let index = shot.photon.shooter as usize;
-            sources_buf.upload_at(&renderer.ctx, (index * std::mem::size_of::<GpuSource>()) as u64, bytemuck::bytes_of(&record))?;
+            sources_buf.upload_at(
+                &renderer.ctx,
+                (index * std::mem::size_of::<GpuSource>()) as u64,
+                bytemuck::bytes_of(&record),
+            )?;
             shot.power = b * area;
             shot_direct[face as usize][side] = direct;
             pass2_sources.push(record);
@@ -314,11 +348,8 @@ pub fn run(
         let ambient = if area > 0.0 { r * d3(sums.value_area) / area } else { DVec3::ZERO };
         PaperAmbient { energy_factor: arr(r), ambient: arr(ambient) }
     });
-    let landed: DVec3 = indirect
-        .iter()
-        .zip(&faces)
-        .map(|(fi, f)| (d3(fi.total[0]) + d3(fi.total[1])) * f.rho_area[3] as f64)
-        .sum();
+    let landed: DVec3 =
+        indirect.iter().zip(&faces).map(|(fi, f)| (d3(fi.total[0]) + d3(fi.total[1])) * f.rho_area[3] as f64).sum();
     let emitted: DVec3 = shots.iter().map(|s| s.own_emission).sum();
     let shot_power: DVec3 = shots.iter().map(|s| s.power).sum();
     let report = EnergyReport {
@@ -352,6 +383,10 @@ pub fn run(
         face_unshot,
         report,
     };
-    let timing = Pass1Timing { pass1_gpu_ms: pass1_ms, reduce_gpu_ms: reduce_ms, wall_ms: started.elapsed().as_secs_f64() * 1e3 };
+    let timing = Pass1Timing {
+        pass1_gpu_ms: pass1_ms,
+        reduce_gpu_ms: reduce_ms,
+        wall_ms: started.elapsed().as_secs_f64() * 1e3,
+    };
     Ok((result, timing))
 }

@@ -37,7 +37,11 @@ pub fn share(budget: u32, powers: &[f64]) -> Vec<u32> {
     powers
         .iter()
         .map(|&p| {
-            let n = if total > 0.0 { (budget as f64 * p / total).round() as u32 } else { budget / powers.len().max(1) as u32 };
+            let n = if total > 0.0 {
+                (budget as f64 * p / total).round() as u32
+            } else {
+                budget / powers.len().max(1) as u32
+            };
             n.max(MIN_PHOTONS_PER_SHOOTER).div_ceil(64) * 64
         })
         .collect()
@@ -107,7 +111,8 @@ impl PhotonPass {
     ) -> Result<PhotonBalance> {
         let ctx = &renderer.ctx;
         let push = std::mem::size_of::<GpuPhotonParams>() as u32;
-        let kernel = renderer.kernels.get(ctx, "pass1_photons", shaders::PASS1_PHOTONS, &bindings(), push, specialization)?;
+        let kernel =
+            renderer.kernels.get(ctx, "pass1_photons", shaders::PASS1_PHOTONS, &bindings(), push, specialization)?;
         let mut set = set.to_vec();
         set.push((binding::PHOTON_BINS, &self.bins));
         kernel.bind(ctx, &set)?;
@@ -218,12 +223,23 @@ mod dispatch_tests {
 
     #[test]
     fn dispatches_cover_every_photon_once_within_the_limit() {
-        for (photons, max_groups) in [(1u32, 65535u32), (64, 1), (65, 1), (1 << 24, 65535), (4_194_240, 65535), (4_194_241, 65535), (u32::MAX, 65535)] {
+        for (photons, max_groups) in [
+            (1u32, 65535u32),
+            (64, 1),
+            (65, 1),
+            (1 << 24, 65535),
+            (4_194_240, 65535),
+            (4_194_241, 65535),
+            (u32::MAX, 65535),
+        ] {
             let ranges = dispatch_ranges(photons, max_groups);
             let mut next = 0u64;
             for &(first, count) in &ranges {
                 assert_eq!(first as u64, next, "{photons} photons, {max_groups} groups: a gap or overlap");
-                assert!(count >= 1 && (count as u64).div_ceil(64) <= max_groups as u64, "{photons}/{max_groups}: {count}");
+                assert!(
+                    count >= 1 && (count as u64).div_ceil(64) <= max_groups as u64,
+                    "{photons}/{max_groups}: {count}"
+                );
                 next += count as u64;
             }
             assert_eq!(next, photons as u64);

@@ -72,14 +72,25 @@ impl ReductionPlan {
     }
 
     /// Records the paper's indirect component: `ambient` on both sides of every face.
-    pub fn record_indirect(&self, kernel: &ComputeKernel, device: &ash::Device, cmd: ash::vk::CommandBuffer, ambient: [f32; 3]) {
+    pub fn record_indirect(
+        &self,
+        kernel: &ComputeKernel,
+        device: &ash::Device,
+        cmd: ash::vk::CommandBuffer,
+        ambient: [f32; 3],
+    ) {
         let params = GpuReduceParams {
             ambient: [ambient[0], ambient[1], ambient[2], 0.0],
             mode: reduce_mode::INDIRECT,
             count: self.faces,
             ..Default::default()
         };
-        kernel.record_dispatch(device, cmd, [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1], bytemuck::bytes_of(&params));
+        kernel.record_dispatch(
+            device,
+            cmd,
+            [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1],
+            bytemuck::bytes_of(&params),
+        );
         record_compute_barrier(device, cmd);
     }
 
@@ -100,7 +111,12 @@ impl ReductionPlan {
             count: self.faces,
             ..Default::default()
         };
-        kernel.record_dispatch(device, cmd, [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1], bytemuck::bytes_of(&params));
+        kernel.record_dispatch(
+            device,
+            cmd,
+            [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1],
+            bytemuck::bytes_of(&params),
+        );
         record_compute_barrier(device, cmd);
     }
 }

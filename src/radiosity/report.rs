@@ -31,12 +31,18 @@ pub fn format_report(r: &EnergyReport) -> String {
         );
     }
     let p = &r.photons;
-    let _ = writeln!(out, "energy balance of the photons (W, per channel r, g, b; escaped etc. in green as a fraction):");
+    let _ =
+        writeln!(out, "energy balance of the photons (W, per channel r, g, b; escaped etc. in green as a fraction):");
     let _ = writeln!(out, "  emitted by the emitters   {}", rgb(r.emitted));
     let _ = writeln!(out, "  shot (photons' power)     {}", rgb(p.shot));
     let _ = writeln!(out, "  absorbed                  {}", rgb(p.absorbed));
     let _ = writeln!(out, "  escaped the scene         {}", rgb(p.escaped));
-    let _ = writeln!(out, "  passed to later sources   {}   (they shot {} beyond their emission)", rgb(p.passed), rgb(r.reshot));
+    let _ = writeln!(
+        out,
+        "  passed to later sources   {}   (they shot {} beyond their emission)",
+        rgb(p.passed),
+        rgb(r.reshot)
+    );
     let _ = writeln!(
         out,
         "  in flight after {} flights {}   (tail q {}, factor {})",
@@ -52,7 +58,11 @@ pub fn format_report(r: &EnergyReport) -> String {
         "  imbalance (shot - absorbed - escaped - passed - in flight - capped - roulette ended + gained) / shot: {}",
         rgb(r.imbalance())
     );
-    let _ = writeln!(out, "  indirect component lands  {} (Σ over faces and sides of irradiance × area)", rgb(r.indirect_landed));
+    let _ = writeln!(
+        out,
+        "  indirect component lands  {} (Σ over faces and sides of irradiance × area)",
+        rgb(r.indirect_landed)
+    );
     match &r.paper {
         Some(paper) => {
             let _ = writeln!(

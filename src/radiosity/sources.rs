@@ -129,7 +129,12 @@ pub fn power(candidate: &Candidate, received: Vec3) -> Vec3 {
 
 /// The next shooter: the most powerful unshot candidate, the user's before auto ones,
 /// ties to the earlier declared. Deterministic: no hash or thread order involved.
-pub fn next_shooter(candidates: &[Candidate], shot: &[bool], received: &dyn Fn(&Candidate) -> Vec3, user_only: bool) -> Option<usize> {
+pub fn next_shooter(
+    candidates: &[Candidate],
+    shot: &[bool],
+    received: &dyn Fn(&Candidate) -> Vec3,
+    user_only: bool,
+) -> Option<usize> {
     let mut best: Option<(usize, f32)> = None;
     let any_user_left = candidates.iter().zip(shot).any(|(c, s)| c.user && !s);
     for (i, c) in candidates.iter().enumerate() {

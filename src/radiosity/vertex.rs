@@ -153,7 +153,11 @@ pub fn steps(
                 let b = candidate.emission + received;
                 let mut record = if side == 1 { flipped(set.records[i]) } else { set.records[i] };
                 record.radiosity = [b.x, b.y, b.z, 0.0];
-                sources_buf.upload_at(ctx, (i * std::mem::size_of::<GpuSource>()) as u64, bytemuck::bytes_of(&record))?;
+                sources_buf.upload_at(
+                    ctx,
+                    (i * std::mem::size_of::<GpuSource>()) as u64,
+                    bytemuck::bytes_of(&record),
+                )?;
                 let f = &mut faces[face as usize];
                 f.shot = [received.x, received.y, received.z, side as f32];
                 f.shoot_step = step;

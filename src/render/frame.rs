@@ -10,12 +10,12 @@ use super::scene_arrays::{scene_arrays, SceneArrays};
 use super::upload::SceneBuffers;
 use super::Renderer;
 use crate::bvh;
-use crate::radiosity::energy::EnergyReport;
-use crate::radiosity::pass1::{self, Pass1Result};
-use crate::radiosity::{cache, IndirectMode, RadiositySettings};
 use crate::error::Result;
 use crate::gpu::layout::{GpuBvhNode, GpuFaceIndirect, GpuFrame, GpuPrimitive, GpuSource};
 use crate::gpu::Buffer;
+use crate::radiosity::energy::EnergyReport;
+use crate::radiosity::pass1::{self, Pass1Result};
+use crate::radiosity::{cache, IndirectMode, RadiositySettings};
 use crate::scene::{Camera, RenderSettings, Scene};
 
 /// Per-pass timing and counts of a frame, for the summary line and the benchmarks.
@@ -294,11 +294,16 @@ pub(crate) fn radiosity(
                 if result.indirect.len() == prepared.arrays.faces.len()
                     && result.sample_radiosity.len() == 2 * prepared.arrays.samples.len() =>
             {
-                prepared.buffers.faces.upload(&renderer.ctx, bytemuck::cast_slice(&faces_with_shots(prepared, &result)))?;
+                prepared
+                    .buffers
+                    .faces
+                    .upload(&renderer.ctx, bytemuck::cast_slice(&faces_with_shots(prepared, &result)))?;
                 stats.cache = format!("loaded {}", path.display());
                 return Ok(*result);
             }
-            cache::Loaded::Hit(_) => eprintln!("radioray: warning: {}: cache does not fit this scene; recomputing pass 1", path.display()),
+            cache::Loaded::Hit(_) => {
+                eprintln!("radioray: warning: {}: cache does not fit this scene; recomputing pass 1", path.display())
+            }
             cache::Loaded::Stale(why) => eprintln!("radioray: warning: {}: {why}; recomputing pass 1", path.display()),
             cache::Loaded::Missing => {}
         }
@@ -317,7 +322,10 @@ pub(crate) fn radiosity(
         }
         match cache::save(path, key, &result) {
             Ok(()) => stats.cache = format!("saved {}", path.display()),
-            Err(e) => eprintln!("radioray: warning: {}: cannot write the pass-1 cache ({e}); rendering without it", path.display()),
+            Err(e) => eprintln!(
+                "radioray: warning: {}: cannot write the pass-1 cache ({e}); rendering without it",
+                path.display()
+            ),
         }
     }
     Ok(result)
@@ -335,7 +343,12 @@ pub(crate) fn faces_with_shots(prepared: &PreparedScene, result: &Pass1Result) -
 }
 
 /// The indirect component pass 2 reads, per face and side, for the chosen mode.
-pub(crate) fn indirect_for(mode: IndirectMode, pass1: &Pass1Result, faces: usize, scene: &Scene) -> Result<Vec<GpuFaceIndirect>> {
+pub(crate) fn indirect_for(
+    mode: IndirectMode,
+    pass1: &Pass1Result,
+    faces: usize,
+    scene: &Scene,
+) -> Result<Vec<GpuFaceIndirect>> {
     match mode {
         IndirectMode::None => Ok(vec![GpuFaceIndirect::default(); faces]),
         IndirectMode::Paper => {
@@ -364,12 +377,18 @@ pub(crate) fn indirect_for(mode: IndirectMode, pass1: &Pass1Result, faces: usize
 
 /// The `vertex` variant's first-bounce gather at every sample point and side, into
 /// `sample_gathered` (shaders/vertex_gather.comp).
-pub(crate) fn vertex_gather(renderer: &mut Renderer, prepared: &PreparedScene, pass1: &Pass1Result, specialization: &[(u32, u32)]) -> Result<()> {
+pub(crate) fn vertex_gather(
+    renderer: &mut Renderer,
+    prepared: &PreparedScene,
+    pass1: &Pass1Result,
+    specialization: &[(u32, u32)],
+) -> Result<()> {
     let mut bindings: Vec<u32> = super::upload::binding::SCENE.to_vec();
     use super::upload::binding;
     bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::FACES, binding::OUTPUT]);
     let ctx = &renderer.ctx;
-    let kernel = renderer.kernels.get(ctx, "vertex_gather", crate::gpu::shaders::VERTEX_GATHER, &bindings, 0, specialization)?;
+    let kernel =
+        renderer.kernels.get(ctx, "vertex_gather", crate::gpu::shaders::VERTEX_GATHER, &bindings, 0, specialization)?;
     let mut set = prepared.buffers.bindings();
     set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| *b != binding::SAMPLE_GATHERED));
     set.push((binding::OUTPUT, &prepared.buffers.sample_gathered));
@@ -383,8 +402,9 @@ pub(crate) fn vertex_gather(renderer: &mut Renderer, prepared: &PreparedScene, p
     // photons' exact face-side mean of the same light (what `face` adds for it).
     let mut gathered: Vec<[f32; 4]> = prepared.buffers.sample_gathered.read_as(ctx)?;
     for (f, fi) in prepared.arrays.faces.iter().zip(&pass1.indirect) {
-        let first: [[f32; 4]; 2] =
-            std::array::from_fn(|side| std::array::from_fn(|c| (fi.total[side][c] - fi.beyond_first[side][c]).max(0.0)));
+        let first: [[f32; 4]; 2] = std::array::from_fn(|side| {
+            std::array::from_fn(|c| (fi.total[side][c] - fi.beyond_first[side][c]).max(0.0))
+        });
         let range = 2 * f.first_sample as usize..2 * (f.first_sample + f.sample_count) as usize;
         pass1::calibrate_sides(&mut gathered[range], &first);
     }
@@ -400,7 +420,12 @@ pub struct SolvedScene {
     pub features: Features,
 }
 
-pub fn solve(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions, stats: &mut RenderStats) -> Result<SolvedScene> {
+pub fn solve(
+    renderer: &mut Renderer,
+    scene: &Scene,
+    options: &FrameOptions,
+    stats: &mut RenderStats,
+) -> Result<SolvedScene> {
     let mut prepared = prepare(renderer, scene, stats)?;
     let arrays = &prepared.arrays;
     let mut features = Features {
@@ -475,7 +500,11 @@ pub(crate) fn finish(
     let raw: Vec<[f32; 4]> = if rows.is_empty() {
         Vec::new()
     } else {
-        bytemuck::pod_collect_to_vec(&output.read_range(&renderer.ctx, rows.start as u64 * row_bytes, rows.len() as u64 * row_bytes)?)
+        bytemuck::pod_collect_to_vec(&output.read_range(
+            &renderer.ctx,
+            rows.start as u64 * row_bytes,
+            rows.len() as u64 * row_bytes,
+        )?)
     };
     stats.rays = raw.iter().map(|p| p[3].to_bits() as u64).sum();
     let pixels: Vec<[f32; 3]> = raw.iter().map(|p| [p[0] * scale, p[1] * scale, p[2] * scale]).collect();
@@ -487,5 +516,12 @@ pub(crate) fn finish(
         )));
     }
     stats.total_ms = started.elapsed().as_secs_f64() * 1e3;
-    Ok(RenderOutput { width: frame.width, height: rows.len() as u32, y0: rows.start, full_height: frame.height, pixels, stats })
+    Ok(RenderOutput {
+        width: frame.width,
+        height: rows.len() as u32,
+        y0: rows.start,
+        full_height: frame.height,
+        pixels,
+        stats,
+    })
 }

@@ -69,7 +69,12 @@ impl KernelCache {
     }
 
     /// A kernel created earlier by `get` (its variant for the context's traversal).
-    pub fn lookup(&self, ctx: &GpuContext, name: &'static str, specialization: &[(u32, u32)]) -> Result<&ComputeKernel> {
+    pub fn lookup(
+        &self,
+        ctx: &GpuContext,
+        name: &'static str,
+        specialization: &[(u32, u32)],
+    ) -> Result<&ComputeKernel> {
         let (name, _, _) = shaders::variant(name, &[], ctx.accel());
         self.kernels
             .get(&(name, specialization.to_vec()))

@@ -3,11 +3,11 @@
 
 use indicatif::ProgressBar;
 
+use super::tiles::{tiles, Dispatch, RAYS_PER_DISPATCH};
 use super::upload::{binding, SceneBuffers};
 use super::Renderer;
 use crate::error::Result;
 use crate::gpu::layout::{GpuFrame, GpuTile};
-use super::tiles::{tiles, Dispatch, RAYS_PER_DISPATCH};
 use crate::gpu::{shaders, Buffer};
 
 pub use super::tiles::PassTiming;
@@ -33,10 +33,17 @@ pub fn run(
     progress: &ProgressBar,
 ) -> Result<PassTiming> {
     let mut bindings: Vec<u32> = binding::SCENE.to_vec();
-    bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::SAMPLE_GATHERED, binding::FACES, binding::OUTPUT]);
+    bindings.extend([
+        binding::SAMPLES,
+        binding::SAMPLE_RADIOSITY,
+        binding::SAMPLE_GATHERED,
+        binding::FACES,
+        binding::OUTPUT,
+    ]);
     let push_size = std::mem::size_of::<GpuTile>() as u32;
     let ctx = &renderer.ctx;
-    let kernel = renderer.kernels.get(ctx, "pass2_whitted", shaders::PASS2_WHITTED, &bindings, push_size, specialization)?;
+    let kernel =
+        renderer.kernels.get(ctx, "pass2_whitted", shaders::PASS2_WHITTED, &bindings, push_size, specialization)?;
     let mut set = buffers.bindings();
     set.extend(buffers.pass1_result_bindings());
     set.push((binding::OUTPUT, output));

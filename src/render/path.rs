@@ -32,7 +32,8 @@ pub fn run(
     bindings.push(binding::OUTPUT);
     let push = std::mem::size_of::<GpuPathParams>() as u32;
     let ctx = &renderer.ctx;
-    let kernel = renderer.kernels.get(ctx, "path_reference", shaders::PATH_REFERENCE, &bindings, push, specialization)?;
+    let kernel =
+        renderer.kernels.get(ctx, "path_reference", shaders::PATH_REFERENCE, &bindings, push, specialization)?;
     let mut set = buffers.bindings();
     set.push((binding::OUTPUT, output));
     kernel.bind(ctx, &set)?;

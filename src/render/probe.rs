@@ -41,7 +41,8 @@ fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeReque
         width: 1,
         height: 1,
     };
-    let settings = RenderSettings { shadow_rays: request.shadow_rays, form_factor: request.form_factor, ..Default::default() };
+    let settings =
+        RenderSettings { shadow_rays: request.shadow_rays, form_factor: request.form_factor, ..Default::default() };
     let frame = frame_constants(&camera, &settings, arrays.sources.len(), arrays.point_lights.len());
     let ctx = &renderer.ctx;
     let buffers = SceneBuffers::upload(ctx, &bvh, arrays, &frame)?;
@@ -54,15 +55,23 @@ pub fn run_probe_on(renderer: &mut Renderer, buffers: &SceneBuffers, request: &P
     probe(renderer, buffers, request, crate::render::features::ALL_PRIMITIVE_KINDS)
 }
 
-fn probe(renderer: &mut Renderer, buffers: &SceneBuffers, request: &ProbeRequest, primitive_kinds: u32) -> Result<Vec<[f32; 4]>> {
+fn probe(
+    renderer: &mut Renderer,
+    buffers: &SceneBuffers,
+    request: &ProbeRequest,
+    primitive_kinds: u32,
+) -> Result<Vec<[f32; 4]>> {
     let ctx = &renderer.ctx;
     let queries = Buffer::storage_with(ctx, "probe queries", request.queries)?;
     let results = Buffer::storage(ctx, "probe results", request.queries.len() as u64 * 16)?;
 
     let mut bindings: Vec<u32> = binding::SCENE.to_vec();
     bindings.extend([binding::OUTPUT, binding::PROBE]);
-    let features =
-        Features { adaptive_shadow_rays: request.adaptive_shadow_rays, primitive_kinds, ..Features::all(request.form_factor) };
+    let features = Features {
+        adaptive_shadow_rays: request.adaptive_shadow_rays,
+        primitive_kinds,
+        ..Features::all(request.form_factor)
+    };
     let spec = features.specialization();
     let push_size = std::mem::size_of::<GpuProbeParams>() as u32;
     let kernel = renderer.kernels.get(ctx, "probe", shaders::PROBE, &bindings, push_size, &spec)?;

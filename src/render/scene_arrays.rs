@@ -5,7 +5,7 @@
 use glam::Vec3;
 
 use crate::gpu::layout::{
-    kind, GpuMaterial, GpuPointLight, EMITTER_FLAG, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv,
+    kind, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv, EMITTER_FLAG,
 };
 use crate::scene::Texture;
 use crate::scene::{Scene, Shape};
@@ -181,32 +181,45 @@ impl Builder<'_> {
                         // A textured triangle finds its texture coordinates through p0.w.
                         let uv_ref = if textured {
                             let [ua, ub, uc] = t.map(|i| uvs[i as usize]);
-                            self.out.uvs.push(GpuTriangleUv { ab: [ua[0], ua[1], ub[0], ub[1]], c: [uc[0], uc[1], 0.0, 0.0] });
+                            self.out
+                                .uvs
+                                .push(GpuTriangleUv { ab: [ua[0], ua[1], ub[0], ub[1]], c: [uc[0], uc[1], 0.0, 0.0] });
                             f32::from_bits(self.out.uvs.len() as u32)
                         } else {
                             0.0
                         };
-                        self.primitive(kind::TRIANGLE, [v4(a, uv_ref), v4(b - a, 0.0), v4(c - a, 0.0)], face, m, object);
+                        self.primitive(
+                            kind::TRIANGLE,
+                            [v4(a, uv_ref), v4(b - a, 0.0), v4(c - a, 0.0)],
+                            face,
+                            m,
+                            object,
+                        );
                     }
                     self.source(face, object);
                 }
             }
             Shape::Sphere { center, radius } => {
                 // The surface points standing for the 8 corners of the bounding box.
-                let samples: Vec<(Vec3, Vec3)> = box_corner_directions()
-                    .map(|d| (*center + *radius * d, d))
-                    .collect();
+                let samples: Vec<(Vec3, Vec3)> = box_corner_directions().map(|d| (*center + *radius * d, d)).collect();
                 let face = self.face(4.0 * std::f32::consts::PI * radius * radius, m, object, vec![], &samples);
                 self.primitive(kind::SPHERE, [v4(*center, *radius), [0.0; 4], [0.0; 4]], face, m, object);
             }
             Shape::ClippedSphere { center, radius, clip_normal, clip_offset } => {
                 let n = clip_normal.normalize();
-                let samples: Vec<(Vec3, Vec3)> =
-                    box_corner_directions().map(|d| clipped_sphere_sample(*center, *radius, n, *clip_offset, d)).collect();
+                let samples: Vec<(Vec3, Vec3)> = box_corner_directions()
+                    .map(|d| clipped_sphere_sample(*center, *radius, n, *clip_offset, d))
+                    .collect();
                 // The area of the kept part: 2πr·(h + r) for a cut at height h (a zone).
                 let area = 2.0 * std::f32::consts::PI * radius * (clip_offset + radius);
                 let face = self.face(area, m, object, vec![], &samples);
-                self.primitive(kind::CLIPPED_SPHERE, [v4(*center, *radius), v4(n, *clip_offset), [0.0; 4]], face, m, object);
+                self.primitive(
+                    kind::CLIPPED_SPHERE,
+                    [v4(*center, *radius), v4(n, *clip_offset), [0.0; 4]],
+                    face,
+                    m,
+                    object,
+                );
             }
             Shape::Cylinder { base, top, radius, caps } => {
                 let axis = *top - *base;
@@ -308,7 +321,11 @@ fn planar_and_convex(vertices: &[Vec3], polygon: &[u32]) -> bool {
 fn mean_linear(t: &Texture) -> Vec3 {
     let decode = |c: u8| {
         let c = c as f32 / 255.0;
-        if c <= 0.04045 { c / 12.92 } else { ((c + 0.055) / 1.055).powf(2.4) }
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
     };
     let sum: Vec3 = t.texels.iter().map(|p| Vec3::new(decode(p[0]), decode(p[1]), decode(p[2]))).sum();
     if t.texels.is_empty() {
@@ -401,7 +418,12 @@ pub fn scene_arrays(scene: &Scene) -> SceneArrays {
         b.object(object);
     }
     for t in &scene.textures {
-        b.out.textures.push(GpuTexture { offset: b.out.texels.len() as u32, width: t.width, height: t.height, _pad: 0 });
+        b.out.textures.push(GpuTexture {
+            offset: b.out.texels.len() as u32,
+            width: t.width,
+            height: t.height,
+            _pad: 0,
+        });
         b.out.texels.extend(t.texels.iter().map(|p| u32::from_le_bytes(*p)));
     }
     b.out.materials = scene

@@ -48,11 +48,7 @@ enum Bound {
     /// As uploaded: the scene's own sources, nothing indirect.
     Scene,
     /// The RadioRay method's: the pass-1 result `key`, read in this indirect mode.
-    Radioray {
-        key: u64,
-        indirect: IndirectMode,
-        gather_rays: u32,
-    },
+    Radioray { key: u64, indirect: IndirectMode, gather_rays: u32 },
     /// The path tracer's: the emitters as its lights.
     PathLights,
 }
@@ -97,10 +93,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
     /// first RadioRay frame (or [`Session::solve`]).
     pub fn new(mut renderer: R, scene: &Scene) -> Result<Session<R>> {
         let r = renderer.borrow_mut();
-        let mut base = RenderStats {
-            device: r.ctx.info.name.clone(),
-            ..Default::default()
-        };
+        let mut base = RenderStats { device: r.ctx.info.name.clone(), ..Default::default() };
         let prepared = frame::prepare(r, scene, &mut base)?;
         let shift = crate::scene::recentre::far_shift(scene);
         Ok(Session {
@@ -179,21 +172,13 @@ impl<R: BorrowMut<Renderer>> Session<R> {
     /// The frame constants of `camera` and `settings`, as `frame::prepare` computes them.
     fn frame_constants(&self, camera: &Camera, settings: &RenderSettings) -> GpuFrame {
         let arrays = &self.prepared.arrays;
-        frame::frame_constants(
-            &self.device_camera(camera),
-            settings,
-            arrays.sources.len(),
-            arrays.point_lights.len(),
-        )
+        frame::frame_constants(&self.device_camera(camera), settings, arrays.sources.len(), arrays.point_lights.len())
     }
 
     fn upload_frame(&mut self, frame: GpuFrame) -> Result<()> {
         if bytemuck::bytes_of(&frame) != bytemuck::bytes_of(&self.frame_on_device) {
             let r: &Renderer = self.renderer.borrow();
-            self.prepared
-                .buffers
-                .frame
-                .upload(&r.ctx, bytemuck::bytes_of(&frame))?;
+            self.prepared.buffers.frame.upload(&r.ctx, bytemuck::bytes_of(&frame))?;
             self.frame_on_device = frame;
         }
         Ok(())
@@ -201,12 +186,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
 
     /// Pass 1 and the energy reduction for these settings (or their cache), unless the
     /// current result already has their key.
-    pub fn solve(
-        &mut self,
-        camera: &Camera,
-        settings: &RenderSettings,
-        options: &FrameOptions,
-    ) -> Result<()> {
+    pub fn solve(&mut self, camera: &Camera, settings: &RenderSettings, options: &FrameOptions) -> Result<()> {
         let key = cache::cache_key(&self.prepared.arrays, settings, &options.radiosity);
         if self.solved.as_ref().is_some_and(|s| s.key == key) {
             return Ok(());
@@ -215,10 +195,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             let solved = self.earlier.remove(i);
             let faces = frame::faces_with_shots(&self.prepared, &solved.result);
             let r: &Renderer = self.renderer.borrow();
-            self.prepared
-                .buffers
-                .faces
-                .upload(&r.ctx, bytemuck::cast_slice(&faces))?;
+            self.prepared.buffers.faces.upload(&r.ctx, bytemuck::cast_slice(&faces))?;
             self.earlier.extend(self.solved.replace(solved));
             self.bound = Bound::Scene;
             return Ok(());
@@ -232,14 +209,8 @@ impl<R: BorrowMut<Renderer>> Session<R> {
         let result = if shooters {
             let saved = std::mem::replace(&mut self.scene.settings, settings.clone());
             let r: &mut Renderer = self.renderer.borrow_mut();
-            let solved = frame::radiosity(
-                r,
-                &self.prepared,
-                &self.scene,
-                options,
-                &features.specialization(),
-                &mut stats,
-            );
+            let solved =
+                frame::radiosity(r, &self.prepared, &self.scene, options, &features.specialization(), &mut stats);
             self.scene.settings = saved;
             let result = solved?;
             if stats.cache.starts_with("loaded") {
@@ -253,8 +224,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
         };
         // The reduction wrote the indirect buffer: what pass 2 reads must be bound again.
         self.bound = Bound::Scene;
-        self.earlier
-            .extend(self.solved.replace(Solved { key, result, stats }));
+        self.earlier.extend(self.solved.replace(Solved { key, result, stats }));
         if self.earlier.len() > MAX_EARLIER {
             // The oldest goes: a result holds a few arrays per face and sample point.
             self.earlier.remove(0);
@@ -264,19 +234,10 @@ impl<R: BorrowMut<Renderer>> Session<R> {
 
     /// Binds what RadioRay's pass 2 reads for this indirect mode: the indirect component,
     /// the unshot radiosity at the sample points, the `vertex` gather, the shot sources.
-    fn bind_radioray(
-        &mut self,
-        camera: &Camera,
-        settings: &RenderSettings,
-        options: &FrameOptions,
-    ) -> Result<()> {
+    fn bind_radioray(&mut self, camera: &Camera, settings: &RenderSettings, options: &FrameOptions) -> Result<()> {
         let solved = self.solved.as_ref().expect("solve before bind_radioray");
         let indirect = options.radiosity.indirect;
-        let want = Bound::Radioray {
-            key: solved.key,
-            indirect,
-            gather_rays: options.radiosity.gather_rays,
-        };
+        let want = Bound::Radioray { key: solved.key, indirect, gather_rays: options.radiosity.gather_rays };
         if self.bound == want {
             return Ok(());
         }
@@ -286,16 +247,10 @@ impl<R: BorrowMut<Renderer>> Session<R> {
         let r: &mut Renderer = self.renderer.borrow_mut();
         let ctx = &r.ctx;
         let buffers = &mut self.prepared.buffers;
-        buffers
-            .indirect
-            .upload(ctx, bytemuck::cast_slice(&face_indirect))?;
-        if matches!(indirect, IndirectMode::Vertex | IndirectMode::Gather)
-            && !pass1.sample_radiosity.is_empty()
-        {
+        buffers.indirect.upload(ctx, bytemuck::cast_slice(&face_indirect))?;
+        if matches!(indirect, IndirectMode::Vertex | IndirectMode::Gather) && !pass1.sample_radiosity.is_empty() {
             let unshot = pass1.sample_unshot(&self.prepared.arrays);
-            buffers
-                .sample_unshot
-                .upload(ctx, bytemuck::cast_slice(&unshot))?;
+            buffers.sample_unshot.upload(ctx, bytemuck::cast_slice(&unshot))?;
         }
         // Pass 2 lights the scene from the sources that shot, with the radiosity they
         // shot, and from the emitters that took no step, with their emission.
@@ -310,22 +265,12 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             let features = self.radioray_features(settings, options);
             let solved = self.solved.as_ref().expect("solved");
             let r: &mut Renderer = self.renderer.borrow_mut();
-            frame::vertex_gather(
-                r,
-                &self.prepared,
-                &solved.result,
-                &features.specialization(),
-            )?;
+            frame::vertex_gather(r, &self.prepared, &solved.result, &features.specialization())?;
         }
         Ok(())
     }
 
-    fn radioray_frame(
-        &self,
-        camera: &Camera,
-        settings: &RenderSettings,
-        options: &FrameOptions,
-    ) -> GpuFrame {
+    fn radioray_frame(&self, camera: &Camera, settings: &RenderSettings, options: &FrameOptions) -> GpuFrame {
         let mut frame = self.frame_constants(camera, settings);
         frame.gather_rays = options.radiosity.gather_rays;
         frame.source_count = self.solved.as_ref().map_or(0, |s| s.result.sources.len()) as u32;
@@ -333,22 +278,13 @@ impl<R: BorrowMut<Renderer>> Session<R> {
     }
 
     fn radioray_features(&self, settings: &RenderSettings, options: &FrameOptions) -> Features {
-        let shot = self
-            .solved
-            .as_ref()
-            .is_some_and(|s| !s.result.sources.is_empty());
+        let shot = self.solved.as_ref().is_some_and(|s| !s.result.sources.is_empty());
         self.features(settings, shot, options.radiosity.indirect.shader_id())
     }
 
     /// The path tracer's lights: the emitters of the scene.
     fn path_lights(&self) -> Vec<crate::gpu::layout::GpuSource> {
-        self.prepared
-            .arrays
-            .sources
-            .iter()
-            .filter(|s| s.radiosity[..3].iter().any(|&b| b > 0.0))
-            .copied()
-            .collect()
+        self.prepared.arrays.sources.iter().filter(|s| s.radiosity[..3].iter().any(|&b| b > 0.0)).copied().collect()
     }
 
     fn bind_path(&mut self) -> Result<()> {
@@ -397,11 +333,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
                     &features.specialization(),
                     progress,
                 )?;
-                Ok(Traced {
-                    timing,
-                    scale: 1.0,
-                    frame,
-                })
+                Ok(Traced { timing, scale: 1.0, frame })
             }
             Method::Path => {
                 self.bind_path()?;
@@ -414,10 +346,9 @@ impl<R: BorrowMut<Renderer>> Session<R> {
                 let r: &mut Renderer = self.renderer.borrow_mut();
                 // The path tracer adds its samples to what the buffer holds.
                 let raw = output.raw;
-                r.ctx
-                    .submit("clear path accumulation", |device, cmd| unsafe {
-                        device.cmd_fill_buffer(cmd, raw, 0, ash::vk::WHOLE_SIZE, 0);
-                    })?;
+                r.ctx.submit("clear path accumulation", |device, cmd| unsafe {
+                    device.cmd_fill_buffer(cmd, raw, 0, ash::vk::WHOLE_SIZE, 0);
+                })?;
                 let first = pass.saturating_mul(frame.spp);
                 let samples = first..first.saturating_add(frame.spp);
                 let timing = path::run(
@@ -430,11 +361,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
                     &features.specialization(),
                     progress,
                 )?;
-                Ok(Traced {
-                    timing,
-                    scale: 1.0 / frame.spp as f32,
-                    frame,
-                })
+                Ok(Traced { timing, scale: 1.0 / frame.spp as f32, frame })
             }
         }
     }
@@ -452,11 +379,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             Some(b) if b.size == bytes.max(16) => b,
             _ => {
                 let r: &Renderer = self.renderer.borrow();
-                let name = if options.method == Method::Path {
-                    "path accumulation"
-                } else {
-                    "pass2 radiance"
-                };
+                let name = if options.method == Method::Path { "path accumulation" } else { "pass2 radiance" };
                 Buffer::storage(&r.ctx, name, bytes)?
             }
         };

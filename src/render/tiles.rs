@@ -50,7 +50,13 @@ pub fn tiles(width: u32, rows: std::ops::Range<u32>, side: u32) -> Vec<(u32, u32
 }
 
 /// Runs `dispatches` of `kernel` (its set bound) in order as described in the module docs.
-pub fn run(ctx: &GpuContext, kernel: &ComputeKernel, name: &str, dispatches: &[Dispatch], progress: &ProgressBar) -> Result<PassTiming> {
+pub fn run(
+    ctx: &GpuContext,
+    kernel: &ComputeKernel,
+    name: &str,
+    dispatches: &[Dispatch],
+    progress: &ProgressBar,
+) -> Result<PassTiming> {
     let started = std::time::Instant::now();
     let count = dispatches.len() as u32;
     let timestamps = Timestamps::new(ctx, &format!("{name} timestamps"), (2 * count).max(2))?;

@@ -1,9 +1,9 @@
 //! The one upload of a frame: the BVH-ordered primitives, nodes, materials, sources,
 //! point lights and the per-face indirect component, as GPU storage buffers.
 
+use super::scene_arrays::SceneArrays;
 use crate::bvh::Bvh;
 use crate::error::Result;
-use super::scene_arrays::SceneArrays;
 use crate::gpu::layout::{GpuFaceIndirect, GpuFrame};
 use crate::gpu::{AccelKind, AccelStructure, Buffer, GpuContext};
 

@@ -52,7 +52,12 @@ pub fn append(scene: &mut Scene, includes: &[Include], origin: &str) -> Result<V
         if !is_gltf_path(&path) {
             return Err(fail("only glTF files (.gltf, .glb) can be included".into()));
         }
-        for (key, v) in [("translate", inc.translate.x), ("translate", inc.translate.y), ("translate", inc.translate.z), ("rotate_y_deg", inc.rotate_y_deg)] {
+        for (key, v) in [
+            ("translate", inc.translate.x),
+            ("translate", inc.translate.y),
+            ("translate", inc.translate.z),
+            ("rotate_y_deg", inc.rotate_y_deg),
+        ] {
             if !v.is_finite() {
                 return Err(fail(format!("{key} is not a finite number")));
             }
@@ -136,13 +141,20 @@ mod tests {
     /// A box's corners transformed one by one match the transformed box's corners.
     #[test]
     fn box_stays_a_box() {
-        let place = Place { rotation: Mat3::from_rotation_y(0.5_f32), rotate_y_deg: 0.5_f32.to_degrees(), scale: 2.0, translate: Vec3::new(1.0, 2.0, 3.0) };
+        let place = Place {
+            rotation: Mat3::from_rotation_y(0.5_f32),
+            rotate_y_deg: 0.5_f32.to_degrees(),
+            scale: 2.0,
+            translate: Vec3::new(1.0, 2.0, 3.0),
+        };
         let (min, max, rot) = (Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 2.0, 3.0), 30.0_f32);
         let corner = |min: Vec3, max: Vec3, rot: f32| {
             let c = (min + max) * 0.5;
             c + Mat3::from_rotation_y(rot.to_radians()) * (max - c)
         };
-        let Shape::Box { min: m2, max: x2, rotate_y_deg: r2 } = transform(Shape::Box { min, max, rotate_y_deg: rot }, &place) else {
+        let Shape::Box { min: m2, max: x2, rotate_y_deg: r2 } =
+            transform(Shape::Box { min, max, rotate_y_deg: rot }, &place)
+        else {
             panic!("a box")
         };
         let expected = place.point(corner(min, max, rot));

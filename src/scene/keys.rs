@@ -26,16 +26,10 @@ pub const TOP: Keys = Keys {
 /// of `TOP`, see the test below) is parsed on its own and cannot include a file.
 pub const TOP_EXTRA_OPTIONAL: &[&str] = &["include"];
 /// An `[[include]]` entry (src/scene/include.rs); the README's glTF section shows one.
-pub const INCLUDE: Keys = Keys {
-    what: "an include",
-    required: &["file"],
-    optional: &["translate", "rotate_y_deg", "scale"],
-};
-pub const CAMERA: Keys = Keys {
-    what: "[camera]",
-    required: &["eye", "target", "up", "fov_y_deg", "width", "height"],
-    optional: &[],
-};
+pub const INCLUDE: Keys =
+    Keys { what: "an include", required: &["file"], optional: &["translate", "rotate_y_deg", "scale"] };
+pub const CAMERA: Keys =
+    Keys { what: "[camera]", required: &["eye", "target", "up", "fov_y_deg", "width", "height"], optional: &[] };
 /// A `[[cameras]]` entry: a named view, the keys of `[camera]` and its name.
 pub const NAMED_CAMERA: Keys = Keys {
     what: "a [[cameras]] view",
@@ -47,13 +41,9 @@ pub const RENDER: Keys = Keys {
     required: &[],
     optional: &["spp", "max_depth", "seed", "form_factor", "shadow_rays", "exposure"],
 };
-pub const MATERIAL: Keys = Keys {
-    what: "a material",
-    required: &[],
-    optional: &["diffuse", "emission", "mirror", "transmission", "ior"],
-};
-pub const POINT_LIGHT: Keys =
-    Keys { what: "a point light", required: &["position", "intensity"], optional: &["name"] };
+pub const MATERIAL: Keys =
+    Keys { what: "a material", required: &[], optional: &["diffuse", "emission", "mirror", "transmission", "ior"] };
+pub const POINT_LIGHT: Keys = Keys { what: "a point light", required: &["position", "intensity"], optional: &["name"] };
 
 /// Keys every object takes, whatever its type.
 pub const OBJECT_COMMON_REQUIRED: &[&str] = &["type", "material"];
@@ -64,14 +54,8 @@ pub const OBJECT_TYPES: &[(&str, Keys)] = &[
     ("quad", Keys { what: "a quad", required: &["origin", "edge_u", "edge_v"], optional: &[] }),
     ("polygon", Keys { what: "a polygon", required: &["vertices"], optional: &[] }),
     ("mesh", Keys { what: "a mesh", required: &["vertices", "triangles"], optional: &[] }),
-    (
-        "sphere",
-        Keys { what: "a sphere", required: &["center", "radius"], optional: &["clip_normal", "clip_offset"] },
-    ),
-    (
-        "cylinder",
-        Keys { what: "a cylinder", required: &["base", "top", "radius"], optional: &["caps"] },
-    ),
+    ("sphere", Keys { what: "a sphere", required: &["center", "radius"], optional: &["clip_normal", "clip_offset"] }),
+    ("cylinder", Keys { what: "a cylinder", required: &["base", "top", "radius"], optional: &["caps"] }),
     ("box", Keys { what: "a box", required: &["min", "max"], optional: &["rotate_y_deg"] }),
 ];
 
@@ -91,11 +75,7 @@ pub fn check_with(
     fail: &dyn Fn(String) -> Error,
 ) -> Result<()> {
     let required: Vec<&str> = more_required.iter().chain(keys.required).copied().collect();
-    let known: Vec<&str> = required
-        .iter()
-        .copied()
-        .chain(more_optional.iter().chain(keys.optional).copied())
-        .collect();
+    let known: Vec<&str> = required.iter().copied().chain(more_optional.iter().chain(keys.optional).copied()).collect();
     for key in table.keys() {
         if !known.contains(&key.as_str()) {
             return Err(fail(format!(
@@ -107,11 +87,7 @@ pub fn check_with(
         }
     }
     if let Some(missing) = required.iter().find(|k| !table.contains_key(**k)) {
-        return Err(fail(format!(
-            "missing key '{missing}'; {} needs {}",
-            keys.what,
-            required.join(", ")
-        )));
+        return Err(fail(format!("missing key '{missing}'; {} needs {}", keys.what, required.join(", "))));
     }
     Ok(())
 }
@@ -127,11 +103,7 @@ pub fn object_type(value: Option<&Value>) -> std::result::Result<&'static Keys, 
     };
     match OBJECT_TYPES.iter().find(|(n, _)| *n == name) {
         Some((_, keys)) => Ok(keys),
-        None => Err(format!(
-            "unknown type '{name}'{}; the types are {}",
-            did_you_mean(name, &names),
-            names.join(", ")
-        )),
+        None => Err(format!("unknown type '{name}'{}; the types are {}", did_you_mean(name, &names), names.join(", "))),
     }
 }
 
@@ -216,10 +188,7 @@ mod tests {
             let mut expected = all(keys);
             expected.extend(OBJECT_COMMON_REQUIRED.iter().map(|k| k.to_string()));
             let objects = top["objects"].as_array().expect("objects");
-            let mut of_kind = objects
-                .iter()
-                .filter_map(Value::as_table)
-                .filter(|t| t["type"].as_str() == Some(kind));
+            let mut of_kind = objects.iter().filter_map(Value::as_table).filter(|t| t["type"].as_str() == Some(kind));
             let object = of_kind.next().unwrap_or_else(|| panic!("the docs example has no {kind}"));
             let mut got = used(object);
             got.retain(|k| !OBJECT_COMMON_OPTIONAL.contains(&k.as_str()));

@@ -6,15 +6,15 @@ pub mod gltf;
 mod include;
 mod keys;
 pub mod model;
-pub mod recentre;
 pub mod native;
+pub mod recentre;
 pub mod validate;
 pub mod views;
 
 use std::path::Path;
 
-pub use cornell::cornell_box;
 pub use self::gltf::{is_gltf_path, load_gltf, parse_gltf, GltfOptions};
+pub use cornell::cornell_box;
 pub use model::*;
 pub use native::{parse_scene, parse_scene_reporting};
 pub use validate::validate;

@@ -106,21 +106,48 @@ pub struct Object {
 pub enum Shape {
     /// Parallelogram `origin + s·edge_u + t·edge_v`, s, t in [0, 1];
     /// front normal = normalize(edge_u × edge_v).
-    Quad { origin: Vec3, edge_u: Vec3, edge_v: Vec3 },
+    Quad {
+        origin: Vec3,
+        edge_u: Vec3,
+        edge_v: Vec3,
+    },
     /// Planar convex polygon, counter-clockwise seen from the front.
-    Polygon { vertices: Vec<Vec3> },
+    Polygon {
+        vertices: Vec<Vec3>,
+    },
     /// Triangle mesh; front normal of triangle (a, b, c) = (b − a) × (c − a). `uvs` is
     /// empty or holds one texture coordinate per vertex.
-    Mesh { vertices: Vec<Vec3>, triangles: Vec<[u32; 3]>, uvs: Vec<[f32; 2]> },
-    Sphere { center: Vec3, radius: f32 },
+    Mesh {
+        vertices: Vec<Vec3>,
+        triangles: Vec<[u32; 3]>,
+        uvs: Vec<[f32; 2]>,
+    },
+    Sphere {
+        center: Vec3,
+        radius: f32,
+    },
     /// A sphere cut by a plane: the part with (x − center) · clip_normal ≤ clip_offset is
     /// kept (clip_normal unit; offset 0 keeps the half the normal points away from).
-    ClippedSphere { center: Vec3, radius: f32, clip_normal: Vec3, clip_offset: f32 },
+    ClippedSphere {
+        center: Vec3,
+        radius: f32,
+        clip_normal: Vec3,
+        clip_offset: f32,
+    },
     /// Circular cylinder from `base` to `top`; `caps` closes both ends with discs.
-    Cylinder { base: Vec3, top: Vec3, radius: f32, caps: bool },
+    Cylinder {
+        base: Vec3,
+        top: Vec3,
+        radius: f32,
+        caps: bool,
+    },
     /// Box from `min` to `max`, then rotated by `rotate_y_deg` about the vertical axis
     /// through its centre; six outward-facing quad faces.
-    Box { min: Vec3, max: Vec3, rotate_y_deg: f32 },
+    Box {
+        min: Vec3,
+        max: Vec3,
+        rotate_y_deg: f32,
+    },
 }
 
 /// The six faces of a `Shape::Box` as parallelograms (corner, edge u, edge v), each with

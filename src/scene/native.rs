@@ -16,9 +16,7 @@ use toml::{Table, Value};
 
 use super::include::{self, Include};
 use super::keys;
-use super::model::{
-    Camera, FormFactorEstimator, Material, Object, PointLight, RenderSettings, Scene, Shape, View,
-};
+use super::model::{Camera, FormFactorEstimator, Material, Object, PointLight, RenderSettings, Scene, Shape, View};
 use super::validate::validate;
 use crate::error::{Error, Result};
 
@@ -26,8 +24,8 @@ use crate::error::{Error, Result};
 /// path (as given) names the file in messages.
 pub fn load_native(path: &Path) -> Result<(Scene, Vec<String>)> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::file(&origin, format!("cannot read the scene file: {e}")))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Error::file(&origin, format!("cannot read the scene file: {e}")))?;
     parse_scene_reporting(&text, &origin)
 }
 
@@ -219,9 +217,7 @@ fn need<T>(value: Option<T>, key: &str) -> std::result::Result<T, String> {
 impl RawObject {
     fn shape(self) -> std::result::Result<Shape, String> {
         let v3 = |v: Option<V3>, key| need(v, key).map(Vec3::from);
-        let list = |v: Option<Vec<V3>>| {
-            need(v, "vertices").map(|l| l.into_iter().map(Vec3::from).collect())
-        };
+        let list = |v: Option<Vec<V3>>| need(v, "vertices").map(|l| l.into_iter().map(Vec3::from).collect());
         Ok(match self.kind {
             Kind::Quad => Shape::Quad {
                 origin: v3(self.origin, "origin")?,
@@ -303,13 +299,7 @@ fn check_keys(table: &Table, file: &str) -> Result<()> {
         let name = entry_name(t, kind, i);
         let fail = |m| Error::object(file, &name, m);
         let shape_keys = keys::object_type(t.get("type")).map_err(fail)?;
-        keys::check_with(
-            t,
-            shape_keys,
-            keys::OBJECT_COMMON_REQUIRED,
-            keys::OBJECT_COMMON_OPTIONAL,
-            &fail,
-        )?;
+        keys::check_with(t, shape_keys, keys::OBJECT_COMMON_REQUIRED, keys::OBJECT_COMMON_OPTIONAL, &fail)?;
     }
     for (i, t) in tables(table.get("include")) {
         let name = match t.get("file").and_then(Value::as_str) {
@@ -320,9 +310,7 @@ fn check_keys(table: &Table, file: &str) -> Result<()> {
     }
     for (i, t) in tables(table.get("point_lights")) {
         let name = entry_name(t, "point light", i);
-        keys::check(t, &keys::POINT_LIGHT, &|m| {
-            Error::file(file, format!("point light '{name}': {m}"))
-        })?;
+        keys::check(t, &keys::POINT_LIGHT, &|m| Error::file(file, format!("point light '{name}': {m}")))?;
     }
     Ok(())
 }
@@ -427,11 +415,7 @@ fn unknown_material(name: &str, materials: &[Material]) -> String {
         return format!("unknown material '{name}': the file defines no materials (add a [materials.{name}] table)");
     }
     let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
-    format!(
-        "unknown material '{name}'{}; known materials: {}",
-        keys::did_you_mean(name, &known),
-        known.join(", ")
-    )
+    format!("unknown material '{name}'{}; known materials: {}", keys::did_you_mean(name, &known), known.join(", "))
 }
 
 #[cfg(test)]
@@ -446,9 +430,7 @@ mod tests {
         let obj: RawObject = toml::from_str(ok).expect("integers parse as floats");
         assert!(matches!(obj.shape(), Ok(Shape::Sphere { radius: 1.0, .. })));
 
-        let err = toml::from_str::<RawObject>(&format!("{ok}radus = 2\n"))
-            .err()
-            .expect("unknown key accepted");
+        let err = toml::from_str::<RawObject>(&format!("{ok}radus = 2\n")).err().expect("unknown key accepted");
         assert!(err.to_string().contains("radus"), "{err}");
 
         let err = toml::from_str::<RawObject>(&ok.replace("radius = 1", "radius = 'big'"))
@@ -462,10 +444,9 @@ mod tests {
         let m: RawMaterial = toml::from_str("").expect("all material keys are optional");
         assert_eq!(m.ior, 1.5);
         assert_eq!(m.diffuse, [0.0; 3]);
-        let c: RawObject = toml::from_str(
-            "type = 'cylinder'\nmaterial = 'm'\nbase = [0,0,0]\ntop = [0,1,0]\nradius = 1",
-        )
-        .expect("caps is optional");
+        let c: RawObject =
+            toml::from_str("type = 'cylinder'\nmaterial = 'm'\nbase = [0,0,0]\ntop = [0,1,0]\nradius = 1")
+                .expect("caps is optional");
         assert!(matches!(c.shape(), Ok(Shape::Cylinder { caps: true, .. })));
     }
 }

@@ -20,7 +20,12 @@ fn points(shape: &Shape) -> Vec<Vec3> {
             vec![*center - Vec3::splat(*radius), *center + Vec3::splat(*radius)]
         }
         Shape::Cylinder { base, top, radius, .. } => {
-            vec![*base - Vec3::splat(*radius), *top + Vec3::splat(*radius), *base + Vec3::splat(*radius), *top - Vec3::splat(*radius)]
+            vec![
+                *base - Vec3::splat(*radius),
+                *top + Vec3::splat(*radius),
+                *base + Vec3::splat(*radius),
+                *top - Vec3::splat(*radius),
+            ]
         }
         Shape::Box { min, max, .. } => vec![*min, *max],
     }

@@ -43,10 +43,16 @@ pub fn validate(scene: &Scene) -> Result<()> {
     camera(&scene.camera).map_err(|m| Error::file(file, format!("camera: {m}")))?;
     for (i, v) in scene.views.iter().enumerate() {
         if v.name.trim().is_empty() {
-            return Err(Error::file(file, format!("view {i}: the name is empty; every [[cameras]] entry needs a name")));
+            return Err(Error::file(
+                file,
+                format!("view {i}: the name is empty; every [[cameras]] entry needs a name"),
+            ));
         }
         if let Some(j) = scene.views[..i].iter().position(|w| w.name == v.name) {
-            return Err(Error::file(file, format!("view '{}': the name is used by view {j} too; view names must differ", v.name)));
+            return Err(Error::file(
+                file,
+                format!("view '{}': the name is used by view {j} too; view names must differ", v.name),
+            ));
         }
         camera(&v.camera).map_err(|m| Error::file(file, format!("view '{}': {m}", v.name)))?;
     }
@@ -59,15 +65,16 @@ pub fn validate(scene: &Scene) -> Result<()> {
         if let Some(t) = m.texture.filter(|&t| t >= scene.textures.len()) {
             return Err(Error::file(
                 file,
-                format!("material '{}': texture index {t} is out of range (the scene has {} textures)", m.name, scene.textures.len()),
+                format!(
+                    "material '{}': texture index {t} is out of range (the scene has {} textures)",
+                    m.name,
+                    scene.textures.len()
+                ),
             ));
         }
     }
     if scene.objects.is_empty() {
-        return Err(Error::file(
-            file,
-            "the scene has no objects; add at least one [[objects]] entry",
-        ));
+        return Err(Error::file(file, "the scene has no objects; add at least one [[objects]] entry"));
     }
     for o in &scene.objects {
         object(o, &scene.materials).map_err(|m| Error::object(file, &o.name, m))?;
@@ -206,9 +213,7 @@ fn camera(c: &Camera) -> Check {
     }
     for (key, v) in [("width", c.width), ("height", c.height)] {
         if v == 0 || v > MAX_IMAGE_SIZE {
-            return Err(format!(
-                "{key} = {v} is out of range: must be 1 to {MAX_IMAGE_SIZE} pixels"
-            ));
+            return Err(format!("{key} = {v} is out of range: must be 1 to {MAX_IMAGE_SIZE} pixels"));
         }
     }
     Ok(())
@@ -386,10 +391,7 @@ fn shape(s: &Shape) -> Check {
             length("radius", *radius)?;
             let scale = base.abs().max(top.abs()).max_element() as f64;
             if (top.as_dvec3() - base.as_dvec3()).length() <= 1e-6 * scale {
-                return Err(format!(
-                    "base and top are the same point {}: the cylinder has no axis",
-                    vec(*base)
-                ));
+                return Err(format!("base and top are the same point {}: the cylinder has no axis", vec(*base)));
             }
             Ok(())
         }
@@ -459,9 +461,7 @@ fn polygon(vertices: &[Vec3]) -> Check {
         return Err(format!("a polygon needs at least 3 vertices, this one has {n}"));
     }
     if n > MAX_POLYGON_VERTICES {
-        return Err(format!(
-            "a polygon may have at most {MAX_POLYGON_VERTICES} vertices, this one has {n}"
-        ));
+        return Err(format!("a polygon may have at most {MAX_POLYGON_VERTICES} vertices, this one has {n}"));
     }
     for (i, v) in vertices.iter().enumerate() {
         coordinate(&format!("vertex {i}"), *v)?;
@@ -510,10 +510,7 @@ fn polygon(vertices: &[Vec3]) -> Check {
         total += sin.atan2(e1.dot(e2));
     }
     if (total - TAU).abs() > 1e-3 {
-        return Err(format!(
-            "the polygon is self-intersecting: its boundary winds {} times around",
-            num(total / TAU)
-        ));
+        return Err(format!("the polygon is self-intersecting: its boundary winds {} times around", num(total / TAU)));
     }
     Ok(())
 }

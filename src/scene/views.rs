@@ -33,7 +33,8 @@ struct RawView {
 /// format's `[[cameras]]` (README), one per frame in order.
 pub fn load_camera_path(path: &Path) -> Result<Vec<View>> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| Error::file(&file, format!("cannot read the camera path: {e}")))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Error::file(&file, format!("cannot read the camera path: {e}")))?;
     let table: Table = text.parse().map_err(|e| Error::file(&file, e))?;
     for key in table.keys() {
         if key != "cameras" {
@@ -42,7 +43,10 @@ pub fn load_camera_path(path: &Path) -> Result<Vec<View>> {
     }
     if let Some(Value::Array(entries)) = table.get("cameras") {
         for (i, t) in entries.iter().filter_map(Value::as_table).enumerate() {
-            let name = t.get("name").and_then(Value::as_str).map_or(format!("[[cameras]] #{}", i + 1), |n| format!("view '{n}'"));
+            let name = t
+                .get("name")
+                .and_then(Value::as_str)
+                .map_or(format!("[[cameras]] #{}", i + 1), |n| format!("view '{n}'"));
             keys::check(t, &keys::NAMED_CAMERA, &|m| Error::file(&file, format!("{name}: {m}")))?;
         }
     }
@@ -77,11 +81,9 @@ pub fn select(scene: &Scene, spec: &str) -> Result<(usize, View)> {
             Error::Input(format!("--view {i}: {} has {} views: {}", scene.origin, views.len(), listed()))
         });
     }
-    views
-        .iter()
-        .position(|v| v.name == spec)
-        .map(|i| (i, views[i].clone()))
-        .ok_or_else(|| Error::Input(format!("--view '{spec}': {} has no view of that name; its views: {}", scene.origin, listed())))
+    views.iter().position(|v| v.name == spec).map(|i| (i, views[i].clone())).ok_or_else(|| {
+        Error::Input(format!("--view '{spec}': {} has no view of that name; its views: {}", scene.origin, listed()))
+    })
 }
 
 /// The output path for frame `frame`: the first run of `#` replaced by the number, zero

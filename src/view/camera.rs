@@ -63,11 +63,7 @@ impl CameraController {
         let d = target - eye;
         self.distance = d.length().max(1e-6);
         let f = d / self.distance;
-        self.pitch = f
-            .dot(self.up)
-            .clamp(-1.0, 1.0)
-            .asin()
-            .clamp(-MAX_PITCH, MAX_PITCH);
+        self.pitch = f.dot(self.up).clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH);
         self.yaw = f.dot(self.e2).atan2(f.dot(self.e1));
         self.target = target;
         self.exact_eye = Some(eye);
@@ -90,20 +86,12 @@ impl CameraController {
     }
 
     pub fn eye(&self) -> Vec3 {
-        self.exact_eye
-            .unwrap_or_else(|| self.target - self.forward() * self.distance)
+        self.exact_eye.unwrap_or_else(|| self.target - self.forward() * self.distance)
     }
 
     /// The camera of a `width` × `height` frame.
     pub fn camera(&self, width: u32, height: u32) -> Camera {
-        Camera {
-            eye: self.eye(),
-            target: self.target,
-            up: self.home.up,
-            fov_y_deg: self.home.fov_y_deg,
-            width,
-            height,
-        }
+        Camera { eye: self.eye(), target: self.target, up: self.home.up, fov_y_deg: self.home.fov_y_deg, width, height }
     }
 
     /// A mouse drag of (dx, dy) pixels: orbit around the target, or turn from the eye.
@@ -156,14 +144,7 @@ mod tests {
     use super::*;
 
     fn camera(eye: Vec3, target: Vec3, up: Vec3) -> Camera {
-        Camera {
-            eye,
-            target,
-            up,
-            fov_y_deg: 40.0,
-            width: 64,
-            height: 48,
-        }
+        Camera { eye, target, up, fov_y_deg: 40.0, width: 64, height: 48 }
     }
 
     #[test]
@@ -191,11 +172,7 @@ mod tests {
         let mut f = CameraController::new(&c);
         f.toggle_mode();
         f.drag(120.0, -40.0);
-        assert!(
-            (f.eye() - c.eye).length() < 1e-4,
-            "the eye stayed: {}",
-            f.eye()
-        );
+        assert!((f.eye() - c.eye).length() < 1e-4, "the eye stayed: {}", f.eye());
         // Pitch stops short of the pole: the basis never degenerates.
         k.drag(0.0, -1e6);
         assert!(k.forward().is_finite() && k.right().is_finite());
@@ -206,11 +183,7 @@ mod tests {
         let c = camera(Vec3::new(0.0, 0.0, 2.0), Vec3::ZERO, Vec3::Y);
         let mut k = CameraController::new(&c);
         k.travel(0.0, 0.0, 0.5);
-        assert!(
-            (k.eye() - Vec3::new(0.0, 0.0, 1.0)).length() < 1e-5,
-            "{}",
-            k.eye()
-        );
+        assert!((k.eye() - Vec3::new(0.0, 0.0, 1.0)).length() < 1e-5, "{}", k.eye());
         k.zoom(3.0);
         k.pan(10.0, 5.0);
         k.reset();

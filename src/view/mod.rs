@@ -131,16 +131,8 @@ pub fn run(config: ViewConfig) -> Result<ViewReport> {
             "radioray view needs a display and found none ({e}); set DISPLAY, or render to a file with `radioray render`"
         ))
     })?;
-    let mut app = App {
-        config,
-        viewer: None,
-        error: None,
-        report: ViewReport::default(),
-        validation: false,
-    };
-    event_loop
-        .run_app(&mut app)
-        .map_err(|e| Error::Gpu(format!("the window's event loop failed: {e}")))?;
+    let mut app = App { config, viewer: None, error: None, report: ViewReport::default(), validation: false };
+    event_loop.run_app(&mut app).map_err(|e| Error::Gpu(format!("the window's event loop failed: {e}")))?;
     // Everything on the device is gone here (the viewer dropped before the window).
     app.viewer = None;
     if let Some(e) = app.error {
@@ -148,9 +140,7 @@ pub fn run(config: ViewConfig) -> Result<ViewReport> {
     }
     let messages = crate::gpu::validation_message_count();
     if app.validation && messages > 0 {
-        return Err(Error::Gpu(format!(
-            "the Vulkan validation layers reported {messages} messages (above)"
-        )));
+        return Err(Error::Gpu(format!("the Vulkan validation layers reported {messages} messages (above)")));
     }
     Ok(app.report)
 }
@@ -288,9 +278,7 @@ impl ApplicationHandler for App {
                     let (dx, dy) = ((position.x - x) as f32, (position.y - y) as f32);
                     if v.buttons.contains(&MouseButton::Left) {
                         v.controller.drag(dx, dy);
-                    } else if v.buttons.contains(&MouseButton::Right)
-                        || v.buttons.contains(&MouseButton::Middle)
-                    {
+                    } else if v.buttons.contains(&MouseButton::Right) || v.buttons.contains(&MouseButton::Middle) {
                         v.controller.pan(dx, dy);
                     }
                 }
@@ -329,8 +317,7 @@ impl ApplicationHandler for App {
             return;
         }
         v.tick();
-        let refining =
-            v.summed < MAX_FRAMES_SUMMED || v.key.as_ref() != Some(&v.frame_key()) || v.recreate;
+        let refining = v.summed < MAX_FRAMES_SUMMED || v.key.as_ref() != Some(&v.frame_key()) || v.recreate;
         // Minimised: wait for the Resized event that brings the window back.
         if (target.is_some() || refining) && !v.minimised {
             event_loop.set_control_flow(ControlFlow::Poll);
@@ -346,9 +333,7 @@ impl ApplicationHandler for App {
 
 fn window_handles(window: &Window) -> Result<WindowHandles> {
     let bad = |e: winit::raw_window_handle::HandleError| {
-        Error::NoDevice(format!(
-            "the window has no native handle ({e}); render to a file with `radioray render`"
-        ))
+        Error::NoDevice(format!("the window has no native handle ({e}); render to a file with `radioray render`"))
     };
     Ok(WindowHandles {
         display: window.display_handle().map_err(bad)?.as_raw(),
@@ -363,14 +348,9 @@ impl Viewer {
             .with_title("radioray view")
             .with_inner_size(PhysicalSize::new(camera.width, camera.height));
         let window = event_loop.create_window(attributes).map_err(|e| {
-            Error::NoDevice(format!(
-                "cannot open a window ({e}); render to a file with `radioray render`"
-            ))
+            Error::NoDevice(format!("cannot open a window ({e}); render to a file with `radioray render`"))
         })?;
-        let request = DeviceRequest {
-            window: Some(window_handles(&window)?),
-            ..config.device.clone()
-        };
+        let request = DeviceRequest { window: Some(window_handles(&window)?), ..config.device.clone() };
         let renderer = Renderer::new(&request)?;
         let session = Session::new(renderer, &config.scene)?;
         Ok(Viewer {
@@ -379,11 +359,7 @@ impl Viewer {
             session,
             controller: CameraController::new(camera),
             settings: config.scene.settings.clone(),
-            options: FrameOptions {
-                progress: false,
-                rows: None,
-                ..config.options.clone()
-            },
+            options: FrameOptions { progress: false, rows: None, ..config.options.clone() },
             script: config.script.clone(),
             frame: 0,
             summed: 0,
@@ -504,11 +480,7 @@ impl Viewer {
         };
         report.swapchains += 1;
         let (w, h) = (chain.extent.width, chain.extent.height);
-        if self
-            .images
-            .as_ref()
-            .is_none_or(|i| (i.width, i.height) != (w, h))
-        {
+        if self.images.as_ref().is_none_or(|i| (i.width, i.height) != (w, h)) {
             self.images = None;
             let ctx = &self.session.renderer().ctx;
             let pixels = w as u64 * h as u64;
@@ -545,8 +517,7 @@ impl Viewer {
         if let Some(pose) = self.script.as_ref().map(|s| s.pose(self.frame).clone()) {
             // What the M, I and F keys switch, from this pose on.
             self.options.method = pose.method().unwrap_or(self.options.method);
-            self.options.radiosity.indirect =
-                pose.indirect().unwrap_or(self.options.radiosity.indirect);
+            self.options.radiosity.indirect = pose.indirect().unwrap_or(self.options.radiosity.indirect);
             self.settings.form_factor = pose.form_factor.unwrap_or(self.settings.form_factor);
         }
         let key = self.frame_key();
@@ -596,25 +567,10 @@ impl Viewer {
         let renderer = self.session.renderer_mut();
         let ctx = &renderer.ctx;
         let push = std::mem::size_of::<GpuViewPresent>() as u32;
-        let kernel = renderer.kernels.get(
-            ctx,
-            "view_present",
-            shaders::VIEW_PRESENT,
-            &[0, 1, 2],
-            push,
-            &[],
-        )?;
-        kernel.bind(
-            ctx,
-            &[(0, &images.frame), (1, &images.sum), (2, &images.display)],
-        )?;
+        let kernel = renderer.kernels.get(ctx, "view_present", shaders::VIEW_PRESENT, &[0, 1, 2], push, &[])?;
+        kernel.bind(ctx, &[(0, &images.frame), (1, &images.sum), (2, &images.display)])?;
         ctx.submit("view present", |device, cmd| {
-            kernel.record_dispatch(
-                device,
-                cmd,
-                [w.div_ceil(8), h.div_ceil(8), 1],
-                bytemuck::bytes_of(&params),
-            );
+            kernel.record_dispatch(device, cmd, [w.div_ceil(8), h.div_ceil(8), 1], bytemuck::bytes_of(&params));
             crate::gpu::pipeline::record_compute_barrier(device, cmd);
         })?;
         self.show()?;
@@ -657,15 +613,9 @@ impl Viewer {
             .to_lowercase(),
             Method::Path => "path tracer".to_string(),
         };
-        let pass = if self.options.method == Method::Path {
-            "path"
-        } else {
-            "pass 2"
-        };
+        let pass = if self.options.method == Method::Path { "path" } else { "pass 2" };
         let gpu = trace_gpu_ms.map_or(String::new(), |g| format!(", {pass} {g:.1} ms GPU"));
-        let pass1 = report
-            .pass1_gpu_ms
-            .map_or(String::new(), |g| format!(" | pass 1 {g:.1} ms GPU (once)"));
+        let pass1 = report.pass1_gpu_ms.map_or(String::new(), |g| format!(" | pass 1 {g:.1} ms GPU (once)"));
         let mode = match self.controller.mode {
             Mode::Orbit => "orbit",
             Mode::Fly => "fly",
@@ -679,26 +629,14 @@ impl Viewer {
     /// Writes the current mean (linear radiance) as .exr, or .png with the scene's exposure.
     fn save(&self, path: &Path) -> Result<()> {
         let Some(images) = self.images.as_ref().filter(|_| self.summed > 0) else {
-            return Err(Error::Input(format!(
-                "{}: no frame was rendered to save",
-                path.display()
-            )));
+            return Err(Error::Input(format!("{}: no frame was rendered to save", path.display())));
         };
         crate::image_io::output_format(path)?;
         let ctx = &self.session.renderer().ctx;
         let sum: Vec<[f32; 4]> = images.sum.read_as(ctx)?;
         let scale = 1.0 / self.summed as f32;
         let n = images.width as usize * images.height as usize;
-        let pixels: Vec<[f32; 3]> = sum[..n]
-            .iter()
-            .map(|p| [p[0] * scale, p[1] * scale, p[2] * scale])
-            .collect();
-        crate::image_io::write_image(
-            path,
-            images.width,
-            images.height,
-            &pixels,
-            self.settings.exposure,
-        )
+        let pixels: Vec<[f32; 3]> = sum[..n].iter().map(|p| [p[0] * scale, p[1] * scale, p[2] * scale]).collect();
+        crate::image_io::write_image(path, images.width, images.height, &pixels, self.settings.exposure)
     }
 }

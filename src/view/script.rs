@@ -48,15 +48,11 @@ pub struct Pose {
 
 impl Pose {
     pub fn method(&self) -> Option<Method> {
-        self.method
-            .as_deref()
-            .and_then(|m| Method::from_str(m, true).ok())
+        self.method.as_deref().and_then(|m| Method::from_str(m, true).ok())
     }
 
     pub fn indirect(&self) -> Option<IndirectMode> {
-        self.indirect
-            .as_deref()
-            .and_then(|m| IndirectMode::from_str(m, true).ok())
+        self.indirect.as_deref().and_then(|m| IndirectMode::from_str(m, true).ok())
     }
 }
 
@@ -96,23 +92,15 @@ impl Script {
             }
             if let Some(up) = p.up {
                 let up = Vec3::from(up);
-                if !up.is_finite()
-                    || up.cross(target - eye).length()
-                        < 1e-6 * up.length() * (target - eye).length()
-                {
-                    return Err(bad(
-                        "up must be finite and not along the view direction".into()
-                    ));
+                if !up.is_finite() || up.cross(target - eye).length() < 1e-6 * up.length() * (target - eye).length() {
+                    return Err(bad("up must be finite and not along the view direction".into()));
                 }
             }
             if p.fov_y_deg.is_some_and(|f| !(f > 0.0 && f < 180.0)) {
                 return Err(bad("fov_y_deg must be in (0, 180)".into()));
             }
             if p.method.is_some() && p.method().is_none() {
-                return Err(bad(format!(
-                    "method {:?}: give radioray or path",
-                    p.method.as_deref().unwrap_or("")
-                )));
+                return Err(bad(format!("method {:?}: give radioray or path", p.method.as_deref().unwrap_or(""))));
             }
             if p.indirect.is_some() && p.indirect().is_none() {
                 return Err(bad(format!(
@@ -123,11 +111,7 @@ impl Script {
             match (p.width, p.height) {
                 (Some(w), Some(h)) if w > 0 && h > 0 && w <= 8192 && h <= 8192 => {}
                 (None, None) => {}
-                _ => {
-                    return Err(bad(
-                        "give width and height together, 1 to 8192 pixels".into()
-                    ))
-                }
+                _ => return Err(bad("give width and height together, 1 to 8192 pixels".into())),
             }
         }
         Ok(Script { poses: raw.poses })
@@ -172,30 +156,12 @@ mod tests {
     fn bad_scripts_name_the_pose() {
         for (text, why) in [
             ("", "missing field"),
-            (
-                "[[poses]]\nframes = 0\neye = [0,0,1]\ntarget = [0,0,0]\n",
-                "#1: frames = 0",
-            ),
-            (
-                "[[poses]]\nframes = 1\neye = [0,0,0]\ntarget = [0,0,0]\n",
-                "apart",
-            ),
-            (
-                "[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nwidth = 4\n",
-                "together",
-            ),
-            (
-                "[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nzoom = 4\n",
-                "unknown field",
-            ),
-            (
-                "[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nmethod = \"whitted\"\n",
-                "radioray or path",
-            ),
-            (
-                "[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nindirect = \"x\"\n",
-                "gather",
-            ),
+            ("[[poses]]\nframes = 0\neye = [0,0,1]\ntarget = [0,0,0]\n", "#1: frames = 0"),
+            ("[[poses]]\nframes = 1\neye = [0,0,0]\ntarget = [0,0,0]\n", "apart"),
+            ("[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nwidth = 4\n", "together"),
+            ("[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nzoom = 4\n", "unknown field"),
+            ("[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nmethod = \"whitted\"\n", "radioray or path"),
+            ("[[poses]]\nframes = 1\neye = [0,0,1]\ntarget = [0,0,0]\nindirect = \"x\"\n", "gather"),
         ] {
             let e = Script::parse("s.toml", text).expect_err(text).to_string();
             assert!(e.contains("s.toml") && e.contains(why), "{text}: {e}");

@@ -49,12 +49,7 @@ fn pick_format(formats: &[vk::SurfaceFormatKHR]) -> Option<(vk::SurfaceFormatKHR
         (vk::Format::B8G8R8A8_SRGB, true),
         (vk::Format::R8G8B8A8_SRGB, false),
     ];
-    wanted.iter().find_map(|&(format, bgra)| {
-        formats
-            .iter()
-            .find(|f| f.format == format)
-            .map(|f| (*f, bgra))
-    })
+    wanted.iter().find_map(|&(format, bgra)| formats.iter().find(|f| f.format == format).map(|f| (*f, bgra)))
 }
 
 impl Swapchain {
@@ -80,10 +75,7 @@ impl Swapchain {
         if extent.width == 0 || extent.height == 0 {
             return Ok(None);
         }
-        if !caps
-            .supported_usage_flags
-            .contains(vk::ImageUsageFlags::TRANSFER_DST)
-        {
+        if !caps.supported_usage_flags.contains(vk::ImageUsageFlags::TRANSFER_DST) {
             return Err(Error::NoDevice(format!(
                 "{}: its swapchain images cannot be copied to (no TRANSFER_DST usage); render to a file with `radioray render`",
                 ctx.info.name
@@ -140,32 +132,23 @@ impl Swapchain {
             cmd: vk::CommandBuffer::null(),
         };
         // Drop of `chain` destroys what was made if a later step fails.
-        chain.handle =
-            unsafe { chain.loader.create_swapchain(&info, None) }.vk("vkCreateSwapchainKHR")?;
-        chain.images = unsafe { chain.loader.get_swapchain_images(chain.handle) }
-            .vk("vkGetSwapchainImagesKHR")?;
-        let semaphore = || {
-            unsafe { device.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }
-                .vk("vkCreateSemaphore")
-        };
+        chain.handle = unsafe { chain.loader.create_swapchain(&info, None) }.vk("vkCreateSwapchainKHR")?;
+        chain.images = unsafe { chain.loader.get_swapchain_images(chain.handle) }.vk("vkGetSwapchainImagesKHR")?;
+        let semaphore =
+            || unsafe { device.create_semaphore(&vk::SemaphoreCreateInfo::default(), None) }.vk("vkCreateSemaphore");
         chain.acquired = semaphore()?;
         for _ in 0..chain.images.len() {
             let s = semaphore()?;
             chain.rendered.push(s);
         }
-        chain.fence = unsafe {
-            device.create_fence(
-                &vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED),
-                None,
-            )
-        }
-        .vk("vkCreateFence")?;
+        chain.fence =
+            unsafe { device.create_fence(&vk::FenceCreateInfo::default().flags(vk::FenceCreateFlags::SIGNALED), None) }
+                .vk("vkCreateFence")?;
         let alloc = vk::CommandBufferAllocateInfo::default()
             .command_pool(shared.command_pool)
             .level(vk::CommandBufferLevel::PRIMARY)
             .command_buffer_count(1);
-        chain.cmd =
-            unsafe { device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
+        chain.cmd = unsafe { device.allocate_command_buffers(&alloc) }.vk("vkAllocateCommandBuffers")?[0];
         shared.name(chain.handle, "radioray view swapchain");
         shared.name(chain.cmd, "radioray view present");
         Ok(Some(chain))
@@ -173,12 +156,8 @@ impl Swapchain {
 
     /// Waits until the last frame's copy has read the display buffer.
     pub fn wait(&self) -> Result<()> {
-        unsafe {
-            self.shared
-                .device
-                .wait_for_fences(&[self.fence], true, TIMEOUT_NS)
-        }
-        .vk("waiting for the last present")
+        unsafe { self.shared.device.wait_for_fences(&[self.fence], true, TIMEOUT_NS) }
+            .vk("waiting for the last present")
     }
 
     /// Copies `display` (one packed 8-bit pixel per u32, the swapchain's extent) into the
@@ -187,32 +166,20 @@ impl Swapchain {
         let device = &self.shared.device;
         self.wait()?;
         let (index, suboptimal) = match unsafe {
-            self.loader.acquire_next_image(
-                self.handle,
-                TIMEOUT_NS,
-                self.acquired,
-                vk::Fence::null(),
-            )
+            self.loader.acquire_next_image(self.handle, TIMEOUT_NS, self.acquired, vk::Fence::null())
         } {
             Ok(r) => r,
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => return Ok(Presented::Recreate),
             Err(e) => return Err(Error::Gpu(format!("vkAcquireNextImageKHR failed: {e}"))),
         };
         let image = self.images[index as usize];
-        let range = vk::ImageSubresourceRange::default()
-            .aspect_mask(vk::ImageAspectFlags::COLOR)
-            .level_count(1)
-            .layer_count(1);
+        let range =
+            vk::ImageSubresourceRange::default().aspect_mask(vk::ImageAspectFlags::COLOR).level_count(1).layer_count(1);
         unsafe {
             device.reset_fences(&[self.fence]).vk("vkResetFences")?;
-            device
-                .reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
-                .vk("vkResetCommandBuffer")?;
-            let begin = vk::CommandBufferBeginInfo::default()
-                .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
-            device
-                .begin_command_buffer(self.cmd, &begin)
-                .vk("vkBeginCommandBuffer")?;
+            device.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty()).vk("vkResetCommandBuffer")?;
+            let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
+            device.begin_command_buffer(self.cmd, &begin).vk("vkBeginCommandBuffer")?;
             let to_transfer = vk::ImageMemoryBarrier::default()
                 .src_access_mask(vk::AccessFlags::empty())
                 .dst_access_mask(vk::AccessFlags::TRANSFER_WRITE)
@@ -233,15 +200,9 @@ impl Swapchain {
             );
             let region = vk::BufferImageCopy::default()
                 .image_subresource(
-                    vk::ImageSubresourceLayers::default()
-                        .aspect_mask(vk::ImageAspectFlags::COLOR)
-                        .layer_count(1),
+                    vk::ImageSubresourceLayers::default().aspect_mask(vk::ImageAspectFlags::COLOR).layer_count(1),
                 )
-                .image_extent(vk::Extent3D {
-                    width: self.extent.width,
-                    height: self.extent.height,
-                    depth: 1,
-                });
+                .image_extent(vk::Extent3D { width: self.extent.width, height: self.extent.height, depth: 1 });
             device.cmd_copy_buffer_to_image(
                 self.cmd,
                 display.raw,
@@ -267,9 +228,7 @@ impl Swapchain {
                 &[],
                 &[to_present],
             );
-            device
-                .end_command_buffer(self.cmd)
-                .vk("vkEndCommandBuffer")?;
+            device.end_command_buffer(self.cmd).vk("vkEndCommandBuffer")?;
             let waits = [self.acquired];
             let stages = [vk::PipelineStageFlags::TRANSFER];
             let signals = [self.rendered[index as usize]];
@@ -279,15 +238,11 @@ impl Swapchain {
                 .wait_dst_stage_mask(&stages)
                 .command_buffers(&cmds)
                 .signal_semaphores(&signals)];
-            device
-                .queue_submit(self.shared.queue, &submit, self.fence)
-                .vk("vkQueueSubmit (present copy)")?;
+            device.queue_submit(self.shared.queue, &submit, self.fence).vk("vkQueueSubmit (present copy)")?;
             let chains = [self.handle];
             let indices = [index];
-            let present = vk::PresentInfoKHR::default()
-                .wait_semaphores(&signals)
-                .swapchains(&chains)
-                .image_indices(&indices);
+            let present =
+                vk::PresentInfoKHR::default().wait_semaphores(&signals).swapchains(&chains).image_indices(&indices);
             match self.loader.queue_present(self.shared.queue, &present) {
                 Ok(false) if !suboptimal => Ok(Presented::Shown),
                 Ok(_) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(Presented::Recreate),

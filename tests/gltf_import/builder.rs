@@ -93,7 +93,13 @@ impl Gltf {
     }
 
     /// A primitive of `mode` over new POSITION (and optional index) accessors.
-    pub fn primitive(&mut self, positions: &[[f32; 3]], indices: Option<&[u32]>, mode: u32, material: Option<usize>) -> Value {
+    pub fn primitive(
+        &mut self,
+        positions: &[[f32; 3]],
+        indices: Option<&[u32]>,
+        mode: u32,
+        material: Option<usize>,
+    ) -> Value {
         let p = self.positions(positions);
         let mut prim = json!({ "attributes": { "POSITION": p }, "mode": mode });
         if let Some(i) = indices {
@@ -149,8 +155,11 @@ impl Gltf {
     /// A `.gltf` and its buffer in `bin_name` beside it.
     pub fn write_external(&self, path: &Path, bin_name: &str) -> PathBuf {
         std::fs::write(path.with_file_name(bin_name), &self.bin).expect("write bin");
-        std::fs::write(path, serde_json::to_vec_pretty(&self.with_buffer(Some(bin_name.replace(' ', "%20")))).expect("json"))
-            .expect("write");
+        std::fs::write(
+            path,
+            serde_json::to_vec_pretty(&self.with_buffer(Some(bin_name.replace(' ', "%20")))).expect("json"),
+        )
+        .expect("write");
         path.to_path_buf()
     }
 

@@ -112,11 +112,19 @@ fn component(bytes: &[u8], t: DataType, normalized: bool) -> f32 {
         DataType::I8 => f32::from(bytes[0] as i8),
         DataType::U16 => {
             let v = f32::from(u16::from_le_bytes([bytes[0], bytes[1]]));
-            if normalized { v / 65535.0 } else { v }
+            if normalized {
+                v / 65535.0
+            } else {
+                v
+            }
         }
         DataType::I16 => {
             let v = f32::from(i16::from_le_bytes([bytes[0], bytes[1]]));
-            if normalized { (v / 32767.0).max(-1.0) } else { v }
+            if normalized {
+                (v / 32767.0).max(-1.0)
+            } else {
+                v
+            }
         }
         DataType::U32 => u32::from_le_bytes([bytes[0], bytes[1], bytes[2], bytes[3]]) as f32,
     }

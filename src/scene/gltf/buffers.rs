@@ -37,7 +37,10 @@ pub fn load<'a>(doc: &gltf::Document, dir: &Path, bin: Option<&'a [u8]>) -> Resu
         };
         // Longer is fine (a GLB chunk is padded to 4 bytes); shorter means missing data.
         if (data.len() as u64) < declared {
-            return Err(format!("{label} has {} bytes, but its byteLength says {declared}: the data is short", data.len()));
+            return Err(format!(
+                "{label} has {} bytes, but its byteLength says {declared}: the data is short",
+                data.len()
+            ));
         }
         out.push(data);
     }
@@ -91,7 +94,9 @@ fn percent_decode(uri: &str) -> Result<String, String> {
     while i < bytes.len() {
         if bytes[i] == b'%' {
             let hex = bytes.get(i + 1..i + 3).and_then(|h| std::str::from_utf8(h).ok());
-            let byte = hex.and_then(|h| u8::from_str_radix(h, 16).ok()).ok_or("a '%' in the uri is not followed by two hex digits")?;
+            let byte = hex
+                .and_then(|h| u8::from_str_radix(h, 16).ok())
+                .ok_or("a '%' in the uri is not followed by two hex digits")?;
             out.push(byte);
             i += 3;
         } else {

@@ -43,7 +43,13 @@ fn names(c: &Candidate) -> String {
 
 /// The scene camera (`doc` is the file the placed nodes are from). `wanted` is `--camera NAME`; `objects` (world space) are framed
 /// when there is no camera.
-pub fn choose(doc: &gltf::Document, placed: &[Placed], wanted: Option<&str>, objects: &[Object], w: &mut Warnings) -> Result<Camera, String> {
+pub fn choose(
+    doc: &gltf::Document,
+    placed: &[Placed],
+    wanted: Option<&str>,
+    objects: &[Object],
+    w: &mut Warnings,
+) -> Result<Camera, String> {
     let mut candidates = Vec::new();
     let mut orthographic = Vec::new();
     for p in placed {
@@ -58,7 +64,10 @@ pub fn choose(doc: &gltf::Document, placed: &[Placed], wanted: Option<&str>, obj
                 candidates.push(Candidate { yfov: q.yfov, aspect: q.aspect_ratio, camera, placed: p })
             }
             (Checked::Valid(Type::Perspective), None) => {
-                return Err(format!("{label} on {}: its type is perspective but it has no 'perspective' object", nodes::label(&p.node)))
+                return Err(format!(
+                    "{label} on {}: its type is perspective but it has no 'perspective' object",
+                    nodes::label(&p.node)
+                ))
             }
             _ => {
                 w.add(&ORTHOGRAPHIC, camera.name().map_or(nodes::label(&p.node), str::to_string));
@@ -75,7 +84,11 @@ pub fn choose(doc: &gltf::Document, placed: &[Placed], wanted: Option<&str>, obj
             }
             if found.is_none() {
                 let list: Vec<String> = candidates.iter().map(names).collect();
-                let known = if list.is_empty() { "the file has no perspective cameras".to_string() } else { format!("its perspective cameras are {}", list.join(", ")) };
+                let known = if list.is_empty() {
+                    "the file has no perspective cameras".to_string()
+                } else {
+                    format!("its perspective cameras are {}", list.join(", "))
+                };
                 return Err(format!("no camera or camera node named '{name}'; {known}"));
             }
             found

@@ -17,11 +17,10 @@ use crate::scene::model::PointLight;
 pub const LUMENS_PER_WATT: f32 = 683.0;
 
 static SPOT: Kind = Kind { what: "spot lights", then: "rendered as point lights (the cone is ignored)" };
-static DIRECTIONAL: Kind = Kind {
-    what: "directional lights",
-    then: "skipped (radioray has point lights and emissive surfaces only)",
-};
-static RANGE: Kind = Kind { what: "lights with a range", then: "the range is ignored (inverse-square falloff everywhere)" };
+static DIRECTIONAL: Kind =
+    Kind { what: "directional lights", then: "skipped (radioray has point lights and emissive surfaces only)" };
+static RANGE: Kind =
+    Kind { what: "lights with a range", then: "the range is ignored (inverse-square falloff everywhere)" };
 
 /// The point lights of the placed nodes.
 pub fn point_lights(placed: &[Placed], w: &mut Warnings) -> Result<Vec<PointLight>, String> {

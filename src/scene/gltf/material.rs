@@ -40,10 +40,8 @@ static ROUGH_METAL: Kind = Kind {
     what: "rough metals (metallic > 0.1, roughness ≥ 0.9)",
     then: "rendered as diffuse in the base colour (rule M2)",
 };
-static FROSTED: Kind = Kind {
-    what: "transmissive materials with roughness above 0.1",
-    then: "rendered as smooth glass",
-};
+static FROSTED: Kind =
+    Kind { what: "transmissive materials with roughness above 0.1", then: "rendered as smooth glass" };
 static TINTED_GLASS: Kind = Kind {
     what: "transmissive materials with a coloured base colour",
     then: "the transmission is not tinted (the dielectric lobe has one weight for reflection and refraction)",
@@ -53,30 +51,19 @@ static TEXTURED_MIRROR: Kind = Kind {
     then: "the base colour texture tints the diffuse part only; the mirror uses the factor",
 };
 static CLAMPED: Kind = Kind { what: "materials with a base colour outside [0, 1]", then: "clamped to [0, 1]" };
-static ALPHA: Kind = Kind {
-    what: "materials with alpha mode MASK or BLEND",
-    then: "rendered opaque (radioray has no alpha)",
-};
-static IGNORED_TEXTURES: Kind = Kind {
-    what: "material textures other than base colour",
-    then: "ignored; the factors are used",
-};
-static EMISSIVE_TEXTURE: Kind = Kind {
-    what: "emissive textures",
-    then: "ignored: the emissive factor is emitted uniformly over the surface",
-};
+static ALPHA: Kind =
+    Kind { what: "materials with alpha mode MASK or BLEND", then: "rendered opaque (radioray has no alpha)" };
+static IGNORED_TEXTURES: Kind =
+    Kind { what: "material textures other than base colour", then: "ignored; the factors are used" };
+static EMISSIVE_TEXTURE: Kind =
+    Kind { what: "emissive textures", then: "ignored: the emissive factor is emitted uniformly over the surface" };
 static TWO_SIDED_EMITTER: Kind = Kind {
     what: "double-sided emissive materials",
     then: "emit from the front face only (radioray's emitters are one-sided)",
 };
-static UNSUPPORTED: Kind = Kind {
-    what: "material extensions radioray does not read",
-    then: "ignored",
-};
-static IOR_ZERO: Kind = Kind {
-    what: "materials with ior 0 (the extension's 'no refraction' value)",
-    then: "given ior 1.5",
-};
+static UNSUPPORTED: Kind = Kind { what: "material extensions radioray does not read", then: "ignored" };
+static IOR_ZERO: Kind =
+    Kind { what: "materials with ior 0 (the extension's 'no refraction' value)", then: "given ior 1.5" };
 
 /// A glTF material converted, with what the mesh reader needs to know about it.
 #[derive(Clone, Copy)]
@@ -228,7 +215,13 @@ impl Materials {
     }
 
     /// The scene texture of a base colour texture, decoded once per image and sampler.
-    fn texture(&mut self, src: &Source, info: &gltf::texture::Info, whose: &str, w: &mut Warnings) -> Result<usize, String> {
+    fn texture(
+        &mut self,
+        src: &Source,
+        info: &gltf::texture::Info,
+        whose: &str,
+        w: &mut Warnings,
+    ) -> Result<usize, String> {
         let key = texture_key(&info.texture());
         if let Some(&i) = self.textures_by_key.get(&key) {
             return Ok(i);

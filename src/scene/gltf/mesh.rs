@@ -17,24 +17,17 @@ use super::warnings::{Kind, Warnings};
 use super::Source;
 use crate::scene::model::{Object, Shape};
 
-static POINTS_LINES: Kind = Kind {
-    what: "primitives that are points or lines",
-    then: "skipped (radioray renders surfaces)",
-};
-static DEGENERATE: Kind = Kind {
-    what: "primitives with zero-area triangles",
-    then: "those triangles dropped",
-};
+static POINTS_LINES: Kind =
+    Kind { what: "primitives that are points or lines", then: "skipped (radioray renders surfaces)" };
+static DEGENERATE: Kind = Kind { what: "primitives with zero-area triangles", then: "those triangles dropped" };
 static EMPTY: Kind = Kind { what: "primitives with no triangle of nonzero area", then: "skipped" };
 static NO_TEXCOORD: Kind = Kind {
     what: "textured primitives without the texture coordinates their material names",
     then: "rendered untextured (base colour factor only)",
 };
 static MORPHS: Kind = Kind { what: "primitives with morph targets", then: "the base shape is imported" };
-static SKINNED: Kind = Kind {
-    what: "skinned nodes",
-    then: "imported unskinned: the mesh as stored, under the node's transform",
-};
+static SKINNED: Kind =
+    Kind { what: "skinned nodes", then: "imported unskinned: the mesh as stored, under the node's transform" };
 
 /// `mesh 2 ('Cube')` or `mesh 2`.
 fn mesh_label(mesh: &gltf::Mesh) -> String {
@@ -78,7 +71,8 @@ pub fn objects(
             w.add(&MORPHS, &name);
         }
         let material = materials.get(src, p.material(), w).map_err(|e| format!("{at}: {e}"))?;
-        let Some(shape) = primitive_shape(src, &p, placed.world, material.tex_coord, &name, w).map_err(|e| format!("{at}: {e}"))?
+        let Some(shape) =
+            primitive_shape(src, &p, placed.world, material.tex_coord, &name, w).map_err(|e| format!("{at}: {e}"))?
         else {
             continue;
         };
@@ -106,7 +100,10 @@ fn primitive_shape(
         None => (0..n as u32).collect(),
     };
     if let Some((k, &i)) = indices.iter().enumerate().find(|(_, &i)| i as usize >= n) {
-        return Err(format!("index {k} is {i}, out of range (the primitive has {n} vertices, 0 to {})", n.saturating_sub(1)));
+        return Err(format!(
+            "index {k} is {i}, out of range (the primitive has {n} vertices, 0 to {})",
+            n.saturating_sub(1)
+        ));
     }
     let mut triangles = triangulate(p.mode(), &indices)?;
 
@@ -159,7 +156,8 @@ fn primitive_shape(
             }
             Some(a) => {
                 let what = format!("TEXCOORD_{set}");
-                let all: Vec<[f32; 2]> = read_vectors(&a, &src.buffers, &what, &[DataType::F32, DataType::U8, DataType::U16])?;
+                let all: Vec<[f32; 2]> =
+                    read_vectors(&a, &src.buffers, &what, &[DataType::F32, DataType::U8, DataType::U16])?;
                 if all.len() != n {
                     return Err(format!("{what} has {} elements for {n} vertices", all.len()));
                 }
@@ -185,9 +183,9 @@ fn triangulate(mode: Mode, v: &[u32]) -> Result<Vec<[u32; 3]>, String> {
             v.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect()
         }
         // p_i = {v_i, v_(i+1+i%2), v_(i+2−i%2)}: every other triangle swaps its last two.
-        Mode::TriangleStrip => {
-            (0..n.saturating_sub(2)).map(|i| if i % 2 == 0 { [v[i], v[i + 1], v[i + 2]] } else { [v[i], v[i + 2], v[i + 1]] }).collect()
-        }
+        Mode::TriangleStrip => (0..n.saturating_sub(2))
+            .map(|i| if i % 2 == 0 { [v[i], v[i + 1], v[i + 2]] } else { [v[i], v[i + 2], v[i + 1]] })
+            .collect(),
         // p_i = {v_(i+1), v_(i+2), v_0}.
         Mode::TriangleFan => (0..n.saturating_sub(2)).map(|i| [v[i + 1], v[i + 2], v[0]]).collect(),
         _ => vec![],

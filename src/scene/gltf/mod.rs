@@ -98,8 +98,8 @@ fn parse(bytes: &[u8], file: &str, dir: &Path, options: &GltfOptions, view: View
     } else {
         (bytes, None)
     };
-    let parsed = gltf::Gltf::from_slice_without_validation(json)
-        .map_err(|e| fail(format!("not a glTF 2.0 file: {e}")))?;
+    let parsed =
+        gltf::Gltf::from_slice_without_validation(json).map_err(|e| fail(format!("not a glTF 2.0 file: {e}")))?;
     let root = parsed.document.into_json();
     // An extension that changes what the data means (Draco, meshopt, KTX2 textures): a
     // file requiring one is refused rather than misread.
@@ -137,12 +137,15 @@ fn position_accessors_exist(root: &gltf::json::Root) -> std::result::Result<(), 
     Ok(())
 }
 
-static ANIMATED: warnings::Kind = warnings::Kind {
-    what: "animations",
-    then: "ignored: the nodes' stored transforms are imported",
-};
+static ANIMATED: warnings::Kind =
+    warnings::Kind { what: "animations", then: "ignored: the nodes' stored transforms are imported" };
 
-fn import(src: &Source, options: &GltfOptions, view: View, file: &str) -> std::result::Result<(Scene, Vec<String>), String> {
+fn import(
+    src: &Source,
+    options: &GltfOptions,
+    view: View,
+    file: &str,
+) -> std::result::Result<(Scene, Vec<String>), String> {
     let mut w = Warnings::default();
     let placed = nodes::flatten(&src.doc, &mut w)?;
     let mut materials = material::Materials::default();

@@ -81,7 +81,9 @@ fn visit<'a>(
         return Err(format!("{}: the node hierarchy is deeper than {MAX_DEPTH} levels", label(&node)));
     }
     if out.len() >= MAX_PLACED {
-        return Err(format!("the node hierarchy places more than {MAX_PLACED} nodes (nodes shared by several parents?)"));
+        return Err(format!(
+            "the node hierarchy places more than {MAX_PLACED} nodes (nodes shared by several parents?)"
+        ));
     }
     let local = Mat4::from_cols_array_2d(&node.transform().matrix());
     if !local.is_finite() {

@@ -16,10 +16,7 @@ static NOT_REPEAT: Kind = Kind {
     what: "textures with clamp or mirrored-repeat wrapping",
     then: "sampled with repeat wrapping (the renderer's only mode)",
 };
-static TRANSFORMED: Kind = Kind {
-    what: "textures with KHR_texture_transform",
-    then: "the transform is ignored",
-};
+static TRANSFORMED: Kind = Kind { what: "textures with KHR_texture_transform", then: "the transform is ignored" };
 
 /// Textures sharing an image are decoded once (the renderer has no per-texture sampler).
 pub fn texture_key(t: &gltf::Texture) -> usize {
@@ -49,7 +46,8 @@ pub fn load_texture(src: &Source, info: &gltf::texture::Info, w: &mut Warnings) 
     let json = &src.doc.as_json().images[image.index()];
     let (bytes, name) = match (&json.buffer_view, &json.uri) {
         (Some(view), _) => {
-            let view = src.doc.views().nth(view.value()).ok_or_else(|| format!("{label}: no buffer view {}", view.value()))?;
+            let view =
+                src.doc.views().nth(view.value()).ok_or_else(|| format!("{label}: no buffer view {}", view.value()))?;
             let buffer = &src.buffers[view.buffer().index()];
             let range = view.offset()..view.offset().saturating_add(view.length());
             let bytes = buffer.get(range.clone()).ok_or_else(|| {
