@@ -40,8 +40,9 @@ pub fn parse_tile(text: &str, height: u32) -> Result<(u32, u32)> {
 pub struct TileMeta {
     pub index: u32,
     pub count: u32,
-    /// Hex hashes: the scene (geometry, materials, lights), the render settings and view,
-    /// and the pass-1 result's cache key.
+    /// Hex hashes: the scene (geometry, materials, lights), the render settings and view
+    /// (followed by `/` and the traversal that traced the tile, `bvh` or `rayquery`), and
+    /// the pass-1 result's cache key.
     pub scene: String,
     pub settings: String,
     pub pass1: String,

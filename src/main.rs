@@ -368,7 +368,9 @@ fn render(args: RenderArgs) -> Result<()> {
                 index,
                 count,
                 scene: format!("{:016x}", frame::scene_hash(&scene)),
-                settings: format!("{:016x}", frame::settings_hash(&scene, &options)),
+                // The traversal too: `bvh` and `rayquery` may differ in a rare edge pixel, so
+                // tiles traced by both must not merge into one image.
+                settings: format!("{:016x}/{}", frame::settings_hash(&scene, &options), out.stats.accel),
                 pass1: format!("{:016x}", out.stats.pass1_key),
                 view: format!("{frame_number}"),
                 version: env!("CARGO_PKG_VERSION").to_string(),

@@ -114,6 +114,26 @@ fn merged_tiles_are_the_single_render_bit_for_bit() {
         &["other_1.exr", "does not belong with", "render settings"],
     );
     input_error(&["merge", "-o", s(&temp("m.exr")), s(&tiles[0]), s(&tiles[0])], &["tile 0 is also"]);
+
+    // Tiles traced by the two traversals do not merge (they may differ in a rare edge pixel).
+    if std::env::var("RADIORAY_SKIP_RAYQUERY_TESTS").is_ok_and(|v| v == "1") {
+        return;
+    }
+    let traced: Vec<PathBuf> = ["bvh", "rayquery", "bvh"]
+        .iter()
+        .enumerate()
+        .map(|(i, accel)| {
+            let tile = temp(&format!("accel_{i}.exr"));
+            let index = format!("{i}/3");
+            ok(&[&["render", "--no-cache", "--tile", &index, "--accel", accel, "-o", s(&tile), "-q"][..], &SMALL]
+                .concat());
+            tile
+        })
+        .collect();
+    input_error(
+        &["merge", "-o", s(&temp("m.exr")), s(&traced[0]), s(&traced[1]), s(&traced[2])],
+        &["accel_1.exr", "does not belong with", "render settings"],
+    );
 }
 
 #[test]
