@@ -43,6 +43,15 @@ tree_state() {
   git status --porcelain --untracked-files=all 2>/dev/null || true
   git ls-files --others --ignored --exclude-standard -- scenes 2>/dev/null | sed 's/^/ignored: /' || true
 }
+# A clean build of every target takes ~2.5 GB under target/ (measured: debug 2.3 GB, the Mitsuba
+# venv 0.3 GB); a full disk shows up as a linker crash (SIGBUS), so say it plainly first.
+mkdir -p target
+free_kb=$(df -Pk target | awk 'NR == 2 { print $4 }')
+if [ -n "$free_kb" ] && [ "$free_kb" -lt $((4 * 1024 * 1024)) ]; then
+  echo "ci/test.sh: only $((free_kb / 1024)) MiB free under target/; the build and tests need about 4 GiB (cargo clean, or free space)" >&2
+  exit 1
+fi
+
 before=$(tree_state)
 skipped_log=target/tmp/skipped-gpu-tests.txt
 rm -f "$skipped_log"
