@@ -64,11 +64,6 @@ uint special_word(uint special) {
     return (uint(faces.length()) * 2u * PHOTON_CLASSES + special) * 6u;
 }
 
-float photon_random(inout uint state) {
-    state = hash_u32(state);
-    return float(state >> 8) * (1.0 / 16777216.0);
-}
-
 // The photon's own totals (EMITTED, ESCAPED, ...), summed in registers and added to the
 // bins once when it ends: every photon adds to the same few totals, and an atomic per
 // arrival on them is what the lanes would queue on.
@@ -151,7 +146,7 @@ void main() {
             power = vec3(0.0);
             break;
         }
-        float pick = photon_random(rng) * total;
+        float pick = random_float(rng) * total;
         if (pick < pd) {
             vec3 carried = power * kd * (total / pd);
             Face f = faces[face];
@@ -169,7 +164,7 @@ void main() {
                 // Russian roulette: survive with the reflected share of the strongest
                 // channel, carrying the power it had (unbiased; both sides measured).
                 float survive = clamp(max(carried.r, max(carried.g, carried.b)) / max(power.r, max(power.g, power.b)), 0.0, 1.0);
-                if (!(photon_random(rng) < survive)) {
+                if (!(random_float(rng) < survive)) {
                     end = PHOTON_ROULETTE_LOST;
                     power = carried;
                     break;
@@ -178,7 +173,7 @@ void main() {
                 totals[PHOTON_ROULETTE_GAINED] += boosted - carried;
                 carried = boosted;
             }
-            direction = sample_cosine_hemisphere(n, vec2(photon_random(rng), photon_random(rng)));
+            direction = sample_cosine_hemisphere(n, vec2(random_float(rng), random_float(rng)));
             origin = offset_ray_origin(x, n);
             power = carried;
             flight++;
@@ -189,16 +184,9 @@ void main() {
             specular = true;
         } else {
             float eta = front ? 1.0 / mat.transmission.w : mat.transmission.w;
-            float cos_t;
-            float fresnel = fresnel_dielectric(-dot(direction, n), eta, cos_t);
             // Power, not radiance: no eta^2 here.
-            if (photon_random(rng) < fresnel) {
-                direction = reflect(direction, n);
-                origin = offset_ray_origin(x, n);
-            } else {
-                direction = refract_direction(direction, n, eta, cos_t);
-                origin = offset_ray_origin(x, -n);
-            }
+            bool reflected = dielectric_scatter(direction, n, eta, random_float(rng));
+            origin = offset_ray_origin(x, reflected ? n : -n);
             power *= kt * (total / pt);
             specular = true;
         }

@@ -12,6 +12,7 @@ layout(local_size_x = 8, local_size_y = 8) in;
 #include "common/bvh.glsl"
 #include "common/sampling.glsl"
 #include "common/materials.glsl"
+#include "common/source_sampling.glsl"
 #include "common/texture.glsl"
 
 // rgb = sum of the samples' radiance so far, w = rays traced as uint bits.
@@ -26,11 +27,6 @@ layout(push_constant) uniform PathConstants { PathParams params; };
 #define MAX_BOUNCES 4096
 
 const vec3 LUMINANCE = vec3(0.2126, 0.7152, 0.0722);
-
-float next_random(inout uint state) {
-    state = hash_u32(state);
-    return float(state >> 8) * (1.0 / 16777216.0);
-}
 
 // The light index of the source on this face, or -1 (emitters that are not sources are
 // only found by BSDF sampling).
@@ -49,30 +45,6 @@ float light_pdf(uint s, float r2, float cos_light) {
     return r2 / (cos_light * sources[s].normal_area.w * float(frame.source_count));
 }
 
-// sample_source (sampling.glsl) reading the source's vertices where they are: a copy of the
-// 176-byte record per bounce is what llvmpipe would otherwise make (its vertices are indexed).
-vec3 sample_source_at(uint s, vec2 u) {
-    uint n = sources[s].vertex_count;
-    vec3 v0 = sources[s].vertices[0].xyz;
-    float total = 0.0;
-    for (uint i = 1u; i + 1u < n; ++i) {
-        total += length(cross(sources[s].vertices[i].xyz - v0, sources[s].vertices[i + 1u].xyz - v0));
-    }
-    float target = u.x * total;
-    float acc = 0.0;
-    for (uint i = 1u; i + 1u < n; ++i) {
-        vec3 b = sources[s].vertices[i].xyz;
-        vec3 c = sources[s].vertices[i + 1u].xyz;
-        float area = length(cross(b - v0, c - v0));
-        if (target < acc + area || i + 2u == n) {
-            float local = clamp((target - acc) / max(area, 1e-30), 0.0, 1.0);
-            return sample_triangle(v0, b, c, vec2(local, u.y));
-        }
-        acc += area;
-    }
-    return v0;
-}
-
 // One path's state between bounces.
 struct PathState {
     vec3 origin;
@@ -89,7 +61,7 @@ struct PathState {
 PathState start_path(uvec2 pixel, uint pixel_key, uint sample_index) {
     PathState p;
     p.rng = hash_combine(pixel_key, sample_index);
-    vec2 jitter = vec2(next_random(p.rng), next_random(p.rng));
+    vec2 jitter = vec2(random_float(p.rng), random_float(p.rng));
     vec2 ndc = (vec2(pixel) + jitter) / vec2(frame.width, frame.height) * 2.0 - 1.0;
     p.direction = normalize(frame.forward.xyz + ndc.x * frame.right.xyz - ndc.y * frame.up.xyz);
     p.origin = frame.eye.xyz;
@@ -136,13 +108,13 @@ bool path_bounce(inout PathState p, inout uint rays) {
     if (!(total > 0.0)) {
         return false;
     }
-    float pick = next_random(p.rng) * total;
+    float pick = random_float(p.rng) * total;
     if (pick < pd) {
         vec3 weight = kd * (total / pd);  // the lobe's reflectance over its choice probability
         vec3 from = offset_ray_origin(x, n);
         if (has_area_lights() && frame.source_count > 0u) {
-            uint s = min(uint(next_random(p.rng) * float(frame.source_count)), frame.source_count - 1u);
-            vec3 y = sample_source_at(s, vec2(next_random(p.rng), next_random(p.rng)));
+            uint s = min(uint(random_float(p.rng) * float(frame.source_count)), frame.source_count - 1u);
+            vec3 y = sample_source_at(s, vec2(random_float(p.rng), random_float(p.rng)));
             vec3 w = y - x;
             float r2 = dot(w, w);
             w *= inversesqrt(r2);
@@ -173,7 +145,7 @@ bool path_bounce(inout PathState p, inout uint rays) {
                 }
             }
         }
-        p.direction = sample_cosine_hemisphere(n, vec2(next_random(p.rng), next_random(p.rng)));
+        p.direction = sample_cosine_hemisphere(n, vec2(random_float(p.rng), random_float(p.rng)));
         p.origin = from;
         p.throughput *= weight;
         p.bsdf_pdf = max(dot(n, p.direction), 1e-20) / PI;
@@ -186,13 +158,9 @@ bool path_bounce(inout PathState p, inout uint rays) {
     } else {
         float ior = materials[material].transmission.w;
         float eta = front ? 1.0 / ior : ior;
-        float cos_t;
-        float fresnel = fresnel_dielectric(-dot(p.direction, n), eta, cos_t);
-        if (next_random(p.rng) < fresnel) {
-            p.direction = reflect(p.direction, n);
+        if (dielectric_scatter(p.direction, n, eta, random_float(p.rng))) {
             p.origin = offset_ray_origin(x, n);
         } else {
-            p.direction = refract_direction(p.direction, n, eta, cos_t);
             p.origin = offset_ray_origin(x, -n);
             // Radiance scales by eta^2 across the boundary (see pass2_whitted.comp).
             p.throughput *= eta * eta;
@@ -202,7 +170,7 @@ bool path_bounce(inout PathState p, inout uint rays) {
     }
     if (p.depth >= RR_DEPTH) {
         float keep = min(max(p.throughput.r, max(p.throughput.g, p.throughput.b)), 0.95);
-        if (next_random(p.rng) >= keep) {
+        if (random_float(p.rng) >= keep) {
             return false;
         }
         p.throughput /= keep;

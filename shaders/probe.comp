@@ -1,7 +1,8 @@
 #version 460
 // The probe kernel: evaluates the shaders' own functions (BVH traversal, form factors,
-// point lights, Fresnel) at points the host chooses, so tests check the code that
-// renders, not a copy of it. One query per invocation; see probe_mode in layout.rs.
+// point lights, Fresnel, the sampling routines) at points the host chooses, so tests check
+// the code that renders, not a copy of it. One query per invocation; the modes and their
+// queries are documented at probe_mode in src/gpu/constants.rs.
 layout(local_size_x = 64) in;
 
 #include "common/features.glsl"
@@ -9,17 +10,11 @@ layout(local_size_x = 64) in;
 #include "common/bvh.glsl"
 #include "common/direct_light.glsl"
 #include "common/materials.glsl"
+#include "common/source_sampling.glsl"
 
 layout(std430, set = 0, binding = BINDING_PROBE) readonly buffer ProbeBuffer { ProbeQuery queries[]; };
 layout(std430, set = 0, binding = BINDING_OUTPUT) buffer ResultBuffer { vec4 results[]; };
 layout(push_constant) uniform ProbeConstants { ProbeParams params; };
-
-#define PROBE_CLOSEST_HIT 0u
-#define PROBE_ANY_HIT 1u
-#define PROBE_FORM_FACTOR 2u
-#define PROBE_POINT_LIGHTS 3u
-#define PROBE_FRESNEL 4u
-#define PROBE_RADIOSITY 5u
 
 void main() {
     uint i = gl_GlobalInvocationID.x;
@@ -28,6 +23,11 @@ void main() {
     }
     ProbeQuery q = queries[i];
     vec4 result = vec4(0.0);
+    // The sampling modes' random numbers: an independent stream per query. The seed is
+    // hashed first: hash_combine(seed, i) for consecutive i and small seeds draws nearly
+    // the same set of hash inputs for every seed, only assigned to other queries.
+    uint stream = hash_u32(params.seed);
+    uint rng = hash_combine(stream, i);
     uint rays = 0u;
     if (params.mode == PROBE_CLOSEST_HIT) {
         Hit hit;
@@ -58,6 +58,22 @@ void main() {
         float cos_t;
         float f = fresnel_dielectric(q.a.x, q.a.y, cos_t);
         result = vec4(f, f >= 1.0 ? 1.0 : 0.0, cos_t, 0.0);
+    } else if (params.mode == PROBE_SAMPLE_CMJ) {
+        uint pattern = hash_combine(stream, uint(q.b.x));
+        result.xy = cmj_sample(uint(q.a.x), uint(q.a.y), uint(q.a.z), pattern);
+    } else if (params.mode == PROBE_SAMPLE_COSINE) {
+        vec2 u = vec2(random_float(rng), random_float(rng));
+        result.xyz = sample_cosine_hemisphere(q.a.xyz, u);
+    } else if (params.mode == PROBE_SAMPLE_SPHERE) {
+        vec2 u = vec2(random_float(rng), random_float(rng));
+        result.xyz = sample_sphere(u);
+    } else if (params.mode == PROBE_SAMPLE_SOURCE) {
+        vec2 u = vec2(random_float(rng), random_float(rng));
+        result.xyz = q.a.x == 0.0 ? sample_source(sources[params.source], u) : sample_source_at(params.source, u);
+    } else if (params.mode == PROBE_DIELECTRIC) {
+        vec3 d = q.a.xyz;
+        bool reflected = dielectric_scatter(d, q.b.xyz, q.a.w, random_float(rng));
+        result = vec4(d, reflected ? 1.0 : 0.0);
     }
     results[i] = result;
 }

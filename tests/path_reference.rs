@@ -1,4 +1,5 @@
-//! The reference path tracer against analytic answers: the white furnace, the closed
+//! The reference path tracer against analytic answers: the white furnace (walls alone and
+//! with a ball of each lobe), the closed
 //! sphere with a small emitter (the method issue's case), a diffuse plane under a point light.
 
 mod common;
@@ -71,22 +72,130 @@ fn white_furnace_radiance_is_emission_over_one_minus_rho() {
             point_lights: vec![],
             textures: vec![],
             views: vec![],
-            settings: RenderSettings { spp: 1024, ..Default::default() },
+            settings: RenderSettings::default(),
         };
-        validate(&scene).expect("valid");
-        let Some(mut renderer) = common::renderer() else { return };
+        if !furnace_holds(&format!("rho = {rho}"), &scene, 1.0 / (1.0 - rho as f64)) {
+            return;
+        }
+    }
+}
+
+/// Independent renders per furnace scene, and paths per pixel in each.
+const SEEDS: u32 = 16;
+const FURNACE_SPP: u32 = 64;
+/// Family-wise false-alarm rate of the furnace checks: half for the pixels, half for the
+/// image means, each split evenly (Bonferroni) over the file's 6 furnace scenes of 16 × 16.
+const ALPHA: f64 = 0.01;
+const FURNACE_SCENES: f64 = 6.0;
+
+/// Renders `scene` (every pixel's expectation `want`) with the path tracer SEEDS times and
+/// tests, from the renders' own spread: every pixel's mean against `want` (Student's t, its
+/// variance estimated per pixel, since a glass ball's pixels are noisier than the walls'),
+/// and the image mean (normal). A leak, a lobe that loses or gains energy or a bad sample
+/// shows in one or both. False when the GPU tests are skipped.
+fn furnace_holds(what: &str, scene: &Scene, want: f64) -> bool {
+    use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+    validate(scene).expect("valid");
+    let Some(mut renderer) = common::renderer() else { return false };
+    let mut runs = Vec::new();
+    for k in 0..SEEDS {
+        let mut scene = scene.clone();
+        // Seeds far apart: consecutive seeds draw overlapping per-pixel streams (shifted by
+        // a few pixels), which would correlate the renders.
+        scene.settings.seed = (k + 1) << 20;
+        scene.settings.spp = FURNACE_SPP;
         let out = render(&mut renderer, &scene, &path()).expect("render");
-        common::assert_no_validation_messages();
-        let want = 1.0 / (1.0 - rho as f64);
-        let mean = mean_green(&out.pixels);
-        // Every pixel has the same expectation: their spread is the per-pixel noise, and no
-        // pixel may stand out of it (a leak or a bad sample would).
-        let n = out.pixels.len() as f64;
-        let sigma = (out.pixels.iter().map(|p| (p[1] as f64 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        let worst = out.pixels.iter().map(|p| (p[1] as f64 - want).abs()).fold(0.0, f64::max) / sigma;
-        eprintln!("white furnace rho = {rho}: mean {mean:.5} (want {want:.5}), per-pixel sigma {sigma:.2e}, worst pixel {worst:.1} sigma");
-        assert!((mean - want).abs() / want < 1e-3, "rho = {rho}: mean radiance {mean} vs {want}");
-        assert!(worst < 5.0, "rho = {rho}: a pixel is {worst:.1} standard deviations off");
+        runs.push(out.pixels.iter().map(|p| p[1] as f64).collect::<Vec<f64>>());
+    }
+    common::assert_no_validation_messages();
+    let (r, pixels) = (SEEDS as f64, runs[0].len());
+    let t = StudentsT::new(0.0, 1.0, r - 1.0).unwrap();
+    let (mut worst_p, mut worst_pixel, mut variance_of_mean) = (1.0f64, 0, 0.0);
+    let mut image_mean = 0.0;
+    for i in 0..pixels {
+        let mean = runs.iter().map(|run| run[i]).sum::<f64>() / r;
+        let var = runs.iter().map(|run| (run[i] - mean).powi(2)).sum::<f64>() / (r - 1.0);
+        image_mean += mean / pixels as f64;
+        variance_of_mean += var / r / (pixels * pixels) as f64;
+        let p = if var > 0.0 {
+            2.0 * (1.0 - t.cdf(((mean - want) / (var / r).sqrt()).abs()))
+        } else if (mean - want).abs() <= 1e-5 * want {
+            1.0
+        } else {
+            0.0
+        };
+        if p < worst_p {
+            (worst_p, worst_pixel) = (p, i);
+        }
+    }
+    let z = (image_mean - want) / variance_of_mean.sqrt();
+    let p_mean = 2.0 * (1.0 - Normal::new(0.0, 1.0).unwrap().cdf(z.abs()));
+    eprintln!(
+        "white furnace, {what}: mean {image_mean:.5} (want {want:.5}, z = {z:+.2}), least likely pixel {worst_pixel}: p = {worst_p:.2e}"
+    );
+    let pixel_alpha = ALPHA / 2.0 / (FURNACE_SCENES * pixels as f64);
+    assert!(
+        worst_p >= pixel_alpha,
+        "{what}: pixel {worst_pixel}'s mean is off {want} with p = {worst_p:.2e} < {pixel_alpha:.1e}"
+    );
+    let mean_alpha = ALPHA / 2.0 / FURNACE_SCENES;
+    assert!(
+        p_mean >= mean_alpha,
+        "{what}: image mean {image_mean} vs {want}: z = {z:.2}, p = {p_mean:.2e} < {mean_alpha:.1e}"
+    );
+    true
+}
+
+#[test]
+fn white_furnace_holds_for_every_lobe() {
+    // A ball that neither absorbs nor emits, inside the furnace (walls rho = 0.5, L_e = 1,
+    // so L = 2 everywhere), leaves the radiance 2 in every direction, whatever its lobe:
+    // white diffuse, a perfect mirror, clear glass (Fresnel choice, refraction, eta^2 in and
+    // out, total internal reflection inside), and a ball half diffuse, half mirror (the
+    // lobe choice and its weight). The camera sees the ball in the middle of the frame.
+    let lobes = [
+        ("white diffuse", Material { name: "ball".into(), diffuse: Vec3::ONE, ior: 1.5, ..Default::default() }),
+        ("mirror", Material { name: "ball".into(), mirror: Vec3::ONE, ior: 1.5, ..Default::default() }),
+        ("glass", Material { name: "ball".into(), transmission: Vec3::ONE, ior: 1.5, ..Default::default() }),
+        (
+            "half diffuse, half mirror",
+            Material {
+                name: "ball".into(),
+                diffuse: Vec3::splat(0.5),
+                mirror: Vec3::splat(0.5),
+                ior: 1.5,
+                ..Default::default()
+            },
+        ),
+    ];
+    for (what, ball) in lobes {
+        let mut objects = furnace_walls();
+        objects.push(Object {
+            name: "ball".into(),
+            material: 1,
+            shape: Shape::Sphere { center: Vec3::new(0.2, 0.1, 0.4), radius: 0.45 },
+            source: None,
+        });
+        let scene = Scene {
+            origin: format!("white furnace, {what} ball"),
+            camera: Camera {
+                eye: Vec3::new(0.0, 0.0, -0.9),
+                target: Vec3::new(0.2, 0.1, 0.4),
+                up: Vec3::Y,
+                fov_y_deg: 70.0,
+                width: 16,
+                height: 16,
+            },
+            materials: vec![material("furnace", 0.5, 1.0), ball],
+            objects,
+            point_lights: vec![],
+            textures: vec![],
+            views: vec![],
+            settings: RenderSettings::default(),
+        };
+        if !furnace_holds(&format!("{what} ball"), &scene, 2.0) {
+            return;
+        }
     }
 }
 

@@ -27,4 +27,19 @@ vec3 refract_direction(vec3 d, vec3 n, float eta, float cos_t) {
     return normalize(eta * d + (eta * cos_i - cos_t) * n);
 }
 
+// The smooth dielectric's one random choice, for unit d arriving at unit normal n on the
+// incident side: reflect with probability F (the Fresnel reflectance), else refract.
+// Choosing by F is what lets the path tracer and the photons carry no weight for it.
+// u is uniform in [0, 1); returns true when d was reflected.
+bool dielectric_scatter(inout vec3 d, vec3 n, float eta, float u) {
+    float cos_t;
+    float fresnel = fresnel_dielectric(-dot(d, n), eta, cos_t);
+    if (u < fresnel) {
+        d = reflect(d, n);
+        return true;
+    }
+    d = refract_direction(d, n, eta, cos_t);
+    return false;
+}
+
 #endif

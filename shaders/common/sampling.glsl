@@ -18,6 +18,14 @@ uint hash_combine(uint a, uint b) {
     return hash_u32(a ^ (b + 0x9e3779b9u + (a << 6) + (a >> 2)));
 }
 
+// The next uniform number in [0, 1) of a stream seeded by a hash: 24 bits, so every value
+// is exact in f32 and 1.0 is never returned. The path tracer, the photons and the probe's
+// sampling tests draw from it.
+float random_float(inout uint state) {
+    state = hash_u32(state);
+    return float(state >> 8) * (1.0 / 16777216.0);
+}
+
 // Kensler 2013, "Correlated Multi-Jittered Sampling": a random permutation of 0..l-1
 // selected by p, by cycle-walking a hash on the next power of two.
 uint cmj_permute(uint i, uint l, uint p) {
@@ -47,8 +55,10 @@ float cmj_randfloat(uint i, uint p) {
 }
 
 // Sample s of an m x n correlated multi-jittered pattern p: stratified on the m x n grid
-// and in both 1-D projections, and each sample uniform on [0,1)^2 (so estimators built
-// on it stay unbiased). m * n must equal the number of samples.
+// (sample s in cell (s mod m, s / m)) and in both 1-D projections, and uniform within its
+// cell over patterns, so the average over the whole pattern is an unbiased estimate (a
+// prefix of the pattern is not: it covers only the first rows). m * n must equal the
+// number of samples.
 vec2 cmj_sample(uint s, uint m, uint n, uint p) {
     uint sx = cmj_permute(s % m, m, p * 0xa511e9b3u);
     uint sy = cmj_permute(s / m, n, p * 0x63d83595u);

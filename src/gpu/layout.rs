@@ -247,23 +247,8 @@ pub struct GpuRayBenchParams {
     pub _pad: [u32; 2],
 }
 
-/// Probe modes (same values in probe.comp).
-pub mod probe_mode {
-    /// a = (origin, tmax), b = (direction, –) → (t or −1, primitive index as float, face, –).
-    pub const CLOSEST_HIT: u32 = 0;
-    /// a = (origin, –), b = (end point, –) → (1 if blocked, 0 if not, –, –).
-    pub const ANY_HIT: u32 = 1;
-    /// a = (x, –), b = (n_x, –) → (F̂(x → source), visible fraction, –, –), params.source.
-    pub const FORM_FACTOR: u32 = 2;
-    /// a = (x, –), b = (n_x, –) → irradiance from all point lights (rgb), shadows included.
-    pub const POINT_LIGHTS: u32 = 3;
-    /// a = (cos θ_i, η = n_i / n_t, –, –) → (Fresnel reflectance, TIR ? 1 : 0, cos θ_t, –).
-    pub const FRESNEL: u32 = 4;
-    /// a = (x, 2·face + side), b = (n_x, material index) → the diffuse radiosity
-    /// ρ·(Σ B_s F̂(x → s) + point lights + the face side's indirect irradiance) (rgb) of a
-    /// solved scene.
-    pub const RADIOSITY: u32 = 5;
-}
+/// Probe modes: written once in constants.rs (`PROBE_*` in probe.comp).
+pub use crate::gpu::constants::probe_mode;
 
 /// A sample point of pass 1: a face vertex (moved slightly into its face) or, for a
 /// sphere or cylinder, the surface point standing for a bounding-box corner. Its received
