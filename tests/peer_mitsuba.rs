@@ -944,3 +944,91 @@ fn path_tracer_agrees_with_mitsuba_on_the_shipped_scenes() {
     eprintln!("our path tracer ({OURS_SPP} spp) against Mitsuba ({MITSUBA_SPP} spp):\n{}", report.join("\n"));
     assert!(failures.is_empty(), "our path tracer disagrees with Mitsuba:\n{}", failures.join("\n"));
 }
+
+/// Independent renders per side in the per-pixel test, and paths per pixel in each.
+const PIXEL_RUNS: u32 = 8;
+const PIXEL_SPP: u32 = 256;
+const PIXEL_WIDTH: u32 = 24;
+/// Family-wise false-alarm rate of the per-pixel test: half for its least likely pixel
+/// (Bonferroni over every pixel tested), half for the count of pixels below p = 0.05.
+const PIXEL_ALPHA: f64 = 0.01;
+
+#[test]
+fn path_tracer_pixels_agree_with_mitsuba() {
+    // The per-pixel test Mitsuba and pbrt run on their own integrators: each pixel's mean
+    // over independent renders, with the variance those renders show, on both sides; Welch's
+    // t per pixel. One pixel far off (a bad sample, a leak at an edge) fails the least
+    // likely pixel; a small bias spread over many pixels, which a per-pixel threshold
+    // misses, fails the count of pixels with p < 0.05 (binomial under agreement).
+    use statrs::distribution::{Binomial, ContinuousCDF, DiscreteCDF, StudentsT};
+    let Some(m) = mitsuba_scripts() else { return };
+    if common::renderer().is_none() {
+        return;
+    }
+    let scenes = ["builtin", "scenes/mirror_glass.toml"];
+    let mut tested: Vec<(String, usize, f64)> = Vec::new();
+    for spec in scenes {
+        let mut s = if spec == "builtin" {
+            scene::cornell_box()
+        } else {
+            scene::load_scene(&common::repo_path(spec)).expect("scene")
+        };
+        let height = ((PIXEL_WIDTH as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
+        (s.camera.width, s.camera.height) = (PIXEL_WIDTH, height);
+        let name = Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned();
+        let dir = work_dir(&format!("pixels-{name}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        radioray::peer::export_to_dir(&s, &dir).expect("export");
+        // One scalar per pixel: the sum of the channels.
+        let total = |p: &[f32; 3]| (p[0] + p[1] + p[2]) as f64;
+        let (mut our_runs, mut their_runs) = (Vec::new(), Vec::new());
+        for k in 0..PIXEL_RUNS {
+            let answer = m
+                .reference(&dir, PIXEL_SPP, k, &common::repo_path("target/peer-test/cache"), false)
+                .unwrap_or_else(|e| panic!("{name}: Mitsuba: {e}"));
+            let (_, _, pixels) = radioray::image_io::read_rgb(&answer.exr).expect("the EXR");
+            their_runs.push(pixels.iter().map(total).collect::<Vec<f64>>());
+            let mut mine = s.clone();
+            // Seeds far apart: consecutive seeds draw overlapping per-pixel streams.
+            mine.settings.seed = (k + 1) << 20;
+            let Some(pixels) = ours(&mine, PIXEL_SPP) else { return };
+            our_runs.push(pixels.iter().map(total).collect::<Vec<f64>>());
+        }
+        let r = PIXEL_RUNS as f64;
+        let stats = |runs: &[Vec<f64>], i: usize| {
+            let mean = runs.iter().map(|run| run[i]).sum::<f64>() / r;
+            let var = runs.iter().map(|run| (run[i] - mean).powi(2)).sum::<f64>() / (r - 1.0);
+            (mean, var / r)
+        };
+        for i in 0..our_runs[0].len() {
+            let ((a, va), (b, vb)) = (stats(&our_runs, i), stats(&their_runs, i));
+            let p = if va + vb > 0.0 {
+                // Welch–Satterthwaite degrees of freedom.
+                let dof = (va + vb).powi(2) / (va * va / (r - 1.0) + vb * vb / (r - 1.0));
+                let t = StudentsT::new(0.0, 1.0, dof.max(1.0)).unwrap();
+                2.0 * (1.0 - t.cdf(((a - b) / (va + vb).sqrt()).abs()))
+            } else if (a - b).abs() <= 1e-6 * a.abs().max(b.abs()) {
+                1.0
+            } else {
+                0.0
+            };
+            tested.push((name.clone(), i, p));
+        }
+    }
+    let n = tested.len();
+    let (worst_name, worst_pixel, worst_p) =
+        tested.iter().cloned().fold((String::new(), 0, 1.0), |w, t| if t.2 < w.2 { t } else { w });
+    let below = tested.iter().filter(|t| t.2 < 0.05).count();
+    let pixel_alpha = PIXEL_ALPHA / 2.0 / n as f64;
+    // The smallest count whose exceedance has probability < PIXEL_ALPHA / 2 under agreement.
+    let binomial = Binomial::new(0.05, n as u64).unwrap();
+    let limit = (0..=n as u64).find(|&c| 1.0 - binomial.cdf(c) < PIXEL_ALPHA / 2.0).unwrap_or(n as u64);
+    eprintln!(
+        "per-pixel test, ours against Mitsuba ({PIXEL_RUNS} renders x {PIXEL_SPP} spp each side, {n} pixels): \
+         least likely pixel {worst_pixel} of {worst_name} (p = {worst_p:.2e}, limit {pixel_alpha:.1e}); \
+         {below} pixels below p = 0.05 ({:.1} expected, limit {limit})",
+        0.05 * n as f64
+    );
+    assert!(worst_p >= pixel_alpha, "{worst_name}: pixel {worst_pixel} differs from Mitsuba's with p = {worst_p:.2e}");
+    assert!(below as u64 <= limit, "{below} of {n} pixels differ from Mitsuba's at p < 0.05 (limit {limit})");
+}
