@@ -1,13 +1,15 @@
-//! Golden images: small renders of the test scenes compared with checked-in references
-//! through nv-flip (mean and 99th percentile). Regenerate a reference only for a change
-//! that was meant: `RADIORAY_BLESS=1 cargo test --test golden`, then look at it.
+//! Golden images: small renders of the test scenes compared with checked-in linear float
+//! references (tests/golden/NAME.exr): channel means and pixels relative, and nv-flip (mean
+//! and 99th percentile) on their sRGB (tests/common/mod.rs, check_golden). Every indirect
+//! mode, the path tracer and a textured scene have one. Regenerate a reference only for a
+//! change that was meant: `RADIORAY_BLESS=1 cargo test --test golden`, then look at it.
 
 mod common;
 
-use radioray::image_io::to_srgb8;
+use glam::Vec3;
 use radioray::radiosity::{IndirectMode, RadiositySettings};
-use radioray::render::frame::{render, FrameOptions};
-use radioray::scene::{self, FormFactorEstimator, Scene};
+use radioray::render::frame::{render, FrameOptions, Method};
+use radioray::scene::{self, FormFactorEstimator, Material, Object, PointLight, Scene, Shape, Texture};
 
 fn load(file: &str) -> Scene {
     scene::load_scene(&common::repo_path(file)).unwrap_or_else(|e| panic!("{e}"))
@@ -18,14 +20,20 @@ fn golden(name: &str, scene: Scene, width: u32, height: u32, spp: u32, shadow_ra
     golden_with(name, scene, width, height, spp, shadow_rays, IndirectMode::None);
 }
 
-fn golden_with(
+fn golden_with(name: &str, scene: Scene, width: u32, height: u32, spp: u32, shadow_rays: u32, indirect: IndirectMode) {
+    let options =
+        FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
+    golden_options(name, scene, width, height, spp, shadow_rays, &options);
+}
+
+fn golden_options(
     name: &str,
     mut scene: Scene,
     width: u32,
     height: u32,
     spp: u32,
     shadow_rays: u32,
-    indirect: IndirectMode,
+    options: &FrameOptions,
 ) {
     scene.camera.width = width;
     scene.camera.height = height;
@@ -33,13 +41,9 @@ fn golden_with(
     scene.settings.shadow_rays = shadow_rays;
     scene::validate(&scene).expect("valid test scene");
     let Some(mut renderer) = common::renderer() else { return };
-    let options =
-        FrameOptions { radiosity: RadiositySettings { indirect, ..Default::default() }, ..Default::default() };
-    let out = render(&mut renderer, &scene, &options).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let out = render(&mut renderer, &scene, options).unwrap_or_else(|e| panic!("{name}: {e}"));
     common::assert_no_validation_messages();
-    assert!(out.pixels.iter().flatten().all(|c| c.is_finite()), "{name}: non-finite pixels");
-    let srgb = to_srgb8(&out.pixels, scene.settings.exposure);
-    common::check_golden(name, width, height, &srgb);
+    common::check_golden(name, width, height, &out.pixels, scene.settings.exposure);
 }
 
 #[test]
@@ -86,4 +90,92 @@ fn cornell_with_the_indirect_component() {
 #[test]
 fn room_lit_through_a_lamp_shade_marked_as_a_source() {
     golden_with("lamp_shade_room", load("scenes/lamp_shade_room.toml"), 160, 120, 2, 16, IndirectMode::Face);
+}
+
+#[test]
+fn cornell_with_the_vertex_indirect_term() {
+    golden_with("cornell_vertex", scene::cornell_box(), 96, 96, 4, 16, IndirectMode::Vertex);
+}
+
+#[test]
+fn cornell_with_the_gathered_indirect_term() {
+    golden_with("cornell_gather", scene::cornell_box(), 96, 96, 4, 16, IndirectMode::Gather);
+}
+
+#[test]
+fn cornell_by_the_path_tracer() {
+    let options = FrameOptions { method: Method::Path, ..Default::default() };
+    golden_options("cornell_path", scene::cornell_box(), 64, 64, 64, 1, &options);
+}
+
+/// A floor textured with a 4 × 4 checker of mid-range sRGB texels (a missing sRGB decode
+/// or a wrong texel lookup changes the linear values), under a point light and a small
+/// area source, with the indirect term (pass 1 uses the texture's mean).
+fn textured_floor() -> Scene {
+    let mut scene = scene::cornell_box();
+    scene.camera.eye = Vec3::new(0.0, 2.0, -3.0);
+    scene.camera.target = Vec3::ZERO;
+    scene.camera.up = Vec3::Y;
+    scene.camera.fov_y_deg = 45.0;
+    let texels =
+        (0..16).map(|i| if (i % 4 + i / 4) % 2 == 0 { [200, 120, 40, 255] } else { [40, 90, 160, 255] }).collect();
+    let vertices = vec![
+        Vec3::new(-2.0, 0.0, -2.0),
+        Vec3::new(-2.0, 0.0, 2.0),
+        Vec3::new(2.0, 0.0, 2.0),
+        Vec3::new(2.0, 0.0, -2.0),
+    ];
+    scene.materials = vec![
+        Material {
+            name: "checker".into(),
+            diffuse: Vec3::splat(0.9),
+            ior: 1.5,
+            texture: Some(0),
+            ..Default::default()
+        },
+        Material { name: "lamp".into(), emission: Vec3::splat(40.0), ior: 1.5, ..Default::default() },
+        Material { name: "wall".into(), diffuse: Vec3::splat(0.6), ior: 1.5, ..Default::default() },
+    ];
+    scene.objects = vec![
+        Object {
+            name: "floor".into(),
+            material: 0,
+            shape: Shape::Mesh {
+                vertices,
+                triangles: vec![[0, 1, 2], [0, 2, 3]],
+                uvs: vec![[0.0, 0.0], [0.0, 2.0], [2.0, 2.0], [2.0, 0.0]],
+            },
+            source: None,
+        },
+        Object {
+            name: "back wall".into(),
+            material: 2,
+            shape: Shape::Quad {
+                origin: Vec3::new(-2.0, 0.0, 2.0),
+                edge_u: Vec3::new(0.0, 2.0, 0.0),
+                edge_v: Vec3::new(4.0, 0.0, 0.0),
+            },
+            source: None,
+        },
+        // Faces down: (0.5, 0, 0) × (0, 0, 0.5) points −y.
+        Object {
+            name: "lamp".into(),
+            material: 1,
+            shape: Shape::Quad {
+                origin: Vec3::new(-0.25, 1.8, -0.25),
+                edge_u: Vec3::new(0.5, 0.0, 0.0),
+                edge_v: Vec3::new(0.0, 0.0, 0.5),
+            },
+            source: None,
+        },
+    ];
+    scene.point_lights =
+        vec![PointLight { name: "bulb".into(), position: Vec3::new(1.2, 1.5, -1.0), intensity: Vec3::splat(3.0) }];
+    scene.textures = vec![Texture { name: "checker".into(), width: 4, height: 4, texels }];
+    scene
+}
+
+#[test]
+fn textured_floor_with_the_indirect_component() {
+    golden_with("textured_floor", textured_floor(), 96, 72, 4, 16, IndirectMode::Face);
 }

@@ -6,7 +6,6 @@
 
 mod common;
 
-use radioray::image_io::to_srgb8;
 use radioray::render::frame::{render, FrameOptions};
 use radioray::scene::{self, Scene};
 
@@ -16,7 +15,7 @@ fn load(file: &str) -> Scene {
 
 /// Renders `scenes/paper/NAME.toml` small with the paper's method as the CLI runs it
 /// (the indirect component on, no cache), checks the counts and compares it with
-/// `tests/golden/paper_NAME.png`.
+/// `tests/golden/paper_NAME.exr`.
 fn paper_golden(name: &str, objects: usize, sources: usize, spp: u32, shadow_rays: u32) {
     let mut scene = load(&format!("scenes/paper/{name}.toml"));
     assert_eq!(scene.objects.len(), objects, "{name}: [[objects]] entries");
@@ -30,9 +29,7 @@ fn paper_golden(name: &str, objects: usize, sources: usize, spp: u32, shadow_ray
     let out = render(&mut renderer, &scene, &FrameOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
     common::assert_no_validation_messages();
     assert_eq!(out.stats.sources, sources, "{name}: source surfaces that shot in pass 1");
-    assert!(out.pixels.iter().flatten().all(|c| c.is_finite()), "{name}: non-finite pixels");
-    let srgb = to_srgb8(&out.pixels, scene.settings.exposure);
-    common::check_golden(&format!("paper_{name}"), width, height, &srgb);
+    common::check_golden(&format!("paper_{name}"), width, height, &out.pixels, scene.settings.exposure);
 }
 
 /// Figure 2: 25 objects, seven source surfaces (two lights and the five faces of the

@@ -153,46 +153,97 @@ pub fn flip_error(reference: &[u8], test: &[u8], width: u32, height: u32) -> (f3
     (pool.mean(), pool.get_percentile(0.99, true), map)
 }
 
-/// Thresholds of the golden comparison. The renders are deterministic, so an unchanged
-/// renderer on the same driver gives 0; these leave room for another CPU's LLVM code
-/// generation (a few ulps moving a shadow-ray decision) but not for a visible change.
+/// Thresholds of the golden comparison, in linear radiance (the references are float EXR)
+/// and in FLIP. The renders are deterministic, so an unchanged renderer on the same driver
+/// gives 0 on every one; they leave room for another CPU's LLVM code generation (a few ulps
+/// moving a shadow-ray decision, which changes a pixel by a shadow ray's share, 1/16 at 16
+/// rays) but not for a radiometric change: a uniform 1 % shift fails the channel means.
+/// Each channel's image mean, relative.
+pub const GOLDEN_MEAN_RELATIVE: f64 = 2e-3;
+/// A pixel is off when a channel differs by more than this share of the reference pixel
+/// (plus 1 % of the image mean, so black pixels are not judged by their rounding)...
+pub const GOLDEN_PIXEL_RELATIVE: f64 = 0.1;
+/// ... and at most this share of the pixels may be off.
+pub const GOLDEN_PIXELS_OFF: f64 = 0.005;
 pub const GOLDEN_MEAN_FLIP: f32 = 0.01;
 pub const GOLDEN_P99_FLIP: f32 = 0.1;
 
-/// Compares an sRGB render with tests/golden/NAME.png. A missing reference fails (only
-/// RADIORAY_BLESS=1 writes references); a failure writes NAME-actual.png and
-/// NAME-difference.png beside it (git-ignored).
-pub fn check_golden(name: &str, width: u32, height: u32, srgb: &[u8]) {
-    let reference_path = repo_path(&format!("tests/golden/{name}.png"));
-    let bless = switch("RADIORAY_BLESS");
-    if bless {
-        image::RgbImage::from_raw(width, height, srgb.to_vec())
-            .expect("image size")
-            .save(&reference_path)
-            .expect("write reference");
+/// Compares a linear render with tests/golden/NAME.exr (linear float RGB): the channel
+/// means, the pixels (relative), and FLIP of their sRGB at `exposure`. A missing reference
+/// fails (only RADIORAY_BLESS=1 writes references); a failure writes NAME-actual.exr and
+/// NAME-difference.png (the FLIP map) beside it (git-ignored).
+pub fn check_golden(name: &str, width: u32, height: u32, pixels: &[[f32; 3]], exposure: f32) {
+    assert!(pixels.iter().flatten().all(|c| c.is_finite()), "{name}: non-finite pixels");
+    let reference_path = repo_path(&format!("tests/golden/{name}.exr"));
+    if switch("RADIORAY_BLESS") {
+        radioray::image_io::write_image(&reference_path, width, height, pixels, 0.0).expect("write reference");
         eprintln!("RADIORAY_BLESS=1: wrote {}", reference_path.display());
         return;
     }
-    let reference = image::open(&reference_path)
-        .unwrap_or_else(|e| {
-            panic!(
-                "missing golden reference {} ({e}); render it with RADIORAY_BLESS=1 cargo test and check it by eye",
-                reference_path.display()
-            )
+    let (w, h, reference) = radioray::image_io::read_rgb(&reference_path).unwrap_or_else(|e| {
+        panic!(
+            "missing golden reference {} ({e}); render it with RADIORAY_BLESS=1 cargo test and check it by eye",
+            reference_path.display()
+        )
+    });
+    assert_eq!((w, h), (width, height), "{name}: reference has another size");
+    let mut failures = Vec::new();
+    let n = pixels.len() as f64;
+    let mut means = [[0.0f64; 2]; 3];
+    for (a, b) in pixels.iter().zip(&reference) {
+        for c in 0..3 {
+            means[c][0] += a[c] as f64 / n;
+            means[c][1] += b[c] as f64 / n;
+        }
+    }
+    for (c, [ours, theirs]) in means.iter().enumerate() {
+        let relative = (ours - theirs).abs() / theirs.abs().max(1e-12);
+        if relative > GOLDEN_MEAN_RELATIVE && (ours - theirs).abs() > 1e-9 {
+            failures.push(format!(
+                "channel {c} mean {ours:.6} against {theirs:.6} ({:+.3} %, limit {} %)",
+                100.0 * (ours / theirs - 1.0),
+                100.0 * GOLDEN_MEAN_RELATIVE
+            ));
+        }
+    }
+    let floor = 0.01 * (means[0][1] + means[1][1] + means[2][1]) / 3.0;
+    let off = pixels
+        .iter()
+        .zip(&reference)
+        .filter(|(a, b)| {
+            (0..3).any(|c| ((a[c] - b[c]).abs() as f64) > GOLDEN_PIXEL_RELATIVE * (b[c].abs() as f64 + floor))
         })
-        .to_rgb8();
-    assert_eq!(reference.dimensions(), (width, height), "{name}: reference has another size");
-    let (mean, p99, map) = flip_error(reference.as_raw(), srgb, width, height);
-    eprintln!("{name}: FLIP mean {mean:.5}, 99th percentile {p99:.5}");
+        .count();
+    if off as f64 > GOLDEN_PIXELS_OFF * n {
+        failures.push(format!(
+            "{off} pixels differ by more than {} % (limit {} of {})",
+            100.0 * GOLDEN_PIXEL_RELATIVE,
+            (GOLDEN_PIXELS_OFF * n) as usize,
+            pixels.len()
+        ));
+    }
+    let srgb = radioray::image_io::to_srgb8(pixels, exposure);
+    let (mean, p99, map) = flip_error(&radioray::image_io::to_srgb8(&reference, exposure), &srgb, width, height);
     if mean > GOLDEN_MEAN_FLIP || p99 > GOLDEN_P99_FLIP {
-        let actual = repo_path(&format!("tests/golden/{name}-actual.png"));
+        failures.push(format!(
+            "FLIP mean {mean:.5} (limit {GOLDEN_MEAN_FLIP}), 99th percentile {p99:.5} (limit {GOLDEN_P99_FLIP})"
+        ));
+    }
+    eprintln!(
+        "{name}: means {:+.4} % {:+.4} % {:+.4} %, {off} pixels off, FLIP mean {mean:.5}, 99th percentile {p99:.5}",
+        100.0 * (means[0][0] / means[0][1].max(1e-12) - 1.0),
+        100.0 * (means[1][0] / means[1][1].max(1e-12) - 1.0),
+        100.0 * (means[2][0] / means[2][1].max(1e-12) - 1.0)
+    );
+    if !failures.is_empty() {
+        let actual = repo_path(&format!("tests/golden/{name}-actual.exr"));
         let difference = repo_path(&format!("tests/golden/{name}-difference.png"));
-        image::RgbImage::from_raw(width, height, srgb.to_vec()).expect("image size").save(&actual).ok();
+        radioray::image_io::write_image(&actual, width, height, pixels, 0.0).ok();
         let diff = map.apply_color_lut(&nv_flip::magma_lut());
         image::RgbImage::from_raw(width, height, diff.to_vec()).expect("image size").save(&difference).ok();
         panic!(
-            "{name}: FLIP mean {mean:.5} (limit {GOLDEN_MEAN_FLIP}), 99th percentile {p99:.5} (limit {GOLDEN_P99_FLIP}); \
-             wrote {} and {}",
+            "{name} differs from its golden:\n{}\nwrote {} and {}",
+            failures.join("\n"),
             actual.display(),
             difference.display()
         );
