@@ -893,8 +893,10 @@ fn rho_098_is_finite_with_an_energy_factor_of_50() {
     let (min, max) = out.pixels.iter().map(|&p| lum(p)).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let mean_indirect = 0.98 * 49.0 * phi / (16.0 + 16.0 + 4.0 * 12.0 + 1.0) / PI;
     eprintln!("rho_098: pixels in [{min:.4}, {max:.4}], the mean indirect radiance {mean_indirect:.4}");
-    assert!(min >= 0.8 * mean_indirect, "a pixel far below the indirect component");
-    assert!(max < 2.0, "a pixel far brighter than the lamp (L_e = 1) plus the indirect term");
+    // Measured: pixels from 0.970 to 1.064 times the mean indirect radiance (the direct
+    // light varies across the walls; the camera does not see the lamp).
+    assert!(min >= 0.95 * mean_indirect, "a pixel below the indirect component: {min} (mean {mean_indirect})");
+    assert!(max <= 1.1 * mean_indirect, "a pixel brighter than the indirect term allows: {max} (mean {mean_indirect})");
 }
 
 #[test]
@@ -1075,10 +1077,15 @@ fn far_from_origin_renders_like_at_the_origin() {
     let Some(b) = run("far_from_origin (at the origin)", &near, IndirectMode::Face) else { return };
     let (mean, p99) = flip(&a, &b);
     eprintln!("far_from_origin: FLIP between 1e5 and the origin: mean {mean:.5}, 99th percentile {p99:.5}");
-    assert!(mean < 0.05, "far_from_origin: the scene at 1e5 renders unlike the scene at the origin (FLIP mean {mean})");
     // The renderer moves a far scene to the origin by a whole-number shift of its centre
     // (src/scene/recentre.rs); the test's own translation is by exactly 1e5, so the two
-    // differ by a small shift and need not be the same bits (measured: FLIP 0.00000).
+    // differ by a small shift and need not be the same bits. Measured: FLIP mean 0.00017,
+    // 99th percentile 0.0072 (a few shadow-ray decisions); the limits are 10x and 5x that.
+    assert!(
+        mean < 0.002,
+        "far_from_origin: the scene at 1e5 renders unlike the scene at the origin (FLIP mean {mean})"
+    );
+    assert!(p99 < 0.04, "far_from_origin: some pixels at 1e5 differ from the origin's (FLIP 99th percentile {p99})");
 }
 
 #[test]

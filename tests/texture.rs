@@ -73,3 +73,42 @@ fn a_textured_mesh_shows_its_texture() {
     assert!(right[2] > 10.0 * right[0].max(1e-6), "right of the card should be blue: {right:?}");
     assert!(left[1] < 0.05 * left[0] && right[1] < 0.05 * right[2], "no green in either texel: {left:?} {right:?}");
 }
+
+#[test]
+fn texels_are_decoded_from_srgb() {
+    // A one-texel texture of mid-range codes on a white card renders as the untextured card
+    // whose reflectance is the codes' sRGB decode (the IEC 61966-2-1 curve, computed here);
+    // the red/blue test above uses codes 0 and 255, which decode to themselves either way.
+    let codes = [128u8, 64, 200];
+    let decode = |c: u8| {
+        let v = c as f64 / 255.0;
+        if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let mut textured = scene();
+    textured.materials[0].diffuse = Vec3::ONE;
+    textured.textures[0] =
+        Texture { name: "grey".into(), width: 1, height: 1, texels: vec![[codes[0], codes[1], codes[2], 255]] };
+    let mut plain = textured.clone();
+    plain.materials[0].texture = None;
+    plain.textures.clear();
+    plain.materials[0].diffuse = Vec3::new(decode(codes[0]) as f32, decode(codes[1]) as f32, decode(codes[2]) as f32);
+    validate(&textured).expect("valid");
+    validate(&plain).expect("valid");
+    let Some(mut renderer) = common::renderer() else { return };
+    let a = render(&mut renderer, &textured, &FrameOptions::default()).expect("render");
+    let b = render(&mut renderer, &plain, &FrameOptions::default()).expect("render");
+    common::assert_no_validation_messages();
+    // The card's centre pixel; both renders take the same paths through the same geometry.
+    let centre = (16 * a.width + 16) as usize;
+    let (t, p) = (a.pixels[centre], b.pixels[centre]);
+    eprintln!("texel {codes:?}: textured {t:?}, untextured with the decoded reflectance {p:?}");
+    for c in 0..3 {
+        assert!(p[c] > 0.0, "the card is lit");
+        // f32 decode in the shader against f64 here.
+        assert!((t[c] / p[c] - 1.0).abs() < 1e-4, "channel {c}: textured {} against decoded {}", t[c], p[c]);
+    }
+}
