@@ -2,8 +2,9 @@
 //! once and cached as linear EXR under `DIR/references/<key>.exr`.
 //!
 //! The key is a 64-bit FNV-1a hash of the scene file's bytes (the embedded text for the
-//! built-in Cornell box), the image size, the spp and the seed. It does not cover the
-//! renderer's code: after changing the path tracer, delete `DIR/references/`.
+//! built-in Cornell box), the image size, the spp, the seed and the build (the crate version
+//! and every shader's SPIR-V, as pass 1's cache key): a new renderer never reads an old
+//! renderer's reference as converged truth.
 
 use std::path::{Path, PathBuf};
 
@@ -23,7 +24,7 @@ pub const CORNELL_TEXT: &str = include_str!("../../scenes/cornell.toml");
 pub const REFERENCE_SEED_OFFSET: u32 = 0x9e37_79b9;
 
 /// Version of the key's contents, bumped whenever what goes into a reference changes.
-const KEY_VERSION: u64 = 1;
+const KEY_VERSION: u64 = 2;
 
 pub struct Reference {
     pub width: u32,
@@ -41,6 +42,7 @@ pub fn key(scene_bytes: &[u8], width: u32, height: u32, spp: u32, seed: u32) -> 
     let mut h = Fnv1a::default();
     h.write_u64(KEY_VERSION);
     h.write(b"radioray bench reference: path tracer");
+    h.write_u64(crate::radiosity::cache::build_hash());
     h.write_u64(scene_bytes.len() as u64);
     h.write(scene_bytes);
     for v in [width, height, spp, seed] {
