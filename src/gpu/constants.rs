@@ -48,7 +48,7 @@ pub mod binding {
 
 /// Modes of the probe kernel (shaders/probe.comp; `PROBE_*` in the shaders). Random
 /// numbers u of the sampling modes come from the shaders' own generator (`random_float`),
-/// seeded by hash(params.seed, query index): independent draws, as a χ² test wants.
+/// seeded by hash(hash(params.seed), query index): independent draws, as a χ² test wants.
 pub mod probe_mode {
     /// a = (origin, tmax), b = (direction, –) → (t or −1, primitive index as float, face, –).
     pub const CLOSEST_HIT: u32 = 0;
@@ -65,7 +65,7 @@ pub mod probe_mode {
     /// solved scene.
     pub const RADIOSITY: u32 = 5;
     /// a = (s, m, n, –), b = (pattern index, –) → sample s of the m × n correlated
-    /// multi-jittered pattern hash(params.seed, pattern index) (`cmj_sample`), (x, y, –, –).
+    /// multi-jittered pattern hash(hash(params.seed), pattern index) (`cmj_sample`), (x, y, –, –).
     pub const SAMPLE_CMJ: u32 = 6;
     /// a = (unit n, –) → cosine-weighted direction about n (`sample_cosine_hemisphere`).
     pub const SAMPLE_COSINE: u32 = 7;
