@@ -14,7 +14,7 @@ layout(std430, set = 0, binding = BINDING_OUTPUT) buffer ResultBuffer { uvec2 re
 layout(push_constant) uniform RayBenchConstants { RayBenchParams params; };
 
 // 0 = closest hit (rays of tmax origin.w), 1 = any hit (segments of length direction.w).
-layout(constant_id = 20) const uint BENCH_KIND = 0u;
+layout(constant_id = SPEC_BENCH_KIND) const uint BENCH_KIND = 0u;
 uint bench_kind() { uint v = BENCH_KIND; return v; }
 
 void main() {

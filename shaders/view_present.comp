@@ -7,10 +7,10 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 #include "common/layout.glsl"
 
-layout(std430, set = 0, binding = 0) readonly buffer FrameBuffer { vec4 frame_radiance[]; };
+layout(std430, set = 0, binding = PRESENT_BINDING_FRAME) readonly buffer FrameBuffer { vec4 frame_radiance[]; };
 // rgb = sum of the frames' radiance, w unused.
-layout(std430, set = 0, binding = 1) buffer SumBuffer { vec4 radiance_sum[]; };
-layout(std430, set = 0, binding = 2) buffer DisplayBuffer { uint display[]; };
+layout(std430, set = 0, binding = PRESENT_BINDING_SUM) buffer SumBuffer { vec4 radiance_sum[]; };
+layout(std430, set = 0, binding = PRESENT_BINDING_DISPLAY) buffer DisplayBuffer { uint display[]; };
 layout(push_constant) uniform Constants { ViewPresent params; };
 
 // image_io::srgb_encode: the sRGB transfer function of a value clamped to [0, 1], 8 bits.

@@ -11,6 +11,7 @@ pub mod image_io;
 pub mod peer;
 pub mod radiosity;
 pub mod render;
+pub mod resident;
 pub mod scene;
 pub mod view;
 

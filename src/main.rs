@@ -6,8 +6,9 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use radioray::gpu::{self, DeviceRequest};
 use radioray::radiosity::{IndirectMode, RadiositySettings, SourceLimit};
+use radioray::render::frame;
 use radioray::render::frame::{CachePolicy, FrameOptions, Method};
-use radioray::render::{frame, Renderer};
+use radioray::resident::Renderer;
 use radioray::scene::{self, FormFactorEstimator, Scene};
 use radioray::{image_io, Error, Result};
 

@@ -7,7 +7,7 @@ use glam::Vec3;
 use radioray::bvh::reference::{any_hit_brute_force, closest_hit_brute_force};
 use radioray::gpu::layout::{kind, probe_mode, GpuMaterial, GpuPrimitive, GpuProbeQuery};
 use radioray::render::probe::{run_probe, ProbeRequest};
-use radioray::render::scene_arrays::SceneArrays;
+use radioray::resident::arrays::SceneArrays;
 use radioray::scene::FormFactorEstimator;
 use rand::rngs::SmallRng;
 use rand::{Rng, SeedableRng};

@@ -13,7 +13,7 @@ mod common;
 use glam::{DVec2, DVec3, Vec3};
 use radioray::gpu::layout::{probe_mode, GpuProbeQuery};
 use radioray::render::probe::{run_probe, ProbeRequest};
-use radioray::render::scene_arrays::scene_arrays;
+use radioray::resident::arrays::scene_arrays;
 use radioray::scene::*;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 

@@ -7,7 +7,7 @@ mod common;
 use glam::{DVec3, Vec3};
 use radioray::gpu::layout::{probe_mode, GpuProbeQuery};
 use radioray::render::probe::{run_probe, ProbeRequest};
-use radioray::render::scene_arrays::scene_arrays;
+use radioray::resident::arrays::scene_arrays;
 use radioray::scene::*;
 
 const SIDE: f64 = 1.0;

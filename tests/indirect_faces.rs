@@ -16,7 +16,7 @@ use radioray::bvh::reference::{any_hit_brute_force, closest_hit_brute_force, off
 use radioray::gpu::layout::GpuPrimitive;
 use radioray::radiosity::RadiositySettings;
 use radioray::render::frame::{solve, FrameOptions, RenderStats};
-use radioray::render::scene_arrays::SceneArrays;
+use radioray::resident::arrays::SceneArrays;
 use radioray::scene::{self, Scene};
 
 use rand::rngs::SmallRng;

@@ -6,9 +6,9 @@ mod common;
 use std::process::Command;
 
 use glam::Vec3;
-use radioray::radiosity::pass1::gpu_faces;
-use radioray::radiosity::reduce::reduce_cpu;
+use radioray::radiosity::reduce_energy::reduce_cpu;
 use radioray::render::frame::{render, solve, CachePolicy, FrameOptions, RenderStats};
+use radioray::resident::arrays::gpu_faces;
 use radioray::scene::*;
 
 /// A floor of `n × n × 2` triangles under a square light, with a box on it. The vertices

@@ -6,7 +6,7 @@ mod common;
 use glam::Vec3;
 use radioray::gpu::layout::{probe_mode, GpuProbeQuery};
 use radioray::render::probe::{run_probe, ProbeRequest};
-use radioray::render::scene_arrays::scene_arrays;
+use radioray::resident::arrays::scene_arrays;
 use radioray::scene::*;
 
 fn scene(objects: Vec<Object>, point_lights: Vec<PointLight>) -> Scene {

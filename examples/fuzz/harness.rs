@@ -224,7 +224,7 @@ fn execute(target: Target, bytes: &[u8], dir: &Path) -> bool {
     match scene {
         Some(scene) => {
             // What a render does next on the host.
-            let _ = radioray::render::scene_arrays::scene_arrays(&scene);
+            let _ = radioray::resident::arrays::scene_arrays(&scene);
             true
         }
         None => false,

@@ -31,7 +31,7 @@ use crate::error::{Error, Result};
 use crate::gpu::DeviceRequest;
 use crate::radiosity::RadiositySettings;
 use crate::render::frame::{self, CachePolicy, FrameOptions, RenderStats};
-use crate::render::Renderer;
+use crate::resident::Renderer;
 use crate::scene::{self, Scene};
 use metrics::median;
 pub use presets::{shadow_rays_name, Config, Preset, PresetName, SceneSpec};

@@ -15,6 +15,7 @@
 //! after `radioray export-mitsuba SCENE -o SCENE_DIR`. Where the script, Python's
 //! `mitsuba` or the exporter is missing, the bench says so and skips those rows.
 
+use crate::gpu::constants::spec_id;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -29,9 +30,9 @@ use crate::gpu::layout::{GpuBenchRay, GpuRayBenchParams};
 use crate::gpu::pipeline::record_compute_barrier;
 use crate::gpu::{shaders, AccelKind, Buffer, Timestamps};
 use crate::render::frame::{self, RenderStats};
-use crate::render::scene_arrays::scene_arrays;
-use crate::render::upload::binding;
-use crate::render::Renderer;
+use crate::resident::arrays::scene_arrays;
+use crate::resident::buffers::binding;
+use crate::resident::Renderer;
 use crate::scene::{self, Scene};
 
 /// Rays per query kind and scene: 2²², the standard protocol.
@@ -109,6 +110,13 @@ impl SplitMix {
     fn unit(&mut self) -> f32 {
         (self.next() >> 40) as f32 / (1u64 << 24) as f32
     }
+}
+
+/// The kernel's bindings: the scene's, the rays (at PROBE) and the results.
+pub fn bindings() -> Vec<u32> {
+    let mut b = binding::SCENE.to_vec();
+    b.extend([binding::OUTPUT, binding::PROBE]);
+    b
 }
 
 /// The union of the primitives' (padded) bounds.
@@ -297,18 +305,16 @@ fn cast(
     let ctx = &renderer.ctx;
     let count = rays.rays.len();
     let results = Buffer::storage(ctx, "bench results", count as u64 * 8)?;
-    let mut bindings: Vec<u32> = binding::SCENE.to_vec();
-    bindings.extend([binding::OUTPUT, binding::PROBE]);
     let push_size = std::mem::size_of::<GpuRayBenchParams>() as u32;
     let timestamps = Timestamps::new(ctx, "bench rays timestamps", 2)?;
     let params = GpuRayBenchParams { count: count as u32, row: ROW, _pad: [0; 2] };
     let groups = [ROW / 64, (count as u32).div_ceil(ROW), 1];
     let mut out = Vec::new();
     for kind in Kind::ALL {
-        // The scene's primitive kinds, as every renderer kernel gets them (features.rs).
-        let spec = [(7, prepared.arrays.primitive_kinds()), (20, kind as u32)];
+        // The scene's primitive kinds, as every renderer kernel gets them (resident/features.rs).
+        let spec = [(spec_id::PRIMITIVE_KINDS, prepared.arrays.primitive_kinds()), (spec_id::BENCH_KIND, kind as u32)];
         let kernel =
-            renderer.kernels.get(&renderer.ctx, "bench_rays", shaders::BENCH_RAYS, &bindings, push_size, &spec)?;
+            renderer.kernels.get(&renderer.ctx, "bench_rays", shaders::BENCH_RAYS, &bindings(), push_size, &spec)?;
         let ctx = &renderer.ctx;
         let mut set = prepared.buffers.bindings();
         set.extend([(binding::OUTPUT, &results), (binding::PROBE, &rays.buffer)]);

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 use crate::image_io;
 use crate::radiosity::cache::Fnv1a;
 use crate::render::frame::{self, CachePolicy, FrameOptions, Method};
-use crate::render::Renderer;
+use crate::resident::Renderer;
 use crate::scene::Scene;
 
 /// The text of the built-in Cornell box, hashed in its place.

@@ -14,7 +14,7 @@ use super::presets::ThroughputPreset;
 use crate::error::{Error, Result};
 use crate::radiosity::{IndirectMode, RadiositySettings};
 use crate::render::frame::{self, CachePolicy, FrameOptions, Method, RenderStats};
-use crate::render::Renderer;
+use crate::resident::Renderer;
 use crate::scene::{self, Camera, Material, Object, RenderSettings, Scene, Shape};
 
 /// One line of `throughput.csv`.

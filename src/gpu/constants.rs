@@ -79,6 +79,30 @@ pub mod probe_mode {
     pub const DIELECTRIC: u32 = 10;
 }
 
+/// Binding numbers of the viewer's present kernel (shaders/view_present.comp), a set of its
+/// own: the frame just traced, the running sum, the swapchain's bytes.
+pub mod present_binding {
+    pub const FRAME: u32 = 0;
+    pub const SUM: u32 = 1;
+    pub const DISPLAY: u32 = 2;
+}
+
+/// Specialization constant ids (`SPEC_*` in the shaders): the features of
+/// shaders/common/features.glsl (src/resident/features.rs sets them from the scene), and the
+/// traversal benchmark's kind (shaders/bench_rays.comp).
+pub mod spec_id {
+    pub const AREA_LIGHTS: u32 = 0;
+    pub const POINT_LIGHTS: u32 = 1;
+    pub const REFRACTION: u32 = 2;
+    pub const MIRRORS: u32 = 3;
+    pub const FORM_FACTOR: u32 = 4;
+    pub const INDIRECT_MODE: u32 = 5;
+    pub const ADAPTIVE_SHADOW_RAYS: u32 = 6;
+    pub const PRIMITIVE_KINDS: u32 = 7;
+    pub const TEXTURES: u32 = 8;
+    pub const BENCH_KIND: u32 = 20;
+}
+
 /// Vertices of one source polygon (the GPU record holds this many).
 pub const MAX_SOURCE_VERTICES: u32 = 8;
 
@@ -111,6 +135,19 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_TLAS", binding::TLAS),
     ("BINDING_ACCEL_PRIMS", binding::ACCEL_PRIMS),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
+    ("SPEC_AREA_LIGHTS", spec_id::AREA_LIGHTS),
+    ("SPEC_POINT_LIGHTS", spec_id::POINT_LIGHTS),
+    ("SPEC_REFRACTION", spec_id::REFRACTION),
+    ("SPEC_MIRRORS", spec_id::MIRRORS),
+    ("SPEC_FORM_FACTOR", spec_id::FORM_FACTOR),
+    ("SPEC_INDIRECT_MODE", spec_id::INDIRECT_MODE),
+    ("SPEC_ADAPTIVE_SHADOW_RAYS", spec_id::ADAPTIVE_SHADOW_RAYS),
+    ("SPEC_PRIMITIVE_KINDS", spec_id::PRIMITIVE_KINDS),
+    ("SPEC_TEXTURES", spec_id::TEXTURES),
+    ("SPEC_BENCH_KIND", spec_id::BENCH_KIND),
+    ("PRESENT_BINDING_FRAME", present_binding::FRAME),
+    ("PRESENT_BINDING_SUM", present_binding::SUM),
+    ("PRESENT_BINDING_DISPLAY", present_binding::DISPLAY),
     ("PROBE_CLOSEST_HIT", probe_mode::CLOSEST_HIT),
     ("PROBE_ANY_HIT", probe_mode::ANY_HIT),
     ("PROBE_FORM_FACTOR", probe_mode::FORM_FACTOR),
@@ -161,5 +198,10 @@ mod tests {
         let count = bindings.len();
         bindings.dedup();
         assert_eq!(bindings.len(), count, "two bindings share a number");
+        let mut ids: Vec<u32> = GLSL.iter().filter(|(n, _)| n.starts_with("SPEC_")).map(|(_, v)| *v).collect();
+        ids.sort();
+        let count = ids.len();
+        ids.dedup();
+        assert_eq!(ids.len(), count, "two specialization constants share an id");
     }
 }

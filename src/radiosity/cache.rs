@@ -19,7 +19,7 @@ use super::energy::EnergyReport;
 use super::pass1::Pass1Result;
 use super::RadiositySettings;
 use crate::gpu::layout::{GpuFaceIndirect, GpuSource};
-use crate::render::scene_arrays::SceneArrays;
+use crate::resident::arrays::SceneArrays;
 use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";

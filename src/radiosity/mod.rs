@@ -5,11 +5,12 @@
 pub mod cache;
 pub mod energy;
 pub mod pass1;
-pub mod photons;
-pub mod reduce;
+pub mod pass1_photons;
+pub mod pass1_vertex_radiosity;
+pub mod reduce_energy;
 pub mod report;
 pub mod sources;
-pub mod vertex;
+pub mod vertex_gather;
 
 /// How many sources shoot in pass 1 (`--sources`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -1,5 +1,5 @@
 //! Pass 1: the vertex-radiosity steps (shaders/pass1_vertex_radiosity.comp), the photons
-//! (photons.rs) and the energy reduction that turns them into the indirect component.
+//! (pass1_photons.rs) and the energy reduction that turns them into the indirect component.
 //!
 //! 1. Vertex radiosity, the paper's "progressive solution with a fixed number of steps":
 //!    the sources shoot in order of power to the sample points (each side separately).
@@ -15,20 +15,18 @@
 use glam::DVec3;
 
 use super::energy::{EnergyReport, PaperAmbient, PhotonBalance, StepReport};
-use super::photons::{self, PhotonPass};
-use super::reduce::{self, ReductionPlan};
+use super::pass1_photons::{self, PhotonPass};
+use super::pass1_vertex_radiosity::{self, add_ms, lum};
+use super::reduce_energy::{self, ReductionPlan};
 use super::sources::{source_set, Shooter};
-use super::vertex::{self, add_ms, lum};
 use super::{RadiositySettings, SourceLimit};
 use crate::error::{Error, Result};
-use crate::gpu::layout::{
-    pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuSource, NEVER_SHOT,
-};
+use crate::gpu::layout::{pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuSource};
 use crate::gpu::{shaders, Buffer, Timestamps};
-use crate::render::frame::PreparedScene;
-use crate::render::scene_arrays::SceneArrays;
-use crate::render::upload::binding;
-use crate::render::Renderer;
+use crate::resident::arrays::SceneArrays;
+use crate::resident::buffers::binding;
+use crate::resident::prepared::PreparedScene;
+use crate::resident::Renderer;
 use crate::scene::Scene;
 
 /// The largest q the tail accepts: q / (1 − q) ≤ 99 (a room with ρ = 0.99 everywhere).
@@ -114,25 +112,6 @@ fn arr(v: DVec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-/// The GPU faces of the reduction (ρ, area, sample range, nothing shot yet).
-pub fn gpu_faces(arrays: &SceneArrays) -> Vec<GpuFace> {
-    arrays
-        .faces
-        .iter()
-        .map(|f| {
-            let m = &arrays.materials[f.material as usize];
-            GpuFace {
-                rho_area: [m.albedo[0], m.albedo[1], m.albedo[2], f.area],
-                shot: [0.0; 4],
-                first_sample: f.first_sample,
-                sample_count: f.sample_count,
-                shoot_step: NEVER_SHOT,
-                shoot_side: 0,
-            }
-        })
-        .collect()
-}
-
 /// Per face and side, ρ · (direct photon arrivals − what the face shot of them) / A.
 fn unshot_of_photons(bins: &[[[[f64; 3]; 4]; 2]], faces: &[GpuFace], shot_direct: &[[DVec3; 2]]) -> Vec<[[f32; 4]; 2]> {
     faces
@@ -167,21 +146,19 @@ pub fn run(
     let started = std::time::Instant::now();
     let auto = settings.sources == SourceLimit::Auto;
     let set = source_set(scene, &prepared.arrays, auto);
-    let mut faces = gpu_faces(&prepared.arrays);
+    let mut faces = crate::resident::arrays::gpu_faces(&prepared.arrays);
     let sample_count = prepared.arrays.samples.len() as u32;
     let seed = scene.settings.seed;
 
     let ctx = &renderer.ctx;
     let sources_buf = Buffer::storage_with(ctx, "pass1 source candidates", &set.records)?;
     let radiosity_buf = Buffer::storage(ctx, "sample radiosity", sample_count as u64 * 32)?;
-    let mut pass1_bindings = binding::SCENE.to_vec();
-    pass1_bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY]);
     let push = std::mem::size_of::<GpuPass1Params>() as u32;
     renderer.kernels.get(
         ctx,
         "pass1_vertex_radiosity",
         shaders::PASS1_VERTEX_RADIOSITY,
-        &pass1_bindings,
+        &pass1_vertex_radiosity::bindings(),
         push,
         specialization,
     )?;
@@ -193,7 +170,7 @@ pub fn run(
     vertex_set.extend([(binding::SAMPLES, &prepared.buffers.samples), (binding::SAMPLE_RADIOSITY, &radiosity_buf)]);
 
     // 1. The vertex-radiosity steps.
-    let steps = vertex::steps(
+    let steps = pass1_vertex_radiosity::steps(
         renderer,
         &vertex_set,
         &set,
@@ -221,9 +198,9 @@ pub fn run(
             }
         };
         let step = shots.len() as u32;
-        shots.push(vertex::Shot {
+        shots.push(pass1_vertex_radiosity::Shot {
             name: format!("{} (photons only)", c.name),
-            photon: photons::PhotonShooter { shooter, step, vertex_step: false, photons: 0 },
+            photon: pass1_photons::PhotonShooter { shooter, step, vertex_step: false, photons: 0 },
             surface,
             power,
             own_emission: power,
@@ -238,7 +215,7 @@ pub fn run(
     // The fixed-point scale only needs a bound of the order of the total.
     let bound: DVec3 = shots.iter().map(|s| s.power).sum::<DVec3>() * 2.0;
     let powers: Vec<f64> = shots.iter().map(|s| lum(s.power)).collect();
-    for (shot, n) in shots.iter_mut().zip(photons::share(settings.photons, &powers)) {
+    for (shot, n) in shots.iter_mut().zip(pass1_photons::share(settings.photons, &powers)) {
         shot.photon.photons = n;
     }
     let mut pass = PhotonPass::new(renderer, face_count, bound, seed, settings.inject_photon_loss)?;
@@ -311,7 +288,7 @@ pub fn run(
         "energy partial sums",
         plan.partial_count as u64 * std::mem::size_of::<GpuEnergySums>() as u64,
     )?;
-    let reducer = reduce::kernel(&mut renderer.kernels, ctx)?;
+    let reducer = reduce_energy::kernel(&mut renderer.kernels, ctx)?;
     reducer.bind(
         ctx,
         &[
@@ -335,7 +312,7 @@ pub fn run(
     })?;
     let mut reduce_ms = Some(0.0);
     add_ms(&mut reduce_ms, timestamps.elapsed_ns(ctx, 0, 1)?);
-    let sums = reduce::read_result(ctx, &partials_buf, &plan)?;
+    let sums = reduce_energy::read_result(ctx, &partials_buf, &plan)?;
     let mut indirect: Vec<GpuFaceIndirect> = prepared.buffers.indirect.read_as(ctx)?;
     indirect.truncate(faces.len());
 

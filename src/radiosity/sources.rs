@@ -4,7 +4,7 @@
 use glam::Vec3;
 
 use crate::gpu::layout::GpuSource;
-use crate::render::scene_arrays::{source_record, SceneArrays};
+use crate::resident::arrays::{source_record, SceneArrays};
 use crate::scene::Scene;
 
 /// Rec. 709 luminance weights: the order of shooting is by luminance-weighted power.

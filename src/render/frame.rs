@@ -2,21 +2,18 @@
 
 use std::path::PathBuf;
 
-use glam::Vec3;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use super::features::Features;
-use super::scene_arrays::{scene_arrays, SceneArrays};
-use super::upload::SceneBuffers;
-use super::Renderer;
-use crate::bvh;
 use crate::error::Result;
-use crate::gpu::layout::{GpuBvhNode, GpuFaceIndirect, GpuFrame, GpuPrimitive, GpuSource};
+use crate::gpu::layout::{GpuFaceIndirect, GpuFrame};
 use crate::gpu::Buffer;
 use crate::radiosity::energy::EnergyReport;
 use crate::radiosity::pass1::{self, Pass1Result};
 use crate::radiosity::{cache, IndirectMode, RadiositySettings};
-use crate::scene::{Camera, RenderSettings, Scene};
+use crate::resident::features::Features;
+use crate::resident::prepared::PreparedScene;
+use crate::resident::Renderer;
+use crate::scene::Scene;
 
 /// Per-pass timing and counts of a frame, for the summary line and the benchmarks.
 #[derive(Clone, Debug, Default)]
@@ -77,48 +74,6 @@ pub struct RenderOutput {
     pub stats: RenderStats,
 }
 
-/// The largest m ≤ √n dividing n: an m × (n / m) stratification grid for n samples.
-pub fn stratification_grid(n: u32) -> (u32, u32) {
-    let mut m = (n as f64).sqrt() as u32;
-    while m > 1 && !n.is_multiple_of(m) {
-        m -= 1;
-    }
-    let m = m.max(1);
-    (m, n / m)
-}
-
-/// The frame constants: camera basis and the sample counts.
-pub fn frame_constants(camera: &Camera, settings: &RenderSettings, sources: usize, point_lights: usize) -> GpuFrame {
-    let forward = (camera.target - camera.eye).normalize();
-    let right = forward.cross(camera.up).normalize();
-    let up = right.cross(forward);
-    let tan_half = (camera.fov_y_deg.to_radians() * 0.5).tan();
-    let aspect = camera.width as f32 / camera.height as f32;
-    let v4 = |v: Vec3| [v.x, v.y, v.z, 0.0];
-    let (shadow_m, shadow_n) = stratification_grid(settings.shadow_rays);
-    let (pixel_m, pixel_n) = stratification_grid(settings.spp);
-    GpuFrame {
-        eye: v4(camera.eye),
-        forward: v4(forward),
-        right: v4(right * tan_half * aspect),
-        up: v4(up * tan_half),
-        width: camera.width,
-        height: camera.height,
-        spp: settings.spp,
-        max_depth: settings.max_depth,
-        seed: settings.seed,
-        shadow_rays: settings.shadow_rays,
-        shadow_grid_m: shadow_m,
-        shadow_grid_n: shadow_n,
-        pixel_grid_m: pixel_m,
-        pixel_grid_n: pixel_n,
-        source_count: sources as u32,
-        point_light_count: point_lights as u32,
-        gather_rays: 0,
-        _pad: [0; 3],
-    }
-}
-
 pub(crate) fn progress_bar(show: bool) -> ProgressBar {
     if !show {
         return ProgressBar::hidden();
@@ -129,46 +84,6 @@ pub(crate) fn progress_bar(show: bool) -> ProgressBar {
     }
     bar.set_prefix("pass 2");
     bar
-}
-
-/// Fails before the (possibly long) BVH build if a buffer would exceed the device's
-/// maxStorageBufferRange; the error names the buffer and the limit.
-fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camera: &Camera) -> Result<()> {
-    use std::mem::size_of;
-    let n = arrays.primitives.len() as u64;
-    let sizes = [
-        ("primitives", n * size_of::<GpuPrimitive>() as u64),
-        // A node holds both children: at most n − 1 of them over n primitives (one for a lone leaf).
-        ("bvh nodes", n.max(1) * size_of::<GpuBvhNode>() as u64),
-        ("source surfaces", (arrays.sources.len() * size_of::<GpuSource>()) as u64),
-        ("indirect component", (arrays.faces.len() * size_of::<GpuFaceIndirect>()) as u64),
-        ("photon bins", crate::gpu::layout::photon::bin_words(arrays.faces.len() as u32) * 4),
-        ("pass2 radiance", camera.width as u64 * camera.height as u64 * 16),
-        ("texels", arrays.texels.len() as u64 * 4),
-    ];
-    for (name, size) in sizes {
-        Buffer::check_storage_size(ctx, name, size)?;
-    }
-    // One-dimensional dispatches over sample points (pass 1's vertex steps, 64 a group) and
-    // faces (the reduction, reduce_mode::WORKGROUP a group) must fit the device's
-    // maxComputeWorkGroupCount[0] (65535 on many devices: 4.19 M sample points).
-    let max_groups = ctx.info.max_compute_work_group_count[0] as u64;
-    let dispatches = [
-        ("sample points", arrays.samples.len() as u64, 64u64),
-        ("faces", arrays.faces.len() as u64, crate::gpu::layout::reduce_mode::WORKGROUP as u64),
-    ];
-    for (what, count, per_group) in dispatches {
-        if count.div_ceil(per_group) > max_groups {
-            return Err(crate::Error::Input(format!(
-                "the scene is too large for this device: {count} {what} need {} workgroups of {per_group} in one \
-                 dispatch, above maxComputeWorkGroupCount[0] = {max_groups} of {} (at most {} {what}); use a smaller scene",
-                count.div_ceil(per_group),
-                ctx.info.name,
-                max_groups * per_group
-            )));
-        }
-    }
-    Ok(())
 }
 
 /// A hash of the scene's content (geometry, materials, lights, textures): what a render
@@ -242,35 +157,18 @@ impl FrameOptions {
     }
 }
 
-/// The scene flattened, its BVH built and everything uploaded once.
-pub struct PreparedScene {
-    pub arrays: SceneArrays,
-    pub bvh: bvh::Bvh,
-    pub buffers: SceneBuffers,
-    pub frame: GpuFrame,
-}
-
-/// Flattens the scene, builds the BVH on the CPU and uploads it with the scene buffers.
+/// The scene made resident (resident::prepared), its counts and times recorded.
 pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> Result<PreparedScene> {
-    // A scene far from the origin is moved to it, exactly, before anything is flattened.
-    let moved = crate::scene::recentre::far_shift(scene).map(|by| crate::scene::recentre::shifted(scene, by));
-    let scene = moved.as_ref().unwrap_or(scene);
-    let arrays = scene_arrays(scene);
-    check_buffer_limits(&renderer.ctx, &arrays, &scene.camera)?;
-    let bvh = bvh::build(arrays.primitives.clone());
-    stats.primitives = arrays.primitives.len();
-    stats.faces = arrays.faces.len();
-    stats.sample_points = arrays.samples.len();
-    stats.bvh_nodes = bvh.nodes.len();
-    stats.bvh_build_ms = bvh.stats.build_seconds * 1e3;
-
-    let upload_started = std::time::Instant::now();
-    let frame = frame_constants(&scene.camera, &scene.settings, arrays.sources.len(), arrays.point_lights.len());
-    let buffers = SceneBuffers::upload(&renderer.ctx, &bvh, &arrays, &frame)?;
-    stats.upload_ms = upload_started.elapsed().as_secs_f64() * 1e3;
+    let prepared = crate::resident::prepared::prepare(renderer, scene)?;
+    stats.primitives = prepared.arrays.primitives.len();
+    stats.faces = prepared.arrays.faces.len();
+    stats.sample_points = prepared.arrays.samples.len();
+    stats.bvh_nodes = prepared.bvh.nodes.len();
+    stats.bvh_build_ms = prepared.bvh.stats.build_seconds * 1e3;
+    stats.upload_ms = prepared.upload_ms;
     stats.accel = renderer.ctx.accel().name();
-    stats.accel_build_ms = buffers.accel.as_ref().map(|a| a.build_ms);
-    Ok(PreparedScene { arrays, bvh, buffers, frame })
+    stats.accel_build_ms = prepared.buffers.accel.as_ref().map(|a| a.build_ms);
+    Ok(prepared)
 }
 
 /// Pass 1 and the reduction, or their cached result.
@@ -334,7 +232,7 @@ pub(crate) fn radiosity(
 /// The faces as pass 1 left them (what each shot, and from which side), for a result
 /// loaded from the cache.
 pub(crate) fn faces_with_shots(prepared: &PreparedScene, result: &Pass1Result) -> Vec<crate::gpu::layout::GpuFace> {
-    let mut faces = pass1::gpu_faces(&prepared.arrays);
+    let mut faces = crate::resident::arrays::gpu_faces(&prepared.arrays);
     for (f, shot) in faces.iter_mut().zip(&result.face_shot) {
         f.shot = *shot;
         f.shoot_side = u32::from(shot[3] > 0.5);
@@ -373,42 +271,6 @@ pub(crate) fn indirect_for(
             Ok(out)
         }
     }
-}
-
-/// The `vertex` variant's first-bounce gather at every sample point and side, into
-/// `sample_gathered` (shaders/vertex_gather.comp).
-pub(crate) fn vertex_gather(
-    renderer: &mut Renderer,
-    prepared: &PreparedScene,
-    pass1: &Pass1Result,
-    specialization: &[(u32, u32)],
-) -> Result<()> {
-    let mut bindings: Vec<u32> = super::upload::binding::SCENE.to_vec();
-    use super::upload::binding;
-    bindings.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::FACES, binding::OUTPUT]);
-    let ctx = &renderer.ctx;
-    let kernel =
-        renderer.kernels.get(ctx, "vertex_gather", crate::gpu::shaders::VERTEX_GATHER, &bindings, 0, specialization)?;
-    let mut set = prepared.buffers.bindings();
-    set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| *b != binding::SAMPLE_GATHERED));
-    set.push((binding::OUTPUT, &prepared.buffers.sample_gathered));
-    kernel.bind(ctx, &set)?;
-    let groups = (prepared.arrays.samples.len() as u32).div_ceil(64);
-    ctx.submit("vertex gather", |device, cmd| {
-        kernel.record_dispatch(device, cmd, [groups, 1, 1], &[]);
-        crate::gpu::pipeline::record_compute_barrier(device, cmd);
-    })?;
-    // The corners give the shape of the first bounce over each face; its level is the
-    // photons' exact face-side mean of the same light (what `face` adds for it).
-    let mut gathered: Vec<[f32; 4]> = prepared.buffers.sample_gathered.read_as(ctx)?;
-    for (f, fi) in prepared.arrays.faces.iter().zip(&pass1.indirect) {
-        let first: [[f32; 4]; 2] = std::array::from_fn(|side| {
-            std::array::from_fn(|c| (fi.total[side][c] - fi.beyond_first[side][c]).max(0.0))
-        });
-        let range = 2 * f.first_sample as usize..2 * (f.first_sample + f.sample_count) as usize;
-        pass1::calibrate_sides(&mut gathered[range], &first);
-    }
-    prepared.buffers.sample_gathered.upload(ctx, bytemuck::cast_slice(&gathered))
 }
 
 /// Everything before pass 2: BVH build and upload, pass 1 and the energy reduction (or
@@ -468,7 +330,7 @@ pub fn solve(
     }
     prepared.buffers.frame.upload(&renderer.ctx, bytemuck::bytes_of(&frame))?;
     if indirect == IndirectMode::Vertex && !prepared.arrays.samples.is_empty() {
-        vertex_gather(renderer, &prepared, &pass1, &features.specialization())?;
+        crate::radiosity::vertex_gather::vertex_gather(renderer, &prepared, &pass1, &features.specialization())?;
     }
     stats.sources = pass1.sources.len();
     stats.energy = Some(pass1.report.clone());

@@ -1,87 +1,13 @@
-//! Rendering: the renderer (device + cached pipelines), the session (a scene resident on
-//! it, pass 1 kept across frames) and the frame, which runs the passes of the method in order.
+//! Rendering: the session (a scene resident on the device, pass 1 kept across frames), the
+//! frame, which runs the passes of the method in order, and the passes that make pixels
+//! (pass 2's Whitted tracing, the reference path tracer) and the probe kernel.
 
-pub mod features;
 pub mod frame;
 pub mod pass2_whitted;
-pub mod path;
+pub mod path_reference;
 pub mod probe;
-pub mod scene_arrays;
 pub mod session;
 pub mod tiles;
-pub mod upload;
-
-use std::collections::HashMap;
-
-use crate::error::Result;
-use crate::gpu::{accel, shaders, ComputeKernel, DeviceRequest, GpuContext};
 
 pub use frame::{RenderOutput, RenderStats};
 pub use session::Session;
-
-/// The device and every pipeline created on it so far.
-pub struct Renderer {
-    pub ctx: GpuContext,
-    pub kernels: KernelCache,
-}
-
-impl Renderer {
-    pub fn new(request: &DeviceRequest) -> Result<Renderer> {
-        Ok(Renderer { ctx: GpuContext::new(request)?, kernels: KernelCache::default() })
-    }
-}
-
-/// Pipeline creation is slow (LLVM on lavapipe), so kernels are kept by
-/// (shader, specialization constants) and reused across frames.
-#[derive(Default)]
-pub struct KernelCache {
-    kernels: HashMap<(&'static str, Vec<(u32, u32)>), ComputeKernel>,
-    /// Seconds spent creating pipelines since the last `take_pipeline_seconds`.
-    pipeline_seconds: f64,
-}
-
-impl KernelCache {
-    /// The kernel for `name` with these specialization constants, created on first use. Under
-    /// `--accel rayquery` a kernel that traces rays is its ray-query variant (shaders.rs),
-    /// whose set also has the TLAS and the primitive map: bind the scene's buffers, which
-    /// then hold the map (upload.rs).
-    pub fn get(
-        &mut self,
-        ctx: &GpuContext,
-        name: &'static str,
-        spirv: &'static [u8],
-        bindings: &[u32],
-        push_size: u32,
-        specialization: &[(u32, u32)],
-    ) -> Result<&ComputeKernel> {
-        let (name, spirv, ray_query) = shaders::variant(name, spirv, ctx.accel());
-        let key = (name, specialization.to_vec());
-        if !self.kernels.contains_key(&key) {
-            let mut bindings = bindings.to_vec();
-            if ray_query {
-                bindings.extend([accel::TLAS_BINDING, accel::ACCEL_PRIMS_BINDING]);
-            }
-            let kernel = ComputeKernel::new(ctx, name, spirv, &bindings, push_size, specialization)?;
-            self.pipeline_seconds += kernel.creation_seconds;
-            self.kernels.insert(key.clone(), kernel);
-        }
-        Ok(&self.kernels[&key])
-    }
-
-    /// A kernel created earlier by `get` (its variant for the context's traversal).
-    pub fn lookup(
-        &self,
-        ctx: &GpuContext,
-        name: &'static str,
-        specialization: &[(u32, u32)],
-    ) -> Result<&ComputeKernel> {
-        let (name, _, _) = shaders::variant(name, &[], ctx.accel());
-        self.kernels
-            .get(&(name, specialization.to_vec()))
-            .ok_or_else(|| crate::Error::Gpu(format!("kernel '{name}' was used before it was created")))
-    }
-
-    pub fn take_pipeline_seconds(&mut self) -> f64 {
-        std::mem::take(&mut self.pipeline_seconds)
-    }
-}

@@ -4,13 +4,22 @@
 use indicatif::ProgressBar;
 
 use super::tiles::{tiles, Dispatch, RAYS_PER_DISPATCH};
-use super::upload::{binding, SceneBuffers};
-use super::Renderer;
 use crate::error::Result;
 use crate::gpu::layout::{GpuFrame, GpuTile};
 use crate::gpu::{shaders, Buffer};
+use crate::resident::buffers::{binding, SceneBuffers};
+use crate::resident::Renderer;
 
 pub use super::tiles::PassTiming;
+
+/// The kernel's bindings: the scene's, pass 1's results (the `vertex` and `gather`
+/// indirect terms read them) and the radiance it writes (tests/kernel_bindings.rs checks
+/// them against the SPIR-V).
+pub fn bindings() -> Vec<u32> {
+    let mut b = binding::SCENE.to_vec();
+    b.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::SAMPLE_GATHERED, binding::FACES, binding::OUTPUT]);
+    b
+}
 
 /// Square tiles whose side is a multiple of the 8 × 8 workgroup, of about
 /// [`RAYS_PER_DISPATCH`] rays each.
@@ -32,18 +41,10 @@ pub fn run(
     specialization: &[(u32, u32)],
     progress: &ProgressBar,
 ) -> Result<PassTiming> {
-    let mut bindings: Vec<u32> = binding::SCENE.to_vec();
-    bindings.extend([
-        binding::SAMPLES,
-        binding::SAMPLE_RADIOSITY,
-        binding::SAMPLE_GATHERED,
-        binding::FACES,
-        binding::OUTPUT,
-    ]);
     let push_size = std::mem::size_of::<GpuTile>() as u32;
     let ctx = &renderer.ctx;
     let kernel =
-        renderer.kernels.get(ctx, "pass2_whitted", shaders::PASS2_WHITTED, &bindings, push_size, specialization)?;
+        renderer.kernels.get(ctx, "pass2_whitted", shaders::PASS2_WHITTED, &bindings(), push_size, specialization)?;
     let mut set = buffers.bindings();
     set.extend(buffers.pass1_result_bindings());
     set.push((binding::OUTPUT, output));

@@ -1,15 +1,15 @@
 //! Runs the probe kernel (shaders/probe.comp): the shaders' own traversal, form-factor,
 //! point-light and Fresnel functions evaluated at host-chosen queries, for tests.
 
-use super::features::Features;
-use super::frame::frame_constants;
-use super::scene_arrays::SceneArrays;
-use super::upload::{binding, SceneBuffers};
-use super::Renderer;
 use crate::bvh;
 use crate::error::Result;
 use crate::gpu::layout::{GpuProbeParams, GpuProbeQuery};
 use crate::gpu::{shaders, Buffer};
+use crate::resident::arrays::SceneArrays;
+use crate::resident::buffers::{binding, SceneBuffers};
+use crate::resident::features::Features;
+use crate::resident::prepared::frame_constants;
+use crate::resident::Renderer;
 use crate::scene::{Camera, FormFactorEstimator, RenderSettings};
 
 pub struct ProbeRequest<'a> {
@@ -22,6 +22,13 @@ pub struct ProbeRequest<'a> {
     /// `--shadow-rays auto` in the form-factor mode.
     pub adaptive_shadow_rays: bool,
     pub queries: &'a [GpuProbeQuery],
+}
+
+/// The kernel's bindings: the scene's, the queries and the results.
+pub fn bindings() -> Vec<u32> {
+    let mut b = binding::SCENE.to_vec();
+    b.extend([binding::OUTPUT, binding::PROBE]);
+    b
 }
 
 /// Uploads `arrays` (BVH built here) and evaluates every query; one vec4 per query.
@@ -52,7 +59,7 @@ fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeReque
 /// Evaluates the queries on scene buffers already uploaded (a solved scene's, say), with
 /// the leaf test of every primitive kind.
 pub fn run_probe_on(renderer: &mut Renderer, buffers: &SceneBuffers, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
-    probe(renderer, buffers, request, crate::render::features::ALL_PRIMITIVE_KINDS)
+    probe(renderer, buffers, request, crate::resident::features::ALL_PRIMITIVE_KINDS)
 }
 
 fn probe(
@@ -65,8 +72,6 @@ fn probe(
     let queries = Buffer::storage_with(ctx, "probe queries", request.queries)?;
     let results = Buffer::storage(ctx, "probe results", request.queries.len() as u64 * 16)?;
 
-    let mut bindings: Vec<u32> = binding::SCENE.to_vec();
-    bindings.extend([binding::OUTPUT, binding::PROBE]);
     let features = Features {
         adaptive_shadow_rays: request.adaptive_shadow_rays,
         primitive_kinds,
@@ -74,7 +79,7 @@ fn probe(
     };
     let spec = features.specialization();
     let push_size = std::mem::size_of::<GpuProbeParams>() as u32;
-    let kernel = renderer.kernels.get(ctx, "probe", shaders::PROBE, &bindings, push_size, &spec)?;
+    let kernel = renderer.kernels.get(ctx, "probe", shaders::PROBE, &bindings(), push_size, &spec)?;
     let mut set = buffers.bindings();
     set.extend([(binding::OUTPUT, &results), (binding::PROBE, &queries)]);
     kernel.bind(ctx, &set)?;

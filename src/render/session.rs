@@ -20,15 +20,17 @@ use std::borrow::BorrowMut;
 use glam::Vec3;
 use indicatif::ProgressBar;
 
-use super::features::Features;
-use super::frame::{self, FrameOptions, Method, PreparedScene, RenderOutput, RenderStats};
+use super::frame::{self, FrameOptions, Method, RenderOutput, RenderStats};
 use super::tiles::PassTiming;
-use super::{pass2_whitted, path, Renderer};
+use super::{pass2_whitted, path_reference};
 use crate::error::Result;
 use crate::gpu::layout::GpuFrame;
 use crate::gpu::Buffer;
 use crate::radiosity::pass1::Pass1Result;
 use crate::radiosity::{cache, IndirectMode};
+use crate::resident::features::Features;
+use crate::resident::prepared::PreparedScene;
+use crate::resident::Renderer;
 use crate::scene::{Camera, RenderSettings, Scene};
 
 /// Earlier pass-1 results kept (one per estimator, say) beside the current one.
@@ -172,7 +174,12 @@ impl<R: BorrowMut<Renderer>> Session<R> {
     /// The frame constants of `camera` and `settings`, as `frame::prepare` computes them.
     fn frame_constants(&self, camera: &Camera, settings: &RenderSettings) -> GpuFrame {
         let arrays = &self.prepared.arrays;
-        frame::frame_constants(&self.device_camera(camera), settings, arrays.sources.len(), arrays.point_lights.len())
+        crate::resident::prepared::frame_constants(
+            &self.device_camera(camera),
+            settings,
+            arrays.sources.len(),
+            arrays.point_lights.len(),
+        )
     }
 
     fn upload_frame(&mut self, frame: GpuFrame) -> Result<()> {
@@ -265,7 +272,12 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             let features = self.radioray_features(settings, options);
             let solved = self.solved.as_ref().expect("solved");
             let r: &mut Renderer = self.renderer.borrow_mut();
-            frame::vertex_gather(r, &self.prepared, &solved.result, &features.specialization())?;
+            crate::radiosity::vertex_gather::vertex_gather(
+                r,
+                &self.prepared,
+                &solved.result,
+                &features.specialization(),
+            )?;
         }
         Ok(())
     }
@@ -351,7 +363,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
                 })?;
                 let first = pass.saturating_mul(frame.spp);
                 let samples = first..first.saturating_add(frame.spp);
-                let timing = path::run(
+                let timing = path_reference::run(
                     r,
                     &self.prepared.buffers,
                     output,

@@ -8,6 +8,7 @@
 //! benchmark: the same loop, a fixed number of frames, a summary line on stdout.
 
 pub mod camera;
+pub mod present;
 pub mod script;
 pub mod swapchain;
 
@@ -25,15 +26,17 @@ use winit::raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::window::{Window, WindowId};
 
 use self::camera::{CameraController, Mode};
+use self::present::Images;
 use self::script::Script;
 use self::swapchain::{Presented, Swapchain};
 use crate::error::{Error, Result};
 use crate::gpu::context::WindowHandles;
 use crate::gpu::layout::GpuViewPresent;
-use crate::gpu::{shaders, Buffer, DeviceRequest};
+use crate::gpu::DeviceRequest;
 use crate::radiosity::IndirectMode;
 use crate::render::frame::{FrameOptions, Method};
-use crate::render::{Renderer, Session};
+use crate::render::Session;
+use crate::resident::Renderer;
 use crate::scene::{Camera, FormFactorEstimator, RenderSettings, Scene};
 
 /// The controls, for `radioray view --help` and the window title.
@@ -151,18 +154,6 @@ struct App {
     error: Option<Error>,
     report: ViewReport,
     validation: bool,
-}
-
-/// The accumulation buffers of one image size.
-struct Images {
-    width: u32,
-    height: u32,
-    /// The frame pass 2 or the path tracer wrote (vec4 per pixel).
-    frame: Buffer,
-    /// The running sum of the frames' radiance (vec4 per pixel).
-    sum: Buffer,
-    /// The mean as the swapchain's bytes (u32 per pixel).
-    display: Buffer,
 }
 
 /// What the frames are made of now; a change restarts the sum.
@@ -482,15 +473,7 @@ impl Viewer {
         let (w, h) = (chain.extent.width, chain.extent.height);
         if self.images.as_ref().is_none_or(|i| (i.width, i.height) != (w, h)) {
             self.images = None;
-            let ctx = &self.session.renderer().ctx;
-            let pixels = w as u64 * h as u64;
-            self.images = Some(Images {
-                width: w,
-                height: h,
-                frame: Buffer::storage(ctx, "view frame", pixels * 16)?,
-                sum: Buffer::storage(ctx, "view radiance sum", pixels * 16)?,
-                display: Buffer::storage(ctx, "view display", pixels * 4)?,
-            });
+            self.images = Some(Images::new(&self.session.renderer().ctx, w, h)?);
         }
         self.swapchain = Some(chain);
         Ok(true)
@@ -564,15 +547,7 @@ impl Viewer {
             display_scale: self.settings.exposure.exp2() / self.summed as f32,
             _pad: [0; 2],
         };
-        let renderer = self.session.renderer_mut();
-        let ctx = &renderer.ctx;
-        let push = std::mem::size_of::<GpuViewPresent>() as u32;
-        let kernel = renderer.kernels.get(ctx, "view_present", shaders::VIEW_PRESENT, &[0, 1, 2], push, &[])?;
-        kernel.bind(ctx, &[(0, &images.frame), (1, &images.sum), (2, &images.display)])?;
-        ctx.submit("view present", |device, cmd| {
-            kernel.record_dispatch(device, cmd, [w.div_ceil(8), h.div_ceil(8), 1], bytemuck::bytes_of(&params));
-            crate::gpu::pipeline::record_compute_barrier(device, cmd);
-        })?;
+        present::accumulate(self.session.renderer_mut(), images, &params)?;
         self.show()?;
         self.frame += 1;
         let ms = started.elapsed().as_secs_f64() * 1e3;

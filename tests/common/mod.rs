@@ -14,7 +14,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 use radioray::gpu::DeviceRequest;
-use radioray::render::Renderer;
+use radioray::resident::Renderer;
 
 static RENDERER: OnceLock<Mutex<Option<Renderer>>> = OnceLock::new();
 /// The shared renderer's validation counter, and its value when the current holder took it.

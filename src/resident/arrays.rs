@@ -5,7 +5,8 @@
 use glam::Vec3;
 
 use crate::gpu::layout::{
-    kind, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv, EMITTER_FLAG,
+    kind, GpuFace, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv,
+    EMITTER_FLAG, NEVER_SHOT,
 };
 use crate::scene::Texture;
 use crate::scene::{Scene, Shape};
@@ -446,4 +447,23 @@ pub fn scene_arrays(scene: &Scene) -> SceneArrays {
         .map(|l| GpuPointLight { position: v4(l.position, 1.0), intensity: v4(l.intensity, 0.0) })
         .collect();
     b.out
+}
+
+/// The GPU faces of the reduction (ρ, area, sample range, nothing shot yet).
+pub fn gpu_faces(arrays: &SceneArrays) -> Vec<GpuFace> {
+    arrays
+        .faces
+        .iter()
+        .map(|f| {
+            let m = &arrays.materials[f.material as usize];
+            GpuFace {
+                rho_area: [m.albedo[0], m.albedo[1], m.albedo[2], f.area],
+                shot: [0.0; 4],
+                first_sample: f.first_sample,
+                sample_count: f.sample_count,
+                shoot_step: NEVER_SHOT,
+                shoot_side: 0,
+            }
+        })
+        .collect()
 }

@@ -9,8 +9,8 @@ use crate::error::Result;
 use crate::gpu::layout::{reduce_mode, GpuEnergySums, GpuFace, GpuReduceParams};
 use crate::gpu::pipeline::record_compute_barrier;
 use crate::gpu::{shaders, Buffer, ComputeKernel, GpuContext};
-use crate::render::upload::binding;
-use crate::render::KernelCache;
+use crate::resident::buffers::binding;
+use crate::resident::KernelCache;
 
 /// The reduction's bindings: the indirect component it writes, the sample points'
 /// radiosity, the faces, the partial sums and the photons' bins.

@@ -4,15 +4,22 @@
 use indicatif::ProgressBar;
 
 use super::tiles::{tiles, Dispatch, PassTiming, RAYS_PER_DISPATCH};
-use super::upload::{binding, SceneBuffers};
-use super::Renderer;
 use crate::error::Result;
 use crate::gpu::layout::{GpuFrame, GpuPathParams};
 use crate::gpu::{shaders, Buffer};
+use crate::resident::buffers::{binding, SceneBuffers};
+use crate::resident::Renderer;
 
 /// A guess of the rays a path traces (bounces and shadow rays), to size the batches.
 const RAYS_PER_PATH: u64 = 12;
 const TILE: u32 = 128;
+
+/// The kernel's bindings: the scene's and the radiance sums it writes.
+pub fn bindings() -> Vec<u32> {
+    let mut b = binding::SCENE.to_vec();
+    b.push(binding::OUTPUT);
+    b
+}
 
 /// Adds samples `samples` (indices; `0..frame.spp` for one render) of each pixel of rows
 /// `rows` to `output` (rgb sums, w = ray bits): every
@@ -28,12 +35,10 @@ pub fn run(
     specialization: &[(u32, u32)],
     progress: &ProgressBar,
 ) -> Result<PassTiming> {
-    let mut bindings: Vec<u32> = binding::SCENE.to_vec();
-    bindings.push(binding::OUTPUT);
     let push = std::mem::size_of::<GpuPathParams>() as u32;
     let ctx = &renderer.ctx;
     let kernel =
-        renderer.kernels.get(ctx, "path_reference", shaders::PATH_REFERENCE, &bindings, push, specialization)?;
+        renderer.kernels.get(ctx, "path_reference", shaders::PATH_REFERENCE, &bindings(), push, specialization)?;
     let mut set = buffers.bindings();
     set.push((binding::OUTPUT, output));
     kernel.bind(ctx, &set)?;

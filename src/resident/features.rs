@@ -1,5 +1,6 @@
 //! Which shader features a scene uses: the specialization constants of features.glsl.
 
+use crate::gpu::constants::spec_id;
 use crate::scene::FormFactorEstimator;
 
 /// Every primitive kind's bit (kinds 0 to 5).
@@ -39,18 +40,18 @@ impl Features {
         }
     }
 
-    /// (constant_id, value) pairs, ids as in features.glsl.
+    /// (constant_id, value) pairs, ids from src/gpu/constants.rs (as features.glsl reads them).
     pub fn specialization(&self) -> Vec<(u32, u32)> {
         vec![
-            (0, self.area_lights as u32),
-            (1, self.point_lights as u32),
-            (2, self.refraction as u32),
-            (3, self.mirrors as u32),
-            (4, self.form_factor.shader_id()),
-            (5, self.indirect),
-            (6, self.adaptive_shadow_rays as u32),
-            (7, self.primitive_kinds),
-            (8, self.textures as u32),
+            (spec_id::AREA_LIGHTS, self.area_lights as u32),
+            (spec_id::POINT_LIGHTS, self.point_lights as u32),
+            (spec_id::REFRACTION, self.refraction as u32),
+            (spec_id::MIRRORS, self.mirrors as u32),
+            (spec_id::FORM_FACTOR, self.form_factor.shader_id()),
+            (spec_id::INDIRECT_MODE, self.indirect),
+            (spec_id::ADAPTIVE_SHADOW_RAYS, self.adaptive_shadow_rays as u32),
+            (spec_id::PRIMITIVE_KINDS, self.primitive_kinds),
+            (spec_id::TEXTURES, self.textures as u32),
         ]
     }
 }

@@ -1,7 +1,7 @@
 //! The one upload of a frame: the BVH-ordered primitives, nodes, materials, sources,
 //! point lights and the per-face indirect component, as GPU storage buffers.
 
-use super::scene_arrays::SceneArrays;
+use super::arrays::SceneArrays;
 use crate::bvh::Bvh;
 use crate::error::Result;
 use crate::gpu::layout::{GpuFaceIndirect, GpuFrame};
@@ -63,7 +63,7 @@ impl SceneBuffers {
             textures: Buffer::storage_with(ctx, "textures", &arrays.textures)?,
             uvs: Buffer::storage_with(ctx, "triangle texture coordinates", &arrays.uvs)?,
             samples: Buffer::storage_with(ctx, "sample points", &arrays.samples)?,
-            faces: Buffer::storage_with(ctx, "faces", &crate::radiosity::pass1::gpu_faces(arrays))?,
+            faces: Buffer::storage_with(ctx, "faces", &super::arrays::gpu_faces(arrays))?,
             sample_unshot: Buffer::storage(ctx, "sample unshot radiosity", arrays.samples.len() as u64 * 32)?,
             sample_gathered: Buffer::storage(ctx, "sample gathered irradiance", arrays.samples.len() as u64 * 32)?,
         })

@@ -5,14 +5,22 @@
 
 use glam::{DVec3, Vec3};
 
-use super::photons::PhotonShooter;
+use super::pass1_photons::PhotonShooter;
 use super::sources::{next_shooter, Candidate, Shooter, SourceSet, LUMINANCE};
 use super::{RadiositySettings, SourceLimit};
 use crate::error::Result;
 use crate::gpu::layout::{pass1_mode, GpuFace, GpuPass1Params, GpuSource};
 use crate::gpu::pipeline::record_compute_barrier;
 use crate::gpu::{Buffer, Timestamps};
-use crate::render::Renderer;
+use crate::resident::Renderer;
+
+/// The kernel's bindings: the scene's (with the shooters' records at SOURCES), the sample
+/// points and the radiosity they receive.
+pub fn bindings() -> Vec<u32> {
+    let mut b = crate::resident::buffers::binding::SCENE.to_vec();
+    b.extend([crate::resident::buffers::binding::SAMPLES, crate::resident::buffers::binding::SAMPLE_RADIOSITY]);
+    b
+}
 
 /// One shooter of pass 1.
 pub struct Shot {

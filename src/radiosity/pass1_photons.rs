@@ -10,8 +10,8 @@ use crate::error::Result;
 use crate::gpu::layout::{photon, photon_flag, GpuPhotonParams};
 use crate::gpu::pipeline::record_compute_barrier;
 use crate::gpu::{shaders, Buffer, Timestamps};
-use crate::render::upload::binding;
-use crate::render::Renderer;
+use crate::resident::buffers::binding;
+use crate::resident::Renderer;
 
 /// One shooter of the photon pass.
 #[derive(Clone, Debug)]
