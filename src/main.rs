@@ -467,8 +467,12 @@ fn prepare(args: SceneArgs) -> Result<()> {
         accel: args.accel,
         ..Default::default()
     })?;
-    let mut stats = frame::RenderStats { device: renderer.ctx.info.name.clone(), ..Default::default() };
-    let solved = frame::solve(&mut renderer, &scene, &options, &mut stats)?;
+    // The session render and view use: pass 1 and the reduction only, written to the cache.
+    let mut session = radioray::render::Session::new(&mut renderer, &scene)?;
+    session.solve(&scene.camera, &scene.settings, &options)?;
+    let stats = session.stats();
+    let report = session.pass1().map(|p| p.report.clone()).unwrap_or_default();
+    drop(session);
     check_validation(&renderer)?;
     // A render only warns when its cache cannot be written; for prepare the cache is the product.
     if !(stats.cache.starts_with("saved") || stats.cache.starts_with("loaded")) {
@@ -478,7 +482,7 @@ fn prepare(args: SceneArgs) -> Result<()> {
         )));
     }
     if args.stats {
-        print!("{}", radioray::radiosity::report::format_report(&solved.pass1.report));
+        print!("{}", radioray::radiosity::report::format_report(&report));
     }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     println!(

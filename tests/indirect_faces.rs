@@ -15,7 +15,8 @@ use glam::DVec3;
 use radioray::bvh::reference::{any_hit_brute_force, closest_hit_brute_force, offset_ray_origin, primitive_normal};
 use radioray::gpu::layout::GpuPrimitive;
 use radioray::radiosity::RadiositySettings;
-use radioray::render::frame::{solve, FrameOptions, RenderStats};
+use radioray::render::frame::FrameOptions;
+use radioray::render::Session;
 use radioray::resident::arrays::SceneArrays;
 use radioray::scene::{self, Scene};
 
@@ -183,10 +184,11 @@ fn photon_faces(scene: &Scene) -> Option<(SceneArrays, Vec<[(DVec3, DVec3); 2]>)
         s.settings.seed = seed;
         let mut renderer = common::renderer()?;
         let options = FrameOptions { radiosity: RadiositySettings::default(), ..Default::default() };
-        let solved = solve(&mut renderer, &s, &options, &mut RenderStats::default()).expect("solve");
+        let mut session = Session::new(&mut *renderer, &s).expect("prepare");
+        session.solve(&s.camera, &s.settings, &options).expect("solve");
         common::assert_no_validation_messages();
-        runs.push(solved.pass1.indirect.clone());
-        arrays = Some(solved.prepared.arrays);
+        runs.push(session.pass1().expect("pass 1 ran").indirect.clone());
+        arrays = Some(session.arrays().clone());
     }
     let arrays = arrays?;
     let faces = (0..arrays.faces.len())

@@ -7,7 +7,8 @@ use std::process::Command;
 
 use glam::Vec3;
 use radioray::radiosity::reduce_energy::reduce_cpu;
-use radioray::render::frame::{render, solve, CachePolicy, FrameOptions, RenderStats};
+use radioray::render::frame::{render, CachePolicy, FrameOptions};
+use radioray::render::Session;
 use radioray::resident::arrays::gpu_faces;
 use radioray::scene::*;
 
@@ -87,21 +88,24 @@ fn big_floor(n: usize) -> Scene {
 fn gpu_reduction_matches_cpu_f64_on_100k_faces_and_is_bit_identical() {
     let scene = big_floor(224);
     let Some(mut renderer) = common::renderer() else { return };
+    // Five sessions, so pass 1 and the reduction run five times from scratch.
     let mut runs = Vec::new();
+    let mut arrays = None;
     for _ in 0..5 {
-        let mut stats = RenderStats::default();
-        let solved = solve(&mut renderer, &scene, &FrameOptions::default(), &mut stats).expect("solve");
-        runs.push(solved);
+        let mut session = Session::new(&mut *renderer, &scene).expect("prepare");
+        session.solve(&scene.camera, &scene.settings, &FrameOptions::default()).expect("solve");
+        runs.push(session.pass1().expect("pass 1 ran").clone());
+        arrays.get_or_insert_with(|| session.arrays().clone());
     }
     common::assert_no_validation_messages();
-    let first = &runs[0];
-    let faces_count = first.prepared.arrays.faces.len();
+    let (first, arrays) = (&runs[0], arrays.expect("a run"));
+    let faces_count = arrays.faces.len();
     assert!(faces_count >= 100_000, "{faces_count} faces");
     // The CPU reference: the paper's sums in f64 over the same pass-1 result (the light
     // shot everything it had received, nothing; the box and floor never shot).
-    let faces = gpu_faces(&first.prepared.arrays);
-    let cpu = reduce_cpu(&faces, &first.pass1.sample_radiosity);
-    let r = &first.pass1.report;
+    let faces = gpu_faces(&arrays);
+    let cpu = reduce_cpu(&faces, &first.sample_radiosity);
+    let r = &first.report;
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-30);
     assert!(rel(r.area, cpu.area) < 1e-5, "sum A: GPU {} CPU {}", r.area, cpu.area);
     for c in 0..3 {
@@ -116,7 +120,7 @@ fn gpu_reduction_matches_cpu_f64_on_100k_faces_and_is_bit_identical() {
     }
     assert!(cpu.value_area.x > 0.0, "nothing unshot: the test would prove nothing");
     for other in &runs[1..] {
-        assert!(other.pass1 == first.pass1, "pass 1 and the reduction differ between runs");
+        assert!(other == first, "pass 1 and the reduction differ between runs");
     }
 }
 

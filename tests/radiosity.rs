@@ -6,8 +6,9 @@ mod common;
 use glam::Vec3;
 use radioray::gpu::layout::{probe_mode, GpuProbeQuery};
 use radioray::radiosity::{IndirectMode, RadiositySettings, SourceLimit};
-use radioray::render::frame::{render, solve, FrameOptions, RenderStats};
-use radioray::render::probe::{run_probe_on, ProbeRequest};
+use radioray::render::frame::{render, FrameOptions};
+use radioray::render::probe::ProbeRequest;
+use radioray::render::Session;
 use radioray::scene::*;
 
 fn material(name: &str, rho: f32, emission: f32) -> Material {
@@ -67,8 +68,6 @@ fn sphere_interior_matches_the_closed_form() {
     for rho in [0.3f32, 0.5, 0.8] {
         let scene = sphere_scene(rho, a, radiance);
         let Some(mut renderer) = common::renderer() else { return };
-        let mut stats = RenderStats::default();
-        let solved = solve(&mut renderer, &scene, &FrameOptions::default(), &mut stats).expect("solve");
         // Points on the sphere away from the patch, normals facing inwards.
         let mut queries = Vec::new();
         for i in 0..64 {
@@ -88,7 +87,9 @@ fn sphere_interior_matches_the_closed_form() {
             adaptive_shadow_rays: false,
             queries: &queries,
         };
-        let out = run_probe_on(&mut renderer, &solved.prepared.buffers, &request).expect("probe");
+        let mut session = Session::new(&mut *renderer, &scene).expect("prepare");
+        let out = session.probe(&scene.camera, &scene.settings, &FrameOptions::default(), &request).expect("probe");
+        drop(session);
         common::assert_no_validation_messages();
         let rho = rho as f64;
         let want = rho * e * a_e / (a_total * (1.0 - rho));

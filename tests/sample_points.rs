@@ -6,7 +6,8 @@
 mod common;
 
 use glam::Vec3;
-use radioray::render::frame::{solve, FrameOptions, RenderStats};
+use radioray::render::frame::FrameOptions;
+use radioray::render::Session;
 use radioray::scene::*;
 
 fn scene() -> Scene {
@@ -81,11 +82,11 @@ fn scene() -> Scene {
 fn a_box_standing_on_a_floor_leaks_neither_light_nor_shadow() {
     let scene = scene();
     let Some(mut renderer) = common::renderer() else { return };
-    let mut stats = RenderStats::default();
-    let solved = solve(&mut renderer, &scene, &FrameOptions::default(), &mut stats).expect("solve");
+    let mut session = Session::new(&mut *renderer, &scene).expect("prepare");
+    session.solve(&scene.camera, &scene.settings, &FrameOptions::default()).expect("solve");
     common::assert_no_validation_messages();
-    let arrays = &solved.prepared.arrays;
-    let radiosity = &solved.pass1.sample_radiosity;
+    let arrays = session.arrays();
+    let radiosity = &session.pass1().expect("pass 1 ran").sample_radiosity;
     // Green, both sides together: what the point received from anywhere.
     let lum = |i: usize| radiosity[2 * i][1] + radiosity[2 * i + 1][1];
     let mut box_bottom = 0;

@@ -18,7 +18,8 @@ use std::f64::consts::PI;
 use glam::{DMat3, DVec3, Vec3};
 use radioray::image_io::to_srgb8;
 use radioray::radiosity::{IndirectMode, RadiositySettings};
-use radioray::render::frame::{render, solve, FrameOptions, RenderOutput, RenderStats};
+use radioray::render::frame::{render, FrameOptions, RenderOutput};
+use radioray::render::Session;
 use radioray::scene::{self, Camera, FormFactorEstimator, Scene, Shape};
 
 const WIDTH: u32 = 48;
@@ -588,18 +589,17 @@ fn count(checked: &[Checked], f: impl Fn(&Checked) -> bool) -> usize {
 /// Pass 1's received radiosity (mean of r, g, b; both sides) at every sample point: (object, position, normal, B).
 fn pass1_samples(scene: &Scene) -> Option<Vec<(usize, Vec3, Vec3, f32)>> {
     let mut renderer = common::renderer()?;
-    let mut stats = RenderStats::default();
-    let solved = solve(&mut renderer, scene, &FrameOptions::default(), &mut stats).expect("solve");
-    drop(renderer);
+    let mut session = Session::new(&mut *renderer, scene).expect("prepare");
+    session.solve(&scene.camera, &scene.settings, &FrameOptions::default()).expect("solve");
     common::assert_no_validation_messages();
-    let arrays = &solved.prepared.arrays;
+    let arrays = session.arrays();
+    let pass1 = session.pass1().expect("pass 1 ran");
     let mut out = Vec::new();
     for face in &arrays.faces {
         for k in face.first_sample..face.first_sample + face.sample_count {
             let s = &arrays.samples[k as usize];
             // Both sides together: what the point received from anywhere.
-            let (f, b) =
-                (solved.pass1.sample_radiosity[2 * k as usize], solved.pass1.sample_radiosity[2 * k as usize + 1]);
+            let (f, b) = (pass1.sample_radiosity[2 * k as usize], pass1.sample_radiosity[2 * k as usize + 1]);
             let b = [f[0] + b[0], f[1] + b[1], f[2] + b[2]];
             out.push((
                 face.object as usize,

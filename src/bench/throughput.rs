@@ -230,8 +230,10 @@ fn pass1_scaling(renderer: &mut Renderer, p: &ThroughputPreset, runs: u32) -> Re
         let mut times = Vec::new();
         let mut stats = RenderStats::default();
         for _ in 0..runs {
-            stats = RenderStats::default();
-            frame::solve(renderer, &scene, &options, &mut stats)?;
+            // A new session each run: pass 1 runs every time (no cache).
+            let mut session = crate::render::Session::new(&mut *renderer, &scene)?;
+            session.solve(&scene.camera, &scene.settings, &options)?;
+            stats = session.stats();
             times.push(stats.pass1_gpu_ms.unwrap_or(stats.pass1_wall_ms));
         }
         let ms = median(&times);

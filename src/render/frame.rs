@@ -10,7 +10,6 @@ use crate::gpu::Buffer;
 use crate::radiosity::energy::EnergyReport;
 use crate::radiosity::pass1::{self, Pass1Result};
 use crate::radiosity::{cache, IndirectMode, RadiositySettings};
-use crate::resident::features::Features;
 use crate::resident::prepared::PreparedScene;
 use crate::resident::Renderer;
 use crate::scene::Scene;
@@ -271,70 +270,6 @@ pub(crate) fn indirect_for(
             Ok(out)
         }
     }
-}
-
-/// Everything before pass 2: BVH build and upload, pass 1 and the energy reduction (or
-/// the cache), and the pass-2 sources and frame constants uploaded.
-pub struct SolvedScene {
-    pub prepared: PreparedScene,
-    pub pass1: Pass1Result,
-    pub frame: GpuFrame,
-    pub features: Features,
-}
-
-pub fn solve(
-    renderer: &mut Renderer,
-    scene: &Scene,
-    options: &FrameOptions,
-    stats: &mut RenderStats,
-) -> Result<SolvedScene> {
-    let mut prepared = prepare(renderer, scene, stats)?;
-    let arrays = &prepared.arrays;
-    let mut features = Features {
-        area_lights: !arrays.sources.is_empty(),
-        point_lights: !arrays.point_lights.is_empty(),
-        refraction: arrays.has_refraction(),
-        mirrors: arrays.has_mirrors(),
-        form_factor: scene.settings.form_factor,
-        indirect: 0,
-        adaptive_shadow_rays: scene.settings.adaptive_shadow_rays,
-        primitive_kinds: arrays.primitive_kinds(),
-        textures: arrays.has_textures(),
-    };
-
-    // Pass 1 (vertex radiosity) and the energy reduction: the shot sources and I_i.
-    let shooters = !arrays.sources.is_empty() || !arrays.point_lights.is_empty();
-    let pass1 = if shooters {
-        radiosity(renderer, &prepared, scene, options, &features.specialization(), stats)?
-    } else {
-        Pass1Result::default()
-    };
-    let indirect = options.radiosity.indirect;
-    let face_indirect = indirect_for(indirect, &pass1, prepared.arrays.faces.len(), scene)?;
-    prepared.buffers.indirect.upload(&renderer.ctx, bytemuck::cast_slice(&face_indirect))?;
-    // The smoother variants read pass 1's unshot radiosity per sample point and side.
-    let mut frame = prepared.frame;
-    features.indirect = indirect.shader_id();
-    frame.gather_rays = options.radiosity.gather_rays;
-    if matches!(indirect, IndirectMode::Vertex | IndirectMode::Gather) && !pass1.sample_radiosity.is_empty() {
-        let unshot = pass1.sample_unshot(&prepared.arrays);
-        prepared.buffers.sample_unshot.upload(&renderer.ctx, bytemuck::cast_slice(&unshot))?;
-    }
-    // Pass 2 lights the scene from the sources that shot, with the radiosity they shot,
-    // and from the emitters that took no step, with their emission.
-    frame.source_count = pass1.sources.len() as u32;
-    features.area_lights = !pass1.sources.is_empty();
-    if !pass1.sources.is_empty() {
-        // `--sources auto` may have made more sources than the scene declared.
-        prepared.buffers.sources = Buffer::storage_with(&renderer.ctx, "source surfaces", &pass1.sources)?;
-    }
-    prepared.buffers.frame.upload(&renderer.ctx, bytemuck::bytes_of(&frame))?;
-    if indirect == IndirectMode::Vertex && !prepared.arrays.samples.is_empty() {
-        crate::radiosity::vertex_gather::vertex_gather(renderer, &prepared, &pass1, &features.specialization())?;
-    }
-    stats.sources = pass1.sources.len();
-    stats.energy = Some(pass1.report.clone());
-    Ok(SolvedScene { prepared, pass1, frame, features })
 }
 
 /// Renders a validated scene, the passes in order: BVH build and upload, pass 1 and the

@@ -130,6 +130,11 @@ impl<R: BorrowMut<Renderer>> Session<R> {
         self.pass1_runs
     }
 
+    /// The scene as flattened onto the device (faces, sample points, sources).
+    pub fn arrays(&self) -> &crate::resident::arrays::SceneArrays {
+        &self.prepared.arrays
+    }
+
     /// The current pass-1 result, once a RadioRay frame or [`Session::solve`] made it.
     pub fn pass1(&self) -> Option<&Pass1Result> {
         self.solved.as_ref().map(|s| &s.result)
@@ -280,6 +285,23 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             )?;
         }
         Ok(())
+    }
+
+    /// The probe kernel on the scene as pass 2 sees it for these settings: pass 1 solved,
+    /// its indirect term, sources and frame constants bound (tests evaluate pass 2's own
+    /// radiosity at chosen points through it).
+    pub fn probe(
+        &mut self,
+        camera: &Camera,
+        settings: &RenderSettings,
+        options: &FrameOptions,
+        request: &super::probe::ProbeRequest,
+    ) -> Result<Vec<[f32; 4]>> {
+        self.solve(camera, settings, options)?;
+        self.bind_radioray(camera, settings, options)?;
+        self.upload_frame(self.radioray_frame(camera, settings, options))?;
+        let r: &mut Renderer = self.renderer.borrow_mut();
+        super::probe::run_probe_on(r, &self.prepared.buffers, request)
     }
 
     fn radioray_frame(&self, camera: &Camera, settings: &RenderSettings, options: &FrameOptions) -> GpuFrame {
