@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs, idempotently, what radioray needs at run time on Debian: the Vulkan loader,
 # Mesa's software Vulkan driver (lavapipe), the Khronos validation layers, and for
-# `radioray view` the X11 client libraries and Xvfb (its tests start their own server).
+# `radioray view` the X11 client libraries, Xvfb and xdotool (its tests start their own server and type keys).
 #
 # On Debian 12 (bookworm) lavapipe comes from Debian's own bookworm-backports suite
 # (Mesa 25), signed by the archive keyring every Debian machine has. Mesa 22.3, bookworm's
@@ -17,6 +17,8 @@ set -euo pipefail
 packages=(libvulkan1 mesa-vulkan-drivers vulkan-validationlayers)
 # `radioray view` (winit's X11 backend loads these at run time) and its tests' X server.
 packages+=(xvfb libx11-6 libx11-xcb1 libxcursor1 libxi6 libxrandr2 libxkbcommon-x11-0)
+# xdotool types keys into the viewer's window under Xvfb (XTEST) in tests/view.rs.
+packages+=(xdotool)
 # The Mesa (and libdrm, which Mesa 25 needs at its newer version) packages taken from
 # bookworm-backports; every other package keeps its bookworm version.
 pinned="mesa-vulkan-drivers mesa-libgallium libegl-mesa0 libgbm1 libgl1-mesa-dri libglx-mesa0 libgl1-mesa-dev libglapi-mesa libdrm-common libdrm2 libdrm-amdgpu1 libdrm-intel1 libdrm-nouveau2 libdrm-radeon1"

@@ -22,8 +22,10 @@ export VK_DRIVER_FILES="$icd"
 export RADIORAY_VALIDATION=1
 # Keep the pipeline cache inside the build tree, not in the user's home.
 export RADIORAY_CACHE_DIR="$PWD/target/radioray-cache"
-# tests/view.rs starts its own Xvfb for `radioray view` windows (ci/setup.sh installs it).
+# tests/view.rs starts its own Xvfb for `radioray view` windows and types keys with xdotool
+# (ci/setup.sh installs both).
 command -v Xvfb >/dev/null || { echo "ci/test.sh: Xvfb is missing; run ci/setup.sh (Debian package xvfb)" >&2; exit 1; }
+command -v xdotool >/dev/null || { echo "ci/test.sh: xdotool is missing; run ci/setup.sh (Debian package xdotool)" >&2; exit 1; }
 
 # Switches that make tests pass without testing are errors under CI (tests/common/mod.rs
 # refuses them too; here they fail before the build).

@@ -2,7 +2,8 @@
 //! installed by ci/setup.sh) on a free display and fails if it cannot. On lavapipe, with
 //! the validation layers on under ci/test.sh (the viewer exits non-zero on any message):
 //! the accumulated frame against `radioray render` of the same camera and sample count,
-//! a scripted camera path that runs pass 1 once, resizes, and no display at all.
+//! a scripted camera path that runs pass 1 once, resizes, keys typed into the window
+//! (xdotool, through XTEST), and no display at all.
 
 mod common;
 
@@ -275,5 +276,94 @@ fn bad_view_options_are_input_errors() {
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
         assert!(stderr.contains(want), "{args:?}: {stderr}");
+    }
+}
+
+/// Runs xdotool on `display` (the keys go through XTEST, as a keyboard's would).
+fn xdotool(display: &str, args: &[&str]) -> String {
+    let out = Command::new("xdotool").args(args).env("DISPLAY", display).output();
+    let out = out.unwrap_or_else(|e| panic!("cannot run xdotool ({e}): install Debian's xdotool (ci/setup.sh does)"));
+    assert!(out.status.success(), "xdotool {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn keys_switch_method_indirect_and_estimator_save_and_quit() {
+    if skip_gpu() {
+        return;
+    }
+    let x = Xvfb::start();
+    let dir = temp("keys");
+    std::fs::create_dir_all(&dir).unwrap();
+    // Many frames: the keys, not the frame count, end the run (Escape).
+    let mut viewer = Command::new(env!("CARGO_BIN_EXE_radioray"))
+        .args(["view", "--frames", "1000000", "--width", "32", "--height", "32", "--spp", "1"])
+        .current_dir(&dir)
+        .env("DISPLAY", &x.display)
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start the viewer");
+    let window = xdotool(&x.display, &["search", "--sync", "--name", "radioray"]);
+    let window = window.lines().next().expect("the viewer's window").trim().to_string();
+    xdotool(&x.display, &["windowfocus", "--sync", &window]);
+    // The title is set after each frame from the state that frame used: waiting for it
+    // makes each key land between frames of its own, however slow a frame is.
+    let wait_for = |what: &str| {
+        let started = std::time::Instant::now();
+        loop {
+            let title = xdotool(&x.display, &["getwindowname", &window]);
+            if title.contains(what) {
+                return;
+            }
+            assert!(started.elapsed().as_secs() < 60, "the title never showed {what:?}: {title}");
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+    };
+    wait_for("radioray face indirect, area form factors");
+    // M to the path tracer and back, I (face → vertex), F (area → disc), P (save), Escape.
+    for (key, then) in [
+        ("m", "path tracer"),
+        ("m", "radioray face indirect, area form factors"),
+        ("i", "radioray vertex indirect, area form factors"),
+        ("f", "radioray vertex indirect, disc form factors"),
+    ] {
+        xdotool(&x.display, &["key", key]);
+        wait_for(then);
+    }
+    xdotool(&x.display, &["key", "p"]);
+    let png = dir.join("radioray-view-1.png");
+    let started = std::time::Instant::now();
+    while !png.exists() {
+        assert!(started.elapsed().as_secs() < 60, "P saved nothing");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    xdotool(&x.display, &["key", "Escape"]);
+    let started = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = viewer.try_wait().expect("wait for the viewer") {
+            break status;
+        }
+        if started.elapsed().as_secs() > 60 {
+            let _ = viewer.kill();
+            panic!("the viewer did not quit on Escape within 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let out = viewer.wait_with_output().expect("the viewer's output");
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(status.success(), "the viewer failed: {stderr}");
+    assert!(!stderr.contains("vulkan validation"), "validation messages: {stderr}");
+    // Each of M, M, I, F changed what the frames are made of: four restarts of the sum.
+    assert!(stdout.contains("4 restarts"), "{stdout}");
+    // The disc estimator is a new pass-1 setting; the path tracer needs no pass 1.
+    assert!(stdout.contains("pass 1 ran 2 times"), "{stdout}");
+    for ext in ["exr", "png"] {
+        let saved = dir.join(format!("radioray-view-1.{ext}"));
+        assert!(stdout.contains(&format!("saved radioray-view-1.{ext}")), "{stdout}");
+        let (w, h, pixels) = radioray::image_io::read_rgb(&saved).expect("the saved frame");
+        assert_eq!((w, h), (32, 32), "{}", saved.display());
+        assert!(pixels.iter().flatten().any(|&c| c > 0.0), "{}: the saved frame is black", saved.display());
     }
 }
