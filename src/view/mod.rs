@@ -8,6 +8,7 @@
 //! benchmark: the same loop, a fixed number of frames, a summary line on stdout.
 
 pub mod camera;
+mod input;
 pub mod present;
 pub mod script;
 pub mod swapchain;
@@ -19,9 +20,9 @@ use std::time::Instant;
 use indicatif::ProgressBar;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
-use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event::{MouseButton, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
-use winit::keyboard::{KeyCode, PhysicalKey};
+use winit::keyboard::KeyCode;
 use winit::raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::window::{Window, WindowId};
 
@@ -237,51 +238,24 @@ impl ApplicationHandler for App {
                 Ok(())
             }
             WindowEvent::RedrawRequested => v.show(),
-            WindowEvent::KeyboardInput { event, .. } => {
-                let PhysicalKey::Code(code) = event.physical_key else {
+            WindowEvent::KeyboardInput { event, .. } => match v.keyboard(&event) {
+                Ok(input::Key::Quit) => {
+                    event_loop.exit();
                     return;
-                };
-                if event.state == ElementState::Pressed {
-                    if code == KeyCode::Escape {
-                        event_loop.exit();
-                        return;
-                    }
-                    if !event.repeat {
-                        v.held.insert(code);
-                        v.key_pressed(code)
-                    } else {
-                        Ok(())
-                    }
-                } else {
-                    v.held.remove(&code);
-                    Ok(())
                 }
-            }
+                Ok(input::Key::Handled) => Ok(()),
+                Err(e) => Err(e),
+            },
             WindowEvent::MouseInput { state, button, .. } => {
-                match state {
-                    ElementState::Pressed => v.buttons.insert(button),
-                    ElementState::Released => v.buttons.remove(&button),
-                };
+                v.mouse_button(state, button);
                 Ok(())
             }
             WindowEvent::CursorMoved { position, .. } => {
-                if let Some((x, y)) = v.cursor {
-                    let (dx, dy) = ((position.x - x) as f32, (position.y - y) as f32);
-                    if v.buttons.contains(&MouseButton::Left) {
-                        v.controller.drag(dx, dy);
-                    } else if v.buttons.contains(&MouseButton::Right) || v.buttons.contains(&MouseButton::Middle) {
-                        v.controller.pan(dx, dy);
-                    }
-                }
-                v.cursor = Some((position.x, position.y));
+                v.cursor_moved(position.x, position.y);
                 Ok(())
             }
             WindowEvent::MouseWheel { delta, .. } => {
-                let steps = match delta {
-                    MouseScrollDelta::LineDelta(_, y) => y,
-                    MouseScrollDelta::PixelDelta(p) => p.y as f32 / 40.0,
-                };
-                v.controller.zoom(steps);
+                v.mouse_wheel(delta);
                 Ok(())
             }
             _ => Ok(()),
@@ -393,67 +367,6 @@ impl Viewer {
     }
 
     /// Held movement keys move the camera by the time since the last tick.
-    fn tick(&mut self) {
-        let now = Instant::now();
-        let dt = (now - self.last_tick).as_secs_f32().min(0.25) * TRAVEL_PER_SECOND;
-        self.last_tick = now;
-        let axis = |plus: KeyCode, minus: KeyCode| {
-            (self.held.contains(&plus) as i32 - self.held.contains(&minus) as i32) as f32
-        };
-        let (r, u, f) = (
-            axis(KeyCode::KeyD, KeyCode::KeyA),
-            axis(KeyCode::KeyE, KeyCode::KeyQ),
-            axis(KeyCode::KeyW, KeyCode::KeyS),
-        );
-        if r != 0.0 || u != 0.0 || f != 0.0 {
-            self.controller.travel(r * dt, u * dt, f * dt);
-        }
-    }
-
-    fn key_pressed(&mut self, code: KeyCode) -> Result<()> {
-        match code {
-            KeyCode::Tab => self.controller.toggle_mode(),
-            KeyCode::KeyR => self.controller.reset(),
-            KeyCode::KeyM => {
-                self.options.method = match self.options.method {
-                    Method::Radioray => Method::Path,
-                    Method::Path => Method::Radioray,
-                }
-            }
-            KeyCode::KeyI => {
-                use IndirectMode::*;
-                let r = &mut self.options.radiosity;
-                r.indirect = match r.indirect {
-                    Face => Vertex,
-                    Vertex => Gather,
-                    Gather => Paper,
-                    Paper => None,
-                    None => Face,
-                };
-            }
-            KeyCode::KeyF => {
-                use FormFactorEstimator::*;
-                let s = &mut self.settings;
-                s.form_factor = match s.form_factor {
-                    Area => Disc,
-                    Disc => Analytic,
-                    Analytic => Area,
-                };
-            }
-            KeyCode::KeyP => {
-                self.saves += 1;
-                let stem = format!("radioray-view-{}", self.saves);
-                for ext in ["exr", "png"] {
-                    let path = PathBuf::from(format!("{stem}.{ext}"));
-                    self.save(&path)?;
-                    println!("radioray view: saved {}", path.display());
-                }
-            }
-            _ => {}
-        }
-        Ok(())
-    }
-
     /// (Re)creates the swapchain for the window's size; false while it is minimised.
     fn ensure_swapchain(&mut self, report: &mut ViewReport) -> Result<bool> {
         if !self.recreate && self.swapchain.is_some() {
