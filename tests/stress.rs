@@ -18,9 +18,9 @@ use std::f64::consts::PI;
 use glam::{DMat3, DVec3, Vec3};
 use radioray::image_io::to_srgb8;
 use radioray::radiosity::{IndirectMode, RadiositySettings};
-use radioray::render::frame::{render, FrameOptions, RenderOutput};
+use radioray::render::frame::{render, FrameOptions, Method, RenderOutput};
 use radioray::render::Session;
-use radioray::scene::{self, Camera, FormFactorEstimator, Scene, Shape};
+use radioray::scene::{self, Camera, FormFactorEstimator, Material, Object, Scene, Shape};
 
 const WIDTH: u32 = 48;
 const HEIGHT: u32 = 36;
@@ -1005,6 +1005,111 @@ fn glass_tir_traps_light() {
         );
         assert!(dark.is_empty(), "{name}: refracted pixels are black: {:?}", &dark[..dark.len().min(8)]);
     }
+}
+
+/// Fresnel reflectance of a smooth dielectric (unpolarised), cos_i on the incident side,
+/// eta = n_i / n_t; 1 under total internal reflection.
+fn fresnel(cos_i: f64, eta: f64) -> f64 {
+    let sin2_t = eta * eta * (1.0 - cos_i * cos_i);
+    if sin2_t >= 1.0 {
+        return 1.0;
+    }
+    let cos_t = (1.0 - sin2_t).sqrt();
+    let r_s = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let r_p = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    0.5 * (r_s * r_s + r_p * r_p)
+}
+
+#[test]
+fn glass_tir_in_a_furnace_shows_n_squared_times_the_room() {
+    // glass_tir's ball and camera in a room of six inward-facing emitters (L_e = 1, black):
+    // a ray from the eye meets the ball's surface at the same incidence at every bounce, so
+    // the light the eye receives through the glass is n² L_e (1 − F) Σ_{k<d} F^k =
+    // n² (1 − F^d) (radiance compressed into the denser medium; d the surface hits the
+    // depth allows), 0 where F = 1 (trapped). Pass 2 splits both branches, so its pixels are
+    // that sum exactly; the path tracer chooses by F, so its mean over the pixels is it.
+    let base = small(load("glass_tir"));
+    let ball_index = object_index(&base, "glass ball");
+    let Shape::Sphere { center, radius } = base.objects[ball_index].shape else { panic!("the glass ball is a sphere") };
+    let (c, r) = (dv(center), radius as f64);
+    let mut s = base.clone();
+    s.materials.push(Material { name: "furnace".into(), emission: Vec3::ONE, ior: 1.5, ..Default::default() });
+    let furnace = s.materials.len() - 1;
+    let q = |name: &str, origin: Vec3, u: Vec3, v: Vec3| Object {
+        name: name.into(),
+        material: furnace,
+        shape: Shape::Quad { origin, edge_u: u, edge_v: v },
+        source: None,
+    };
+    let (x, y, z, lo) = (Vec3::X * 8.0, Vec3::Y * 8.0, Vec3::Z * 8.0, Vec3::new(-4.0, -3.0, -4.0));
+    let hi = lo + Vec3::splat(8.0);
+    // Each u × v points into the room.
+    s.objects = vec![
+        base.objects[ball_index].clone(),
+        q("floor", lo, z, x),
+        q("ceiling", Vec3::new(lo.x, hi.y, lo.z), x, z),
+        q("left", lo, y, z),
+        q("right", Vec3::new(hi.x, lo.y, lo.z), z, y),
+        q("front", lo, x, y),
+        q("back", Vec3::new(lo.x, lo.y, hi.z), y, x),
+    ];
+    s.settings.spp = 4;
+    let oracle = Oracle::new(&s);
+    let n2 = 1.5f64 * 1.5;
+    let depth = s.settings.max_depth as i32;
+    // The pixels whose whole footprint is well away from the critical angle, with their F.
+    let mut escaping = Vec::new();
+    for row in 0..HEIGHT {
+        for col in 0..WIDTH {
+            let cosines: Vec<f64> = (0..9)
+                .map(|k| {
+                    let (o, d) =
+                        oracle.camera_ray(col as f64 + (k % 3) as f64 * 0.5, row as f64 + (k / 3) as f64 * 0.5);
+                    let sin = (o - c).cross(d).length() / r;
+                    (1.0 - sin * sin).sqrt()
+                })
+                .collect();
+            let f: Vec<f64> = cosines.iter().map(|&cos| fresnel(cos, 1.5)).collect();
+            if f.iter().all(|&f| f < 0.3) {
+                escaping.push(((row * WIDTH + col) as usize, f));
+            }
+        }
+    }
+    assert!(escaping.len() >= 200, "{} pixels see out of the ball", escaping.len());
+    // Pass 2: every escaping pixel within the spread of its footprint's sum (F^d < 3e-4 here,
+    // whichever way the depth is counted).
+    let Some(whitted) = run("glass_tir in a furnace", &s, IndirectMode::Face) else { return };
+    let mut worst = 0.0f64;
+    for (i, f) in &escaping {
+        let sums: Vec<f64> = f.iter().map(|&f| n2 * (1.0 - f.powi(depth))).collect();
+        let (lo, hi) = sums.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        let got = lum(whitted.pixels[*i]);
+        let off = if got < lo {
+            (lo - got) / lo
+        } else if got > hi {
+            (got - hi) / hi
+        } else {
+            0.0
+        };
+        worst = worst.max(off);
+    }
+    eprintln!(
+        "glass_tir in a furnace, pass 2: {} escaping pixels, worst {worst:.2e} outside n²(1 − F^d)",
+        escaping.len()
+    );
+    assert!(worst < 1e-4, "pass 2 through the glass is {worst:.2e} off n² (1 − F^d) L_e");
+    // The path tracer: the mean over the escaping pixels (n² (1 − F^4096) = n² here).
+    let Some(mut renderer) = common::renderer() else { return };
+    let mut p = s.clone();
+    p.settings.spp = 64;
+    let path = render(&mut renderer, &p, &FrameOptions { method: Method::Path, ..Default::default() }).expect("render");
+    common::assert_no_validation_messages();
+    let values: Vec<f64> = escaping.iter().map(|(i, _)| lum(path.pixels[*i])).collect();
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    let sigma = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (values.len() - 1) as f64).sqrt();
+    let error = sigma / (values.len() as f64).sqrt();
+    eprintln!("glass_tir in a furnace, path tracer: mean {mean:.5} over the escaping pixels (want {n2}, standard error {error:.1e})");
+    assert!((mean - n2).abs() < 4.0 * error + 1e-4 * n2, "the path tracer through the glass: {mean} against {n2}");
 }
 
 #[test]
