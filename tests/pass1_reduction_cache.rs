@@ -230,3 +230,12 @@ fn cache_path_that_is_a_directory_is_an_input_error() {
     assert_eq!(err.exit_code(), 1);
     assert!(err.to_string().contains("a-directory.rrcache") && err.to_string().contains("directory"), "{err}");
 }
+
+#[test]
+fn the_cache_key_holds_the_traversal() {
+    // bvh and rayquery agree to FLIP 0.005, not bit for bit: neither may load the other's pass 1.
+    let arrays = radioray::resident::arrays::scene_arrays(&radioray::scene::cornell_box());
+    let (render, radiosity) = (RenderSettings::default(), radioray::radiosity::RadiositySettings::default());
+    let key = |accel| radioray::radiosity::cache::cache_key(&arrays, &render, &radiosity, accel);
+    assert_ne!(key(radioray::gpu::AccelKind::Bvh), key(radioray::gpu::AccelKind::RayQuery));
+}

@@ -74,7 +74,12 @@ pub fn build_hash() -> u64 {
 /// The key of a pass-1 result: everything pass 1 reads, and nothing it does not (the
 /// camera, the pixel samples and the Whitted depth are left out on purpose), and the
 /// build that computed it.
-pub fn cache_key(arrays: &SceneArrays, render: &RenderSettings, settings: &RadiositySettings) -> u64 {
+pub fn cache_key(
+    arrays: &SceneArrays,
+    render: &RenderSettings,
+    settings: &RadiositySettings,
+    accel: crate::gpu::AccelKind,
+) -> u64 {
     let mut h = Fnv1a::default();
     h.write_u64(FORMAT_VERSION as u64);
     h.write_u64(build_hash());
@@ -105,6 +110,9 @@ pub fn cache_key(arrays: &SceneArrays, render: &RenderSettings, settings: &Radio
         settings.inject_photon_loss
     );
     h.write(pass1.as_bytes());
+    // The traversal: `bvh` and `rayquery` agree to FLIP 0.005, not bit for bit, so a result
+    // of one is never loaded by a render with the other (same settings, same bits).
+    h.write(accel.name().as_bytes());
     h.finish()
 }
 

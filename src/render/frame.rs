@@ -179,7 +179,7 @@ pub(crate) fn radiosity(
     specialization: &[(u32, u32)],
     stats: &mut RenderStats,
 ) -> Result<Pass1Result> {
-    let key = cache::cache_key(&prepared.arrays, &scene.settings, &options.radiosity);
+    let key = cache::cache_key(&prepared.arrays, &scene.settings, &options.radiosity, renderer.ctx.accel());
     stats.pass1_key = key;
     let cache_path = options.cache.path(key);
     if let Some(path) = &cache_path {

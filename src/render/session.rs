@@ -199,7 +199,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
     /// Pass 1 and the energy reduction for these settings (or their cache), unless the
     /// current result already has their key.
     pub fn solve(&mut self, camera: &Camera, settings: &RenderSettings, options: &FrameOptions) -> Result<()> {
-        let key = cache::cache_key(&self.prepared.arrays, settings, &options.radiosity);
+        let key = cache::cache_key(&self.prepared.arrays, settings, &options.radiosity, self.renderer().ctx.accel());
         if self.solved.as_ref().is_some_and(|s| s.key == key) {
             return Ok(());
         }
