@@ -3,39 +3,19 @@
 
 mod common;
 
-use std::process::{Command, Output};
+use std::process::Command;
 
 use radioray::render::frame::{render, FrameOptions};
 use radioray::scene;
 
-fn radioray(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray")
-}
-
-fn assert_input_error(args: &[&str], expected: &[&str]) {
-    let out = radioray(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{args:?}: want exit code 1, got {:?}; stderr: {stderr}", out.status.code());
-    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
-    for e in expected {
-        assert!(stderr.contains(e), "{args:?}: stderr should mention {e:?}: {stderr}");
-    }
-}
-
-fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("radioray-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
-}
-
 #[test]
 fn unknown_output_extension() {
-    assert_input_error(&["render", "-o", "picture.bmp"], &["picture.bmp", "unknown output extension", ".png or .exr"]);
+    common::input_error(&["render", "-o", "picture.bmp"], &["picture.bmp", "unknown output extension", ".png or .exr"]);
 }
 
 #[test]
 fn output_in_a_missing_folder() {
-    assert_input_error(
+    common::input_error(
         &["render", "-o", "/nonexistent-folder/x.png"],
         &["/nonexistent-folder/x.png", "does not exist"],
     );
@@ -43,33 +23,33 @@ fn output_in_a_missing_folder() {
 
 #[test]
 fn output_path_is_a_directory() {
-    let dir = temp("a-folder.png");
+    let dir = common::temp("a-folder.png");
     std::fs::create_dir_all(&dir).expect("mkdir");
-    assert_input_error(&["render", "-o", dir.to_str().unwrap()], &["is a directory"]);
+    common::input_error(&["render", "-o", dir.to_str().unwrap()], &["is a directory"]);
 }
 
 #[test]
 fn zero_samples_per_pixel() {
-    let out = temp("spp0.png");
-    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--spp", "0"], &["spp"]);
+    let out = common::temp("spp0.png");
+    common::input_error(&["render", "-o", out.to_str().unwrap(), "--spp", "0"], &["spp"]);
 }
 
 #[test]
 fn zero_width() {
-    let out = temp("w0.png");
-    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--width", "0"], &["width"]);
+    let out = common::temp("w0.png");
+    common::input_error(&["render", "-o", out.to_str().unwrap(), "--width", "0"], &["width"]);
 }
 
 #[test]
 fn missing_scene_file() {
-    let out = temp("missing.png");
-    assert_input_error(&["render", "no-such-scene.toml", "-o", out.to_str().unwrap()], &["no-such-scene.toml"]);
+    let out = common::temp("missing.png");
+    common::input_error(&["render", "no-such-scene.toml", "-o", out.to_str().unwrap()], &["no-such-scene.toml"]);
 }
 
 #[test]
 fn unknown_device() {
-    let out = temp("dev.png");
-    assert_input_error(
+    let out = common::temp("dev.png");
+    common::input_error(
         &["render", "-o", out.to_str().unwrap(), "--device", "no-such-gpu-xyz"],
         &["no-such-gpu-xyz", "devices are"],
     );
@@ -106,7 +86,7 @@ fn info_lists_a_device() {
     if common::gpu_tests_skipped() {
         return;
     }
-    let out = radioray(&["info"]);
+    let out = common::radioray(&["info"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "radioray info failed: {}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("maxStorageBufferRange") && stdout.contains("subgroup size"), "{stdout}");
@@ -127,8 +107,8 @@ fn no_vulkan_driver_exits_2_with_a_hint() {
 
 #[test]
 fn zero_sources() {
-    let out = temp("sources0.png");
-    assert_input_error(&["render", "-o", out.to_str().unwrap(), "--sources", "0"], &["--sources 0", "at least 1"]);
+    let out = common::temp("sources0.png");
+    common::input_error(&["render", "-o", out.to_str().unwrap(), "--sources", "0"], &["--sources 0", "at least 1"]);
 }
 
 #[test]
@@ -136,8 +116,8 @@ fn stats_print_the_shooting_order_and_the_energy_balance() {
     if common::gpu_tests_skipped() {
         return;
     }
-    let png = temp("stats.png");
-    let out = radioray(&[
+    let png = common::temp("stats.png");
+    let out = common::radioray(&[
         "render",
         "-o",
         png.to_str().unwrap(),

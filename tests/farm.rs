@@ -8,33 +8,6 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn radioray(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = radioray(args);
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn input_error(args: &[&str], expected: &[&str]) {
-    let out = radioray(args);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{args:?}: want exit code 1; stderr: {stderr}");
-    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
-    for e in expected {
-        assert!(stderr.contains(e), "{args:?}: stderr should mention {e:?}: {stderr}");
-    }
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("radioray-farm-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
-}
 
 fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
@@ -69,7 +42,7 @@ fov_y_deg = 45
 width = 32
 height = 24
 "#;
-    let path = temp(name);
+    let path = common::temp(name);
     std::fs::write(&path, format!("{text}\n{views}")).expect("write scene");
     path
 }
@@ -79,41 +52,46 @@ fn merged_tiles_are_the_single_render_bit_for_bit() {
     if !gpu() {
         return;
     }
-    let cache = temp("tiles.rrcache");
+    let cache = common::temp("tiles.rrcache");
     let _ = std::fs::remove_file(&cache);
-    let summary = ok(&[&["prepare", "--cache", s(&cache), "-q"][..], &SMALL].concat());
+    let summary = common::ok(&[&["prepare", "--cache", s(&cache), "-q"][..], &SMALL].concat());
     assert!(summary.contains("saved"), "prepare: {summary}");
     let mut tiles = Vec::new();
     for i in 0..3 {
-        let tile = temp(&format!("tile_{i}.exr"));
+        let tile = common::temp(&format!("tile_{i}.exr"));
         let spec = format!("{i}/3");
-        let line = ok(&[&["render", "--cache", s(&cache), "--tile", &spec, "-o", s(&tile), "-q"][..], &SMALL].concat());
+        let line = common::ok(
+            &[&["render", "--cache", s(&cache), "--tile", &spec, "-o", s(&tile), "-q"][..], &SMALL].concat(),
+        );
         assert!(line.contains("(loaded"), "tile {i} did not load the prepared pass 1: {line}");
         tiles.push(tile);
     }
-    let merged = temp("merged.exr");
+    let merged = common::temp("merged.exr");
     let mut args = vec!["merge", "-o", s(&merged)];
     // Any order.
     args.extend([s(&tiles[2]), s(&tiles[0]), s(&tiles[1])]);
-    ok(&args);
-    let single = temp("single.exr");
-    ok(&[&["render", "--no-cache", "-o", s(&single), "-q"][..], &SMALL].concat());
+    common::ok(&args);
+    let single = common::temp("single.exr");
+    common::ok(&[&["render", "--no-cache", "-o", s(&single), "-q"][..], &SMALL].concat());
     assert!(
         std::fs::read(&merged).unwrap() == std::fs::read(&single).unwrap(),
         "merged tiles differ from the single render"
     );
 
     // A missing tile is named; a tile of another render (more samples) is refused.
-    input_error(&["merge", "-o", s(&temp("m.exr")), s(&tiles[0]), s(&tiles[2])], &["1 of 3 tiles missing: 1"]);
-    let other = temp("other_1.exr");
+    common::input_error(
+        &["merge", "-o", s(&common::temp("m.exr")), s(&tiles[0]), s(&tiles[2])],
+        &["1 of 3 tiles missing: 1"],
+    );
+    let other = common::temp("other_1.exr");
     let mut more = SMALL.to_vec();
     more[5] = "2";
-    ok(&[&["render", "--no-cache", "--tile", "1/3", "-o", s(&other), "-q"][..], &more].concat());
-    input_error(
-        &["merge", "-o", s(&temp("m.exr")), s(&tiles[0]), s(&other), s(&tiles[2])],
+    common::ok(&[&["render", "--no-cache", "--tile", "1/3", "-o", s(&other), "-q"][..], &more].concat());
+    common::input_error(
+        &["merge", "-o", s(&common::temp("m.exr")), s(&tiles[0]), s(&other), s(&tiles[2])],
         &["other_1.exr", "does not belong with", "render settings"],
     );
-    input_error(&["merge", "-o", s(&temp("m.exr")), s(&tiles[0]), s(&tiles[0])], &["tile 0 is also"]);
+    common::input_error(&["merge", "-o", s(&common::temp("m.exr")), s(&tiles[0]), s(&tiles[0])], &["tile 0 is also"]);
 
     // Tiles traced by the two traversals do not merge (they may differ in a rare edge pixel).
     if std::env::var("RADIORAY_SKIP_RAYQUERY_TESTS").is_ok_and(|v| v == "1") {
@@ -123,15 +101,17 @@ fn merged_tiles_are_the_single_render_bit_for_bit() {
         .iter()
         .enumerate()
         .map(|(i, accel)| {
-            let tile = temp(&format!("accel_{i}.exr"));
+            let tile = common::temp(&format!("accel_{i}.exr"));
             let index = format!("{i}/3");
-            ok(&[&["render", "--no-cache", "--tile", &index, "--accel", accel, "-o", s(&tile), "-q"][..], &SMALL]
-                .concat());
+            common::ok(
+                &[&["render", "--no-cache", "--tile", &index, "--accel", accel, "-o", s(&tile), "-q"][..], &SMALL]
+                    .concat(),
+            );
             tile
         })
         .collect();
-    input_error(
-        &["merge", "-o", s(&temp("m.exr")), s(&traced[0]), s(&traced[1]), s(&traced[2])],
+    common::input_error(
+        &["merge", "-o", s(&common::temp("m.exr")), s(&traced[0]), s(&traced[1]), s(&traced[2])],
         &["accel_1.exr", "does not belong with", "render settings"],
     );
 }
@@ -142,12 +122,12 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
         return;
     }
     let scene = cornell_with_views("views.toml");
-    let cache = temp("views.rrcache");
+    let cache = common::temp("views.rrcache");
     let _ = std::fs::remove_file(&cache);
-    ok(&["prepare", s(&scene), "--cache", s(&cache), "-q", "--spp", "1", "--shadow-rays", "4"]);
-    let pattern = temp("frame_###.exr");
+    common::ok(&["prepare", s(&scene), "--cache", s(&cache), "-q", "--spp", "1", "--shadow-rays", "4"]);
+    let pattern = common::temp("frame_###.exr");
     for (v, name) in [(0, "0"), (1, "closer"), (2, "2")] {
-        let line = ok(&[
+        let line = common::ok(&[
             "render",
             s(&scene),
             "--cache",
@@ -163,8 +143,8 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
             "4",
         ]);
         assert!(line.contains("(loaded"), "view {name}: {line}");
-        let alone = temp(&format!("alone_{v}.exr"));
-        ok(&[
+        let alone = common::temp(&format!("alone_{v}.exr"));
+        common::ok(&[
             "render",
             s(&scene),
             "--no-cache",
@@ -178,7 +158,7 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
             "--shadow-rays",
             "4",
         ]);
-        let framed = temp(&format!("frame_00{v}.exr"));
+        let framed = common::temp(&format!("frame_00{v}.exr"));
         assert!(
             std::fs::read(&framed).unwrap() == std::fs::read(&alone).unwrap(),
             "view {name} from the cache differs"
@@ -189,33 +169,39 @@ fn views_from_one_prepared_cache_are_the_views_rendered_alone() {
 #[test]
 fn farm_mistakes_are_input_errors() {
     let scene = cornell_with_views("mistakes.toml");
-    let out = temp("x.exr");
-    input_error(
+    let out = common::temp("x.exr");
+    common::input_error(
         &["render", s(&scene), "--view", "3", "-o", s(&out)],
         &["--view 3", "3 views", "0 'camera'", "1 'closer'", "2 'left'"],
     );
-    input_error(&["render", s(&scene), "--view", "top", "-o", s(&out)], &["--view 'top'", "no view of that name"]);
-    input_error(&["render", "--tile", "3/3", "-o", s(&out)], &["--tile 3/3", "not below"]);
-    input_error(&["render", "--tile", "1", "-o", s(&out)], &["--tile 1", "I/N"]);
-    input_error(&["render", "--tile", "0/2", "-o", s(&temp("x.png"))], &["x.png", "OpenEXR"]);
-    input_error(&["prepare"], &["--cache FILE"]);
-    input_error(
-        &["merge", "-o", s(&temp("m.exr")), s(&temp("no-such-tile.exr"))],
+    common::input_error(
+        &["render", s(&scene), "--view", "top", "-o", s(&out)],
+        &["--view 'top'", "no view of that name"],
+    );
+    common::input_error(&["render", "--tile", "3/3", "-o", s(&out)], &["--tile 3/3", "not below"]);
+    common::input_error(&["render", "--tile", "1", "-o", s(&out)], &["--tile 1", "I/N"]);
+    common::input_error(&["render", "--tile", "0/2", "-o", s(&common::temp("x.png"))], &["x.png", "OpenEXR"]);
+    common::input_error(&["prepare"], &["--cache FILE"]);
+    common::input_error(
+        &["merge", "-o", s(&common::temp("m.exr")), s(&common::temp("no-such-tile.exr"))],
         &["no-such-tile.exr", "cannot read"],
     );
     // Views in a scene: names unique, keys checked.
     let text = std::fs::read_to_string(&scene).unwrap();
-    let twice = temp("twice.toml");
+    let twice = common::temp("twice.toml");
     std::fs::write(&twice, text.replace("name = \"left\"", "name = \"closer\"")).unwrap();
-    input_error(&["render", s(&twice), "-o", s(&out)], &["twice.toml", "view 'closer'", "used by view 1 too"]);
-    let typo = temp("typo.toml");
+    common::input_error(&["render", s(&twice), "-o", s(&out)], &["twice.toml", "view 'closer'", "used by view 1 too"]);
+    let typo = common::temp("typo.toml");
     std::fs::write(&typo, text.replace("name = \"left\"\neye", "name = \"left\"\neyes")).unwrap();
-    input_error(&["render", s(&typo), "-o", s(&out)], &["typo.toml", "view 'left'", "eyes"]);
+    common::input_error(&["render", s(&typo), "-o", s(&out)], &["typo.toml", "view 'left'", "eyes"]);
     // A camera path: only [[cameras]], each complete.
-    let path = temp("path.toml");
+    let path = common::temp("path.toml");
     std::fs::write(&path, "[camera]\neye = [0, 0, 0]\n").unwrap();
-    input_error(&["render", "--camera-path", s(&path), "-o", s(&out)], &["path.toml", "only [[cameras]]"]);
+    common::input_error(&["render", "--camera-path", s(&path), "-o", s(&out)], &["path.toml", "only [[cameras]]"]);
     std::fs::write(&path, "[[cameras]]\nname = \"a\"\neye = [0, 0, 0]\n").unwrap();
-    input_error(&["render", "--camera-path", s(&path), "-o", s(&out)], &["path.toml", "view 'a'", "target"]);
-    input_error(&["render", "--camera-path", s(&temp("none.toml")), "-o", s(&out)], &["none.toml", "cannot read"]);
+    common::input_error(&["render", "--camera-path", s(&path), "-o", s(&out)], &["path.toml", "view 'a'", "target"]);
+    common::input_error(
+        &["render", "--camera-path", s(&common::temp("none.toml")), "-o", s(&out)],
+        &["none.toml", "cannot read"],
+    );
 }

@@ -735,16 +735,12 @@ fn malformed_containers_and_required_extensions() {
 
 // ---- the command line ----
 
-fn radioray(args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray")
-}
-
 #[test]
 fn cli_camera_option_errors() {
     let dir = temp_dir("cli");
     let path = two_cameras().write_embedded(&dir.join("c.gltf"));
     let out_png = dir.join("out.png");
-    let out = radioray(&[
+    let out = common::radioray(&[
         "render",
         path.to_str().expect("utf-8"),
         "--camera",
@@ -756,7 +752,7 @@ fn cli_camera_option_errors() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("'Nope'") && stderr.contains("'Side' (node 'side_cam')"), "{stderr}");
     let toml = common::repo_path("scenes/cornell.toml");
-    let out = radioray(&[
+    let out = common::radioray(&[
         "render",
         toml.to_str().expect("utf-8"),
         "--camera",
@@ -785,7 +781,7 @@ fn cli_renders_a_gltf_file_with_a_named_camera() {
     let mut args =
         vec!["render", path.to_str().expect("utf-8"), "--camera", "Front", "-o", out_png.to_str().expect("utf-8")];
     args.extend(["--width", "16", "--height", "16", "--spp", "1", "-q", "--no-cache"]);
-    let out = radioray(&args);
+    let out = common::radioray(&args);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{stderr}");
     assert_eq!(stderr.matches("radioray: warning:").count(), 1, "one warning, printed once: {stderr}");

@@ -124,12 +124,6 @@ fn gpu_reduction_matches_cpu_f64_on_100k_faces_and_is_bit_identical() {
     }
 }
 
-fn temp(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("radioray-pass1-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
-}
-
 #[test]
 fn one_thread_and_default_threads_give_the_same_pass1_bits() {
     if common::gpu_tests_skipped() {
@@ -138,7 +132,7 @@ fn one_thread_and_default_threads_give_the_same_pass1_bits() {
     let run = |cache: &std::path::Path, env: &[(&str, &str)]| {
         let status = Command::new(env!("CARGO_BIN_EXE_radioray"))
             .args(["render", "-o"])
-            .arg(temp("threads.png"))
+            .arg(common::temp("threads.png"))
             .args([
                 "--width",
                 "16",
@@ -160,8 +154,8 @@ fn one_thread_and_default_threads_give_the_same_pass1_bits() {
         assert!(status.success());
         std::fs::read(cache).expect("cache written")
     };
-    let one = run(&temp("one.rrcache"), &[("LP_NUM_THREADS", "1")]);
-    let default = run(&temp("default.rrcache"), &[]);
+    let one = run(&common::temp("one.rrcache"), &[("LP_NUM_THREADS", "1")]);
+    let default = run(&common::temp("default.rrcache"), &[]);
     assert!(one == default, "pass 1 with LP_NUM_THREADS=1 and the default thread count wrote different bits");
 }
 
@@ -182,7 +176,7 @@ fn bits(p: &[[f32; 3]]) -> Vec<u32> {
 #[test]
 fn cache_from_another_viewpoint_gives_the_same_bits_and_corruption_is_detected() {
     let Some(mut renderer) = common::renderer() else { return };
-    let path = temp("cornell.rrcache");
+    let path = common::temp("cornell.rrcache");
     let _ = std::fs::remove_file(&path);
     let cached = FrameOptions { cache: CachePolicy::File(path.clone()), ..Default::default() };
     let a = small_cornell(Vec3::new(278.0, 273.0, -800.0));
@@ -222,7 +216,7 @@ fn cache_from_another_viewpoint_gives_the_same_bits_and_corruption_is_detected()
 #[test]
 fn cache_path_that_is_a_directory_is_an_input_error() {
     let Some(mut renderer) = common::renderer() else { return };
-    let dir = temp("a-directory.rrcache");
+    let dir = common::temp("a-directory.rrcache");
     std::fs::create_dir_all(&dir).expect("mkdir");
     let options = FrameOptions { cache: CachePolicy::File(dir.clone()), ..Default::default() };
     let err =

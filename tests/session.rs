@@ -4,7 +4,6 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::process::Command;
 
 use glam::Vec3;
@@ -17,15 +16,9 @@ const W: u32 = 40;
 const H: u32 = 32;
 const SPP: u32 = 2;
 
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("radioray-session-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
-}
-
 /// `radioray render` of the built-in box at W × H, `spp`, with these extra arguments, read back.
 fn cli(name: &str, spp: u32, extra: &[&str]) -> Vec<[f32; 3]> {
-    let out = temp(&format!("{name}.exr"));
+    let out = common::temp(&format!("{name}.exr"));
     let (w, h, spp) = (W.to_string(), H.to_string(), spp.to_string());
     let mut args =
         vec!["render", "-q", "--no-cache", "-o", out.to_str().unwrap(), "--width", &w, "--height", &h, "--spp", &spp];
@@ -62,7 +55,7 @@ fn session_frames_equal_the_cli_bit_for_bit_and_run_pass1_once() {
     };
     let scene = box_scene();
     let moved = other_camera(&scene.camera);
-    let path_file = temp("path.toml");
+    let path_file = common::temp("path.toml");
     let e = moved.eye;
     let t = moved.target;
     std::fs::write(

@@ -8,7 +8,7 @@
 mod common;
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 
 /// An Xvfb server, killed on drop.
@@ -52,12 +52,6 @@ impl Drop for Xvfb {
     }
 }
 
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("radioray-view-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    dir.join(name)
-}
-
 fn radioray(display: Option<&str>, args: &[&str]) -> Output {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_radioray"));
     cmd.args(args).env_remove("WAYLAND_DISPLAY");
@@ -93,12 +87,12 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
     let x = Xvfb::start();
     let size = ["--width", "96", "--height", "80"];
     // One frame of the viewer is `radioray render` bit for bit.
-    let one = temp("one.exr");
+    let one = common::temp("one.exr");
     ok(
         Some(&x.display),
         &[&["view", "--frames", "1", "--spp", "4", "--screenshot", one.to_str().unwrap()], &size[..]].concat(),
     );
-    let render4 = temp("render4.exr");
+    let render4 = common::temp("render4.exr");
     ok(None, &[&["render", "-q", "--spp", "4", "-o", render4.to_str().unwrap()], &size[..]].concat());
     let (a, b) = (radioray::image_io::read_rgb(&one).unwrap(), radioray::image_io::read_rgb(&render4).unwrap());
     assert_eq!((a.0, a.1), (96, 80));
@@ -107,11 +101,11 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
 
     // Eight frames of 8 spp against one render of 64 spp: the same estimate from other
     // samples (at 4 x 4 against 16 the two images' own noise alone gives a FLIP of 0.012).
-    let eight = temp("eight.exr");
+    let eight = common::temp("eight.exr");
     let view_args = ["view", "--frames", "8", "--spp", "8", "--screenshot", eight.to_str().unwrap()];
     let stdout = ok(Some(&x.display), &[&view_args[..], &size[..]].concat());
     assert!(stdout.contains("64 spp accumulated"), "{stdout}");
-    let render64 = temp("render64.exr");
+    let render64 = common::temp("render64.exr");
     let render_args = ["render", "-q", "--spp", "64", "-o", render64.to_str().unwrap()];
     ok(None, &[&render_args[..], &size[..]].concat());
     let (w, h, viewer) = srgb(&eight);
@@ -121,7 +115,7 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
     assert!(mean <= 0.01, "mean FLIP {mean} > 0.01");
 
     // The path tracer too: 3 frames of 2 paths against a render of 6.
-    let path = temp("path.exr");
+    let path = common::temp("path.exr");
     ok(
         Some(&x.display),
         &[
@@ -130,7 +124,7 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
         ]
         .concat(),
     );
-    let path_png = temp("path.png");
+    let path_png = common::temp("path.png");
     ok(
         Some(&x.display),
         &[
@@ -140,7 +134,7 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
         .concat(),
     );
     assert!(path_png.exists());
-    let render6 = temp("render6.exr");
+    let render6 = common::temp("render6.exr");
     ok(
         None,
         &[&["render", "-q", "--method", "path", "--spp", "6", "-o", render6.to_str().unwrap()], &size[..]].concat(),
@@ -157,7 +151,7 @@ fn a_scripted_camera_path_runs_pass1_once_and_resizes_cleanly() {
         return;
     }
     let x = Xvfb::start();
-    let script = temp("script.toml");
+    let script = common::temp("script.toml");
     std::fs::write(
         &script,
         "[[poses]]\nframes = 2\neye = [278.0, 273.0, -800.0]\ntarget = [278.0, 273.0, 0.0]\n\
@@ -166,7 +160,7 @@ fn a_scripted_camera_path_runs_pass1_once_and_resizes_cleanly() {
          [[poses]]\nframes = 3\neye = [278.0, 273.0, -800.0]\ntarget = [278.0, 273.0, 0.0]\nwidth = 40\nheight = 72\n",
     )
     .unwrap();
-    let shot = temp("scripted.png");
+    let shot = common::temp("scripted.png");
     let stdout = ok(
         Some(&x.display),
         &[
@@ -204,7 +198,7 @@ fn scripted_switches_of_method_indirect_and_estimator() {
         return;
     }
     let x = Xvfb::start();
-    let script = temp("switches.toml");
+    let script = common::temp("switches.toml");
     let pose = "eye = [278.0, 273.0, -800.0]\ntarget = [278.0, 273.0, 0.0]\n";
     std::fs::write(
         &script,
@@ -215,7 +209,7 @@ fn scripted_switches_of_method_indirect_and_estimator() {
         ),
     )
     .unwrap();
-    let shot = temp("switched.exr");
+    let shot = common::temp("switched.exr");
     let stdout = ok(
         Some(&x.display),
         &[
@@ -236,7 +230,7 @@ fn scripted_switches_of_method_indirect_and_estimator() {
     assert!(stdout.contains("pass 1 ran 2 times"), "{stdout}");
     assert!(stdout.contains("4 restarts"), "{stdout}");
     // The last two frames (area, face) sum to what two frames of an untouched viewer sum to.
-    let single = temp("single.exr");
+    let single = common::temp("single.exr");
     let args = [
         "view",
         "--frames",
@@ -293,7 +287,7 @@ fn keys_switch_method_indirect_and_estimator_save_and_quit() {
         return;
     }
     let x = Xvfb::start();
-    let dir = temp("keys");
+    let dir = common::temp("keys");
     std::fs::create_dir_all(&dir).unwrap();
     // Many frames: the keys, not the frame count, end the run (Escape).
     let mut viewer = Command::new(env!("CARGO_BIN_EXE_radioray"))

@@ -140,6 +140,37 @@ pub fn assert_no_validation_messages() {
     assert_eq!(new, 0, "the Vulkan validation layers reported {new} messages during this test (see stderr)");
 }
 
+/// `name` in this test binary's scratch folder (one per binary and process, under the
+/// system's temporary folder).
+pub fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("radioray-{}-{}", env!("CARGO_CRATE_NAME"), std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+/// The radioray binary run with `args`.
+pub fn radioray(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_radioray")).args(args).output().expect("run radioray")
+}
+
+/// radioray with `args` must succeed; its standard output.
+pub fn ok(args: &[&str]) -> String {
+    let out = radioray(args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// radioray with `args` must fail as bad input (exit 1, no panic), naming each of `expected`.
+pub fn input_error(args: &[&str], expected: &[&str]) {
+    let out = radioray(args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{args:?}: want exit code 1, got {:?}; stderr: {stderr}", out.status.code());
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    for e in expected {
+        assert!(stderr.contains(e), "{args:?}: stderr should mention {e:?}: {stderr}");
+    }
+}
+
 pub fn repo_path(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
 }
