@@ -85,13 +85,7 @@ impl ReductionPlan {
             count: self.faces,
             ..Default::default()
         };
-        kernel.record_dispatch(
-            device,
-            cmd,
-            [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1],
-            bytemuck::bytes_of(&params),
-        );
-        record_compute_barrier(device, cmd);
+        self.record_per_face(kernel, device, cmd, &params);
     }
 
     /// Records the photons' bins to every face's indirect irradiance per side: `tail` is the
@@ -111,12 +105,19 @@ impl ReductionPlan {
             count: self.faces,
             ..Default::default()
         };
-        kernel.record_dispatch(
-            device,
-            cmd,
-            [self.faces.div_ceil(reduce_mode::WORKGROUP).max(1), 1, 1],
-            bytemuck::bytes_of(&params),
-        );
+        self.record_per_face(kernel, device, cmd, &params);
+    }
+
+    /// One invocation per face (the indirect modes write each face's two sides), then a barrier.
+    fn record_per_face(
+        &self,
+        kernel: &ComputeKernel,
+        device: &ash::Device,
+        cmd: ash::vk::CommandBuffer,
+        params: &GpuReduceParams,
+    ) {
+        let groups = self.faces.div_ceil(reduce_mode::WORKGROUP).max(1);
+        kernel.record_dispatch(device, cmd, [groups, 1, 1], bytemuck::bytes_of(params));
         record_compute_barrier(device, cmd);
     }
 }

@@ -180,23 +180,17 @@ impl Swapchain {
             device.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty()).vk("vkResetCommandBuffer")?;
             let begin = vk::CommandBufferBeginInfo::default().flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
             device.begin_command_buffer(self.cmd, &begin).vk("vkBeginCommandBuffer")?;
-            let to_transfer = vk::ImageMemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::empty())
-                .dst_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                .old_layout(vk::ImageLayout::UNDEFINED)
-                .new_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .image(image)
-                .subresource_range(range);
-            device.cmd_pipeline_barrier(
+            let (transfer, write) = (vk::PipelineStageFlags::TRANSFER, vk::AccessFlags::TRANSFER_WRITE);
+            // Nothing to wait for before the copy writes the image (its old contents are dropped).
+            let layouts = (vk::ImageLayout::UNDEFINED, vk::ImageLayout::TRANSFER_DST_OPTIMAL);
+            layout_barrier(
+                device,
                 self.cmd,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[],
-                &[to_transfer],
+                image,
+                range,
+                layouts,
+                (vk::AccessFlags::empty(), write),
+                (transfer, transfer),
             );
             let region = vk::BufferImageCopy::default()
                 .image_subresource(
@@ -210,24 +204,10 @@ impl Swapchain {
                 vk::ImageLayout::TRANSFER_DST_OPTIMAL,
                 &[region],
             );
-            let to_present = vk::ImageMemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-                .dst_access_mask(vk::AccessFlags::empty())
-                .old_layout(vk::ImageLayout::TRANSFER_DST_OPTIMAL)
-                .new_layout(vk::ImageLayout::PRESENT_SRC_KHR)
-                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-                .image(image)
-                .subresource_range(range);
-            device.cmd_pipeline_barrier(
-                self.cmd,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::BOTTOM_OF_PIPE,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[],
-                &[to_present],
-            );
+            // The copy's writes made available before the image is presented.
+            let layouts = (vk::ImageLayout::TRANSFER_DST_OPTIMAL, vk::ImageLayout::PRESENT_SRC_KHR);
+            let stages = (transfer, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
+            layout_barrier(device, self.cmd, image, range, layouts, (write, vk::AccessFlags::empty()), stages);
             device.end_command_buffer(self.cmd).vk("vkEndCommandBuffer")?;
             let waits = [self.acquired];
             let stages = [vk::PipelineStageFlags::TRANSFER];
@@ -269,4 +249,28 @@ impl Drop for Swapchain {
             self.loader.destroy_swapchain(self.handle, None);
         }
     }
+}
+
+/// Moves `image` from layout `layouts.0` to `layouts.1`, making `access.0` in `stages.0`
+/// available to `access.1` in `stages.1`.
+fn layout_barrier(
+    device: &ash::Device,
+    cmd: vk::CommandBuffer,
+    image: vk::Image,
+    range: vk::ImageSubresourceRange,
+    layouts: (vk::ImageLayout, vk::ImageLayout),
+    access: (vk::AccessFlags, vk::AccessFlags),
+    stages: (vk::PipelineStageFlags, vk::PipelineStageFlags),
+) {
+    let barrier = vk::ImageMemoryBarrier::default()
+        .src_access_mask(access.0)
+        .dst_access_mask(access.1)
+        .old_layout(layouts.0)
+        .new_layout(layouts.1)
+        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+        .image(image)
+        .subresource_range(range);
+    // SAFETY: `cmd` is recording (the caller began it) and `image` is a swapchain image of this device.
+    unsafe { device.cmd_pipeline_barrier(cmd, stages.0, stages.1, vk::DependencyFlags::empty(), &[], &[], &[barrier]) };
 }
