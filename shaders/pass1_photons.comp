@@ -77,7 +77,7 @@ void main() {
     for (uint i = 0u; i < PHOTON_SPECIALS; ++i) {
         totals[i] = vec3(0.0);
     }
-    uint base = hash_combine(params.seed ^ 0x3c6ef372u, params.step + 1u);
+    uint base = hash_combine(seed_stream(params.seed, STREAM_PHOTONS), params.step + 1u);
     uint m = grid_columns(params.photon_count);
     uint n = params.photon_count / m;
     vec2 u_dir = cmj_sample(k, m, n, hash_combine(base, 2u));

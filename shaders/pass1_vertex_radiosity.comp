@@ -31,7 +31,7 @@ vec3 point_light_irradiance_at(PointLight light, vec3 x, vec3 n) {
 // Irradiance on one side (normal n) of sample point i.
 vec3 side_irradiance(uint i, vec3 x, vec3 n, uint side) {
     SamplePoint p = samples[i];
-    uint pattern = hash_combine(hash_combine(hash_combine(params.seed, params.step + 1u), i), side);
+    uint pattern = hash_combine(hash_combine(hash_combine(seed_stream(params.seed, STREAM_PASS1_POINTS), params.step + 1u), i), side);
     if ((params.shooter & POINT_LIGHT_BIT) != 0u) {
         return point_light_irradiance_at(point_lights[params.shooter & ~POINT_LIGHT_BIT], x, n);
     }

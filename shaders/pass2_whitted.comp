@@ -100,7 +100,7 @@ void main() {
     }
     uvec2 pixel = uvec2(tile.x0, tile.y0) + local;
     uint index = pixel.y * frame.width + pixel.x;
-    uint pixel_key = hash_combine(frame.seed, index);
+    uint pixel_key = hash_combine(seed_stream(frame.seed, STREAM_PASS2_PIXELS), index);
     uint jitter_pattern = hash_combine(pixel_key, 0x6a09e667u);
     uint rays = 0u;
     vec3 sum = vec3(0.0);

@@ -190,7 +190,7 @@ void main() {
     }
     uvec2 pixel = uvec2(params.x0, params.y0) + local;
     uint index = pixel.y * frame.width + pixel.x;
-    uint pixel_key = hash_combine(frame.seed ^ 0x1b873593u, index);
+    uint pixel_key = hash_combine(seed_stream(frame.seed, STREAM_PATH_PIXELS), index);
     uint rays = 0u;
     vec3 sum = vec3(0.0);
     if (params.sample_count > 0u) {

@@ -23,10 +23,9 @@ void main() {
     }
     ProbeQuery q = queries[i];
     vec4 result = vec4(0.0);
-    // The sampling modes' random numbers: an independent stream per query. The seed is
-    // hashed first: hash_combine(seed, i) for consecutive i and small seeds draws nearly
-    // the same set of hash inputs for every seed, only assigned to other queries.
-    uint stream = hash_u32(params.seed);
+    // The random numbers: an independent stream per query, the seed hashed first as in
+    // every kernel (seed_stream).
+    uint stream = seed_stream(params.seed, STREAM_PROBE);
     uint rng = hash_combine(stream, i);
     uint rays = 0u;
     if (params.mode == PROBE_CLOSEST_HIT) {
@@ -40,7 +39,7 @@ void main() {
     } else if (params.mode == PROBE_ANY_HIT) {
         result.x = trace_any(q.a.xyz, q.b.xyz) ? 1.0 : 0.0;
     } else if (params.mode == PROBE_FORM_FACTOR) {
-        vec2 f = form_factor(q.a.xyz, normalize(q.b.xyz), params.source, hash_combine(params.seed, i), rays);
+        vec2 f = form_factor(q.a.xyz, normalize(q.b.xyz), params.source, hash_combine(stream, i), rays);
         result = vec4(f, float(rays), lambert_form_factor(q.a.xyz, normalize(q.b.xyz), sources[params.source]));
     } else if (params.mode == PROBE_POINT_LIGHTS) {
         result = vec4(point_light_irradiance(q.a.xyz, normalize(q.b.xyz), rays), float(rays));
@@ -51,7 +50,7 @@ void main() {
         uint side = uint(q.a.w) % 2u;
         vec3 n = normalize(q.b.xyz);
         vec3 rho = materials[uint(q.b.w)].diffuse.rgb;
-        vec3 h = source_irradiance(q.a.xyz, n, face, hash_combine(params.seed, i), rays)
+        vec3 h = source_irradiance(q.a.xyz, n, face, hash_combine(stream, i), rays)
                + point_light_irradiance(q.a.xyz, n, rays);
         result = vec4(rho * (h + face_indirect[face].total[side].rgb), float(rays));
     } else if (params.mode == PROBE_FRESNEL) {

@@ -19,7 +19,7 @@ void main() {
     vec3 x = samples[i].position.xyz;
     vec3 n = samples[i].normal.xyz;
     uint count = max(frame.gather_rays, 1u);
-    uint pattern = hash_combine(frame.seed ^ 0x27d4eb2fu, i);
+    uint pattern = hash_combine(seed_stream(frame.seed, STREAM_VERTEX_GATHER), i);
     uint rays = 0u;
     gathered[2u * i] = vec4(gather_unshot(x, n, count, hash_combine(pattern, 1u), rays), 0.0);
     gathered[2u * i + 1u] = vec4(gather_unshot(x, -n, count, hash_combine(pattern, 2u), rays), 0.0);

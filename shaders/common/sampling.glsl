@@ -18,6 +18,22 @@ uint hash_combine(uint a, uint b) {
     return hash_u32(a ^ (b + 0x9e3779b9u + (a << 6) + (a >> 2)));
 }
 
+// The seed's stream for one purpose: the seed is hashed (with the purpose) before it meets
+// a pixel or point index. hash_combine(seed, index) alone gives seeds s and s + 1 nearly
+// the same keys at shifted indices (measured: the path tracer's 1-spp noise of seeds 1 and
+// 2 correlated at 0.20 five pixels apart), so two seeds were not two independent renders.
+uint seed_stream(uint seed, uint purpose) {
+    return hash_u32(hash_u32(seed) ^ purpose);
+}
+
+// The purposes (any distinct constants: each names one kernel's use of the seed).
+const uint STREAM_PASS2_PIXELS = 0x85a308d3u;
+const uint STREAM_PATH_PIXELS = 0x1b873593u;
+const uint STREAM_PASS1_POINTS = 0xa54ff53au;
+const uint STREAM_PHOTONS = 0x3c6ef372u;
+const uint STREAM_VERTEX_GATHER = 0x27d4eb2fu;
+const uint STREAM_PROBE = 0x510e527fu;
+
 // The next uniform number in [0, 1) of a stream seeded by a hash: 24 bits, so every value
 // is exact in f32 and 1.0 is never returned. The path tracer, the photons and the probe's
 // sampling tests draw from it.
