@@ -4,15 +4,29 @@
 //! density gives each bin, integrated numerically (not derived from the sampler).
 //! Cells expecting fewer than 5 samples are pooled into one, as Pearson's test needs.
 //!
+//! The composite choices (the path tracer's lobe choice, light choice and Russian roulette,
+//! the adaptive shadow-ray rule) are drawn by the code that renders too: the path tracer
+//! itself at one path per pixel where the choice is written inline in its kernel, the probe
+//! where it is a shared function. The photon budget's split among shooters is the host's
+//! and deterministic, so it is checked exactly instead.
+//!
 //! Every test here is deterministic (fixed seeds); the thresholds are what make a pass
 //! mean something: the file's χ² tests together would raise a false alarm with probability
 //! [`ALPHA`] if the samplers were exactly right (Bonferroni: each test uses ALPHA / TESTS).
+//! The composite-choice tests also show they can fail: the same samples against a
+//! distribution a few percent off must be rejected (a planted defect; not counted in
+//! TESTS, since it cannot raise a false alarm).
 
 mod common;
 
 use glam::{DVec2, DVec3, Vec3};
+use indicatif::ProgressBar;
 use radioray::gpu::layout::{probe_mode, GpuProbeQuery};
+use radioray::gpu::Buffer;
+use radioray::radiosity::pass1_photons::{share, MIN_PHOTONS_PER_SHOOTER};
+use radioray::render::frame::{FrameOptions, Method};
 use radioray::render::probe::{run_probe, ProbeRequest};
+use radioray::render::session::Session;
 use radioray::resident::arrays::scene_arrays;
 use radioray::scene::*;
 use statrs::distribution::{ChiSquared, ContinuousCDF};
@@ -93,6 +107,35 @@ fn query(a: [f32; 4], b: [f32; 4]) -> GpuProbeQuery {
 /// (summing to 1), cells expecting < 5 samples pooled; panics (naming `what`) when a
 /// sample fell where the density is zero or the p-value is below ALPHA / TESTS.
 fn chi2_test(what: &str, observed: &[u64], expected: &[f64]) {
+    let (stat, dof, p) = chi2(what, observed, expected);
+    eprintln!("{what}: χ² = {stat:.1} over {dof} degrees of freedom, p = {p:.3}");
+    assert!(
+        p >= ALPHA / TESTS,
+        "{what}: χ² = {stat:.1} over {dof} degrees of freedom, p = {p:.2e} < {:.1e}: the samples do not follow the density",
+        ALPHA / TESTS
+    );
+}
+
+/// The planted defect of a test: the same samples against a slightly wrong distribution
+/// must fail the threshold, or the test could not have failed at all.
+fn chi2_rejects(what: &str, observed: &[u64], wrong: &[f64]) {
+    let (stat, dof, p) = chi2(what, observed, wrong);
+    eprintln!("{what} (planted defect): χ² = {stat:.1} over {dof} degrees of freedom, p = {p:.2e}, rejected");
+    assert!(
+        p < ALPHA / TESTS,
+        "{what}: a wrong distribution passed (χ² = {stat:.1} over {dof} degrees of freedom, p = {p:.2e}): the test cannot see a defect this large"
+    );
+}
+
+/// `expected` with cell `cell`'s probability times `factor`, the rest rescaled to keep the sum 1.
+fn planted(expected: &[f64], cell: usize, factor: f64) -> Vec<f64> {
+    let moved = expected[cell] * factor;
+    let rest = (1.0 - moved) / (1.0 - expected[cell]);
+    expected.iter().enumerate().map(|(i, &e)| if i == cell { moved } else { e * rest }).collect()
+}
+
+/// (χ², degrees of freedom, p) of [`chi2_test`].
+fn chi2(what: &str, observed: &[u64], expected: &[f64]) -> (f64, f64, f64) {
     assert_eq!(observed.len(), expected.len());
     let total: u64 = observed.iter().sum();
     let n = total as f64;
@@ -119,13 +162,7 @@ fn chi2_test(what: &str, observed: &[u64], expected: &[f64]) {
     }
     assert!(cells >= 2, "{what}: fewer than two cells");
     let dof = (cells - 1) as f64;
-    let p = 1.0 - ChiSquared::new(dof).unwrap().cdf(stat);
-    eprintln!("{what}: χ² = {stat:.1} over {dof} degrees of freedom, p = {p:.3}");
-    assert!(
-        p >= ALPHA / TESTS,
-        "{what}: χ² = {stat:.1} over {dof} degrees of freedom, p = {p:.2e} < {:.1e}: the samples do not follow the density",
-        ALPHA / TESTS
-    );
+    (stat, dof, ChiSquared::new(dof).unwrap().sf(stat))
 }
 
 /// ∫∫ f over [x0, x1] × [y0, y1] by 8-point Gauss–Legendre in each direction (exact for
@@ -489,4 +526,465 @@ fn dielectric_reflects_with_the_fresnel_probability_and_refracts_by_snell() {
             chi2_test(&what, &observed, &[f, 1.0 - f]);
         }
     }
+}
+
+// The composite choices. The path tracer's lobe choice, light choice and Russian roulette are
+// written inline in shaders/path_reference.comp, not as functions the probe kernel could call,
+// so the path tracer draws them itself: one path per pixel (spp 1), in scenes built so that
+// a pixel's radiance and ray count name what its path chose.
+
+const PATH_WIDTH: u32 = 500;
+
+/// A scene of `SAMPLES` pixels, one path each, seen by the path tracer.
+fn path_scene(camera: Camera, materials: Vec<Material>, objects: Vec<Object>, seed: u32) -> Scene {
+    let camera = Camera { width: PATH_WIDTH, height: SAMPLES as u32 / PATH_WIDTH, ..camera };
+    let settings = RenderSettings { spp: 1, seed, ..Default::default() };
+    Scene { materials, objects, settings, camera, ..scene(vec![]) }
+}
+
+/// Every pixel's (radiance, rays traced) of one path tracer frame at spp 1: one draw of the
+/// path's random choices per pixel, by the shader that renders (shaders/path_reference.comp).
+fn path_samples(scene: &Scene) -> Option<Vec<(DVec3, u32)>> {
+    validate(scene).expect("a valid scene");
+    assert_eq!(scene.settings.spp, 1, "one path per pixel");
+    let mut renderer = common::renderer()?;
+    let options = FrameOptions { method: Method::Path, ..Default::default() };
+    let mut session = Session::new(&mut *renderer, scene).expect("session");
+    let bytes = scene.camera.width as u64 * scene.camera.height as u64 * 16;
+    let buffer = Buffer::storage(&session.renderer().ctx, "chi2 paths", bytes).expect("buffer");
+    session.trace(&scene.camera, &scene.settings, &options, 0, &buffer, &ProgressBar::hidden()).expect("trace");
+    let raw: Vec<[f32; 4]> = buffer.read_as(&session.renderer().ctx).expect("read back");
+    drop(buffer);
+    drop(session);
+    // w is the pixel's ray count as integer bits.
+    Some(raw.iter().map(|p| (DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64), p[3].to_bits())).collect())
+}
+
+/// Six quads closing the cube [−h, h]³, each edge_u × edge_v pointing into it.
+fn closed_box(h: f32, material: usize, source: Option<bool>) -> Vec<Object> {
+    let (x, y, z) = (Vec3::X * 2.0 * h, Vec3::Y * 2.0 * h, Vec3::Z * 2.0 * h);
+    let lo = Vec3::splat(-h);
+    [
+        (lo, z, x),
+        (Vec3::new(-h, h, -h), x, z),
+        (lo, y, z),
+        (Vec3::new(h, -h, -h), z, y),
+        (lo, x, y),
+        (Vec3::new(-h, -h, h), y, x),
+    ]
+    .into_iter()
+    .enumerate()
+    .map(|(k, (origin, edge_u, edge_v))| Object {
+        name: format!("wall {k}"),
+        material,
+        shape: Shape::Quad { origin, edge_u, edge_v },
+        source,
+    })
+    .collect()
+}
+
+/// Rec. 709 luminance, the weight a lobe's reflectance has in the lobe choice.
+fn luminance(c: Vec3) -> f64 {
+    0.2126 * c.x as f64 + 0.7152 * c.y as f64 + 0.0722 * c.z as f64
+}
+
+#[test]
+fn path_tracer_chooses_lobes_by_luminance() {
+    // Four χ² tests, one per material. Stated rule: diffuse, mirror and dielectric with
+    // probabilities proportional to the luminance of kd, ks and kt, the path's weight the
+    // lobe's reflectance over that probability. Each lobe has a colour channel of its own,
+    // and the material's quad fills the view inside a closed box of white emitters that are
+    // not sources (no next-event estimation, MIS weight 1), so a pixel's radiance is
+    // exactly its lobe's weight: the channel says which lobe, the value checks the weight.
+    let one = |c: usize, v: f32| Vec3::from_array(std::array::from_fn(|k| if k == c { v } else { 0.0 }));
+    let materials = [
+        (one(0, 0.6), one(1, 0.3), one(2, 0.5)),
+        (one(1, 0.2), one(2, 0.9), one(0, 0.4)),
+        (one(2, 0.7), one(0, 0.5), one(1, 0.1)),
+        (one(1, 0.5), one(0, 0.4), Vec3::ZERO),
+    ];
+    let ior = 1.5f32;
+    let camera = Camera {
+        eye: Vec3::new(0.0, 0.0, -1.0),
+        target: Vec3::ZERO,
+        up: Vec3::Y,
+        fov_y_deg: 45.0,
+        width: 0,
+        height: 0,
+    };
+    for (k, &(kd, ks, kt)) in materials.iter().enumerate() {
+        let surface =
+            Material { name: "lobes".into(), diffuse: kd, mirror: ks, transmission: kt, ior, ..Default::default() };
+        let wall = Material { name: "wall".into(), emission: Vec3::ONE, ior, ..Default::default() };
+        // Front (u × v = −z) toward the camera: the dielectric refracts with η = 1 / ior.
+        let quad = Object {
+            name: "lobes".into(),
+            material: 0,
+            shape: Shape::Quad {
+                origin: Vec3::new(-5.0, -5.0, 0.0),
+                edge_u: Vec3::new(0.0, 10.0, 0.0),
+                edge_v: Vec3::new(10.0, 0.0, 0.0),
+            },
+            source: None,
+        };
+        let objects = [vec![quad], closed_box(20.0, 1, Some(false))].concat();
+        let scene = path_scene(camera.clone(), vec![surface, wall], objects, 300 + k as u32);
+        let Some(samples) = path_samples(&scene) else { return };
+        let lobes = [kd, ks, kt];
+        let p: Vec<f64> = lobes.iter().map(|&c| luminance(c)).collect();
+        let total: f64 = p.iter().sum();
+        let what = format!("lobe choice of kd = {kd}, ks = {ks}, kt = {kt}");
+        let mut counts = [0u64; 3];
+        for (i, (radiance, rays)) in samples.iter().enumerate() {
+            assert_eq!(*rays, 2, "{what}: pixel {i} traced {rays} rays, not the surface and one wall");
+            let lit: Vec<usize> = (0..3).filter(|&c| radiance[c] != 0.0).collect();
+            assert_eq!(lit.len(), 1, "{what}: pixel {i} has radiance {radiance}, not one lobe's colour");
+            let c = lit[0];
+            let lobe = lobes.iter().position(|l| l[c] > 0.0).expect("a lobe of that colour");
+            let weight = lobes[lobe][c] as f64 * total / p[lobe];
+            // Refraction scales radiance by η² (the dielectric's reflection does not).
+            let allowed: &[f64] = if lobe == 2 { &[weight, weight / (ior * ior) as f64] } else { &[weight] };
+            assert!(
+                allowed.iter().any(|w| (radiance[c] - w).abs() <= 1e-5 * w),
+                "{what}: pixel {i}'s lobe {lobe} carries {}, its reflectance over its probability is {allowed:?}",
+                radiance[c]
+            );
+            counts[lobe] += 1;
+        }
+        let expected: Vec<f64> = p.iter().map(|p| p / total).collect();
+        chi2_test(&what, &counts, &expected);
+        chi2_rejects(&what, &counts, &planted(&expected, 0, 1.05));
+    }
+}
+
+#[test]
+fn path_tracer_roulette_survives_by_the_strongest_channel() {
+    // Two χ² tests. Stated rule: from depth 5 on, after each bounce's lobe, a path survives
+    // with keep = min(max channel of its throughput, 0.95) and is weighted up by 1 / keep.
+    // A closed box of mirrors (no next-event estimation, the lobe's weight is ks) makes a
+    // path's rays 6 + the roulettes it survived. One mirror whose strongest channel is below
+    // the cap and far from its luminance (0.8, 0.55), one whose throughput reaches the cap.
+    for (k, ks) in [Vec3::new(0.8, 0.5, 0.3), Vec3::new(0.98, 0.9, 0.6)].into_iter().enumerate() {
+        let mirror = Material { name: "mirror".into(), mirror: ks, ior: 1.5, ..Default::default() };
+        let camera = Camera {
+            eye: Vec3::new(0.1, 0.2, -0.3),
+            target: Vec3::new(0.5, 0.6, 1.0),
+            up: Vec3::Y,
+            fov_y_deg: 100.0,
+            width: 0,
+            height: 0,
+        };
+        let scene = path_scene(camera, vec![mirror], closed_box(1.0, 0, None), 400 + k as u32);
+        let Some(samples) = path_samples(&scene) else { return };
+        // The rule's survival probabilities, roulette by roulette (keep[j] for the j-th).
+        const CELLS: usize = 400;
+        let keep_at = |factor: f64| -> Vec<f64> {
+            let mut t = DVec3::ONE;
+            let mut keep = Vec::new();
+            for depth in 0.. {
+                t *= ks.as_dvec3();
+                if depth >= 5 {
+                    let q = t.max_element().min(0.95);
+                    keep.push(q * factor);
+                    t /= q;
+                    if keep.len() == CELLS {
+                        break;
+                    }
+                }
+            }
+            keep
+        };
+        // P(N = n) for n < CELLS, then P(N ≥ CELLS).
+        let cells = |keep: &[f64]| -> Vec<f64> {
+            let mut alive = 1.0;
+            let mut out = Vec::with_capacity(CELLS + 1);
+            for q in keep {
+                out.push(alive * (1.0 - q));
+                alive *= q;
+            }
+            out.push(alive);
+            out
+        };
+        let what = format!("Russian roulette of a ks = {ks} mirror box");
+        let mut counts = vec![0u64; CELLS + 1];
+        for (i, (_, rays)) in samples.iter().enumerate() {
+            assert!(*rays >= 6, "{what}: pixel {i} ended after {rays} bounces, before the roulette starts");
+            counts[(*rays as usize - 6).min(CELLS)] += 1;
+        }
+        chi2_test(&what, &counts, &cells(&keep_at(1.0)));
+        // The planted defect: every survival 2 % less likely than the rule.
+        chi2_rejects(&what, &counts, &cells(&keep_at(0.98)));
+    }
+}
+
+#[test]
+fn path_tracer_chooses_lights_by_light_pdf() {
+    // One χ² test. Stated rule (light_pdf in path_reference.comp): next-event estimation
+    // picks source s and a point y of it with solid-angle density r² / (cos θ_y · A_s · K),
+    // K sources; its mass over source s's solid angle is ∫ r² / (cos θ_y A_s K) · cos θ_y dA / r²
+    // = 1 / K whatever the source's size, distance or tilt. Ten sources of unequal sizes and
+    // distances: seven lit, each emitting its own colour pattern; one behind an occluder
+    // (its shadow ray is traced, and blocked); one facing away and one below the receiver's
+    // horizon (no shadow ray). The camera sees a diffuse floor near (0, 0, 0) through a 1°
+    // field of view, so a pixel's colour is the light its next-event estimate chose: the
+    // lamps are small, and where the diffuse bounce hits one its MIS weight, below
+    // (cos θ/π)² / light_pdf², leaves a trace far under the least next-event estimate.
+    const E: f32 = 100.0;
+    let patterns: Vec<Vec3> =
+        (1..8u32).map(|b| Vec3::new((b & 1) as f32, ((b >> 1) & 1) as f32, ((b >> 2) & 1) as f32)).collect();
+    let mut materials =
+        vec![Material { name: "floor".into(), diffuse: Vec3::splat(0.5), ior: 1.5, ..Default::default() }];
+    materials.push(Material { name: "black".into(), ior: 1.5, ..Default::default() });
+    for (k, c) in patterns.iter().enumerate() {
+        materials.push(Material { name: format!("lamp {k}"), emission: *c * E, ior: 1.5, ..Default::default() });
+    }
+    let white = materials.len();
+    materials.push(Material { name: "white lamp".into(), emission: Vec3::splat(E), ior: 1.5, ..Default::default() });
+    // A square source of side `side` centred at `c`, facing down (or up).
+    let lamp = |name: &str, material: usize, c: Vec3, side: f32, down: bool| {
+        let (u, v) = (Vec3::X * side, Vec3::Z * side);
+        let (edge_u, edge_v) = if down { (u, v) } else { (v, u) };
+        Object {
+            name: name.into(),
+            material,
+            shape: Shape::Quad { origin: c - (u + v) / 2.0, edge_u, edge_v },
+            source: Some(true),
+        }
+    };
+    let lit = [
+        (Vec3::new(-1.5, 2.0, 0.3), 0.025),
+        (Vec3::new(1.2, 2.5, -0.8), 0.015),
+        (Vec3::new(0.2, 3.0, 1.4), 0.03),
+        (Vec3::new(-0.7, 2.2, -1.3), 0.02),
+        (Vec3::new(1.6, 3.4, 1.1), 0.025),
+        (Vec3::new(-1.1, 3.5, 1.2), 0.01),
+        (Vec3::new(0.6, 2.8, 0.1), 0.025),
+    ];
+    let mut objects = vec![Object {
+        name: "floor".into(),
+        material: 0,
+        shape: Shape::Quad {
+            origin: Vec3::new(-5.0, 0.0, -5.0),
+            edge_u: Vec3::new(0.0, 0.0, 10.0),
+            edge_v: Vec3::new(10.0, 0.0, 0.0),
+        },
+        source: None,
+    }];
+    for (k, &(c, side)) in lit.iter().enumerate() {
+        objects.push(lamp(&format!("lamp {k}"), 2 + k, c, side, true));
+    }
+    let blocked = Vec3::new(-0.2, 2.6, -0.6);
+    objects.push(lamp("blocked lamp", white, blocked, 0.025, true));
+    // On the line from the floor's origin, just below the lamp; black, so a path that hits it ends.
+    objects.push(Object { source: None, ..lamp("occluder", 1, blocked * (1.0 - 0.1 / blocked.y), 0.3, true) });
+    objects.push(lamp("lamp facing away", white, Vec3::new(-0.4, 2.4, 1.8), 0.025, false));
+    objects.push(lamp("lamp below the floor", white, Vec3::new(0.5, -1.0, 0.5), 0.025, false));
+    let sources = 10usize;
+    let camera =
+        Camera { eye: Vec3::new(0.0, 1.0, 0.0), target: Vec3::ZERO, up: Vec3::Z, fov_y_deg: 1.0, width: 0, height: 0 };
+    let scene = path_scene(camera, materials, objects, 500);
+    assert_eq!(scene_arrays(&scene).sources.len(), sources);
+    let Some(samples) = path_samples(&scene) else { return };
+    // At the floor's origin, up to the lamp's size and the pixel's footprint (the lamps face
+    // straight down, so cos θ_y = cos θ_x): lamp k's light_pdf, its next-event estimate
+    // ρ/π · L_e · cos θ_x / light_pdf (MIS weight 1), and the most a bounce that hits it adds,
+    // ρ · L_e · (1/π)² / light_pdf².
+    let light_pdf = |k: usize| -> (f64, f64) {
+        let (c, side) = lit[k];
+        let w = c.as_dvec3();
+        let (r2, cos) = (w.length_squared(), w.y / w.length());
+        (r2 / (cos * (side * side) as f64 * sources as f64), cos)
+    };
+    let nee = |k: usize| -> f64 {
+        let (pdf, cos) = light_pdf(k);
+        0.5 / std::f64::consts::PI * E as f64 * cos / pdf
+    };
+    let trace = |k: usize| 0.5 * E as f64 / (std::f64::consts::PI * light_pdf(k).0).powi(2);
+    let least_nee = (0..lit.len()).map(nee).fold(f64::MAX, f64::min);
+    let most_trace = (0..lit.len()).map(trace).fold(0.0, f64::max);
+    assert!(most_trace * 100.0 < least_nee, "the lamps are too large to tell a trace from an estimate");
+    let dark = (most_trace * least_nee).sqrt();
+    // Cells: the seven lit lamps, the blocked one, no shadow ray.
+    let what = "next-event estimation's light choice";
+    let mut counts = vec![0u64; 9];
+    for (i, (radiance, rays)) in samples.iter().enumerate() {
+        let brightest = radiance.max_element();
+        match rays {
+            2 => {
+                assert!(brightest < dark, "{what}: pixel {i} traced no shadow ray, but has radiance {radiance}");
+                counts[8] += 1;
+            }
+            3 if brightest < dark => counts[7] += 1,
+            3 => {
+                let pattern = Vec3::from_array(std::array::from_fn(|c| (radiance[c] > 0.5 * brightest) as u32 as f32));
+                let k = patterns.iter().position(|p| *p == pattern).expect("a lamp's colour");
+                let want = nee(k) * pattern.as_dvec3();
+                assert!(
+                    (*radiance - want).abs().max_element() <= 0.05 * want.max_element(),
+                    "{what}: pixel {i} saw lamp {k} with radiance {radiance}; light_pdf gives {want}"
+                );
+                counts[k] += 1;
+            }
+            _ => panic!("{what}: pixel {i} traced {rays} rays (the floor, at most one shadow ray, one bounce)"),
+        }
+    }
+    let k = sources as f64;
+    let mut expected = vec![1.0 / k; 8];
+    expected.push(2.0 / k);
+    chi2_test(what, &counts, &expected);
+    chi2_rejects(what, &counts, &planted(&expected, 8, 1.05));
+}
+
+/// The probe's form factors (PROBE_FORM_FACTOR) under `--shadow-rays auto` with
+/// `shadow_rays` rays at most.
+fn adaptive_form_factors(
+    scene: &Scene,
+    shadow_rays: u32,
+    seed: u32,
+    queries: &[GpuProbeQuery],
+) -> Option<Vec<[f32; 4]>> {
+    let mut renderer = common::renderer()?;
+    let request = ProbeRequest {
+        mode: probe_mode::FORM_FACTOR,
+        source: 0,
+        seed,
+        shadow_rays,
+        form_factor: FormFactorEstimator::Area,
+        adaptive_shadow_rays: true,
+        queries,
+    };
+    Some(run_probe(&mut renderer, &scene_arrays(scene), &request).expect("probe"))
+}
+
+#[test]
+fn adaptive_shadow_rays_check_agreeing_probes_one_time_in_eight() {
+    // Two χ² tests (lit, dark). Stated rule (form_factor.glsl, --shadow-rays auto): 4 probe
+    // rays; where they agree, the exact answer (g, or 0), and with probability
+    // AUTO_CHECK_PROBABILITY = 1/8 the full estimate as well, on
+    // clamp(⌈N · min(Ω / 0.01 sr, 1)⌉, 4, N) rays, Ω = A cos θ_s / r² to the source's centre.
+    // Receivers straight below a 0.5 × 0.5 source, wholly lit or (under an occluder) wholly
+    // dark: their ray counts, 4 or 4 + that count, say whether the check was made.
+    const N: u32 = 16;
+    let lamp = Object {
+        name: "lamp".into(),
+        material: 1,
+        shape: Shape::Quad {
+            origin: Vec3::new(-0.25, 10.0, -0.25),
+            edge_u: Vec3::new(0.5, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 0.5),
+        },
+        source: Some(true),
+    };
+    let occluder = Object {
+        name: "occluder".into(),
+        material: 0,
+        shape: Shape::Quad {
+            origin: Vec3::new(-1.5, 9.5, -1.5),
+            edge_u: Vec3::new(3.0, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 3.0),
+        },
+        source: None,
+    };
+    // Distances whose N · Ω / 0.01 is far from an integer (f32 and f64 round alike).
+    let distances = [2.0f32, 5.5, 6.5, 8.5, 9.5, 12.0];
+    let full_count = |r: f32| -> u32 {
+        let solid_angle = 0.25 / (r as f64 * r as f64);
+        ((N as f64 * (solid_angle / 0.01).min(1.0)).ceil() as u32).clamp(4, N)
+    };
+    assert_eq!(distances.map(full_count), [16, 14, 10, 6, 5, 4], "the distances cover the count's range");
+    let per = SAMPLES / distances.len();
+    let queries: Vec<_> =
+        distances.iter().flat_map(|&r| vec![query([0.0, 10.0 - r, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]); per]).collect();
+    for (k, (case, objects)) in
+        [("lit", vec![floor(), lamp.clone()]), ("dark", vec![floor(), lamp.clone(), occluder])].into_iter().enumerate()
+    {
+        let scene = scene(objects);
+        let Some(out) = adaptive_form_factors(&scene, N, 600 + k as u32, &queries) else { return };
+        let what = format!("--shadow-rays auto, {case} receivers");
+        let mut checked = 0u64;
+        for (i, r) in out.iter().enumerate() {
+            let count = full_count(distances[i / per]);
+            let rays = r[2] as u32;
+            assert!(rays == 4 || rays == 4 + count, "{what}: query {i} traced {rays} rays, not 4 or 4 + {count}");
+            checked += (rays > 4) as u64;
+            // Where the probes were right the check changes nothing: g (or 0) either way.
+            let (f, visible, g) = (r[0], r[1], r[3]);
+            if case == "lit" {
+                assert!(
+                    (f - g).abs() <= 1e-5 * g && visible == 1.0,
+                    "{what}: query {i} gave F = {f} (g = {g}), visible {visible}"
+                );
+            } else {
+                assert!(f == 0.0 && visible == 0.0, "{what}: query {i} gave F = {f}, visible {visible}");
+            }
+        }
+        let observed = [checked, out.len() as u64 - checked];
+        let p = 0.125;
+        chi2_test(&what, &observed, &[p, 1.0 - p]);
+        chi2_rejects(&what, &observed, &planted(&[p, 1.0 - p], 0, 1.05));
+    }
+}
+
+/// Whether `counts` is the photon budget split by `powers` as `share` documents it: in
+/// proportion (the share rounded to the nearest photon), at least MIN_PHOTONS_PER_SHOOTER,
+/// rounded up to a multiple of 64; the rule as the documentation states it, not share's code.
+fn split_follows_power(budget: u32, powers: &[f64], counts: &[u32]) -> Result<(), String> {
+    if counts.len() != powers.len() {
+        return Err(format!("{} counts for {} shooters", counts.len(), powers.len()));
+    }
+    let total: f64 = powers.iter().sum();
+    for (i, (&p, &n)) in powers.iter().zip(counts).enumerate() {
+        let exact = if total > 0.0 { budget as f64 * p / total } else { budget as f64 / powers.len() as f64 };
+        let nearest = if total > 0.0 { (exact + 0.5).floor() as u64 } else { exact.floor() as u64 };
+        let want = nearest.max(MIN_PHOTONS_PER_SHOOTER as u64).div_ceil(64) * 64;
+        if n as u64 != want {
+            return Err(format!("shooter {i} of power {p}: {n} photons, the rule gives {want} (share {exact:.2})"));
+        }
+    }
+    // Only the minimum and the workgroup rounding move the sum off the budget.
+    let sum: u64 = counts.iter().map(|&n| n as u64).sum();
+    let k = powers.len() as u64;
+    let (lo, hi) = ((budget as u64).saturating_sub(k), budget as u64 + k * (MIN_PHOTONS_PER_SHOOTER as u64 + 64));
+    if !(lo..=hi).contains(&sum) {
+        return Err(format!("{sum} photons in all for a budget of {budget}"));
+    }
+    Ok(())
+}
+
+#[test]
+fn photon_budget_is_split_by_power() {
+    // No χ²: the split is the host's and deterministic (pass1_photons::share, as pass 1
+    // calls it with the shooters' luminance powers), so its counts are checked exactly.
+    let cases: [(u32, &[f64]); 6] = [
+        (1 << 16, &[3.0, 1.0, 0.5, 0.25]),
+        (1 << 16, &[1.0]),
+        (1 << 16, &[1.0, 1e-4, 0.3]),
+        (1 << 20, &[0.7, 0.2, 0.1, 0.05, 0.05, 2.0]),
+        (1 << 16, &[0.0, 0.0, 0.0]),
+        (1000, &[1.0, 1.0]),
+    ];
+    for (budget, powers) in cases {
+        let counts = share(budget, powers);
+        split_follows_power(budget, powers, &counts)
+            .unwrap_or_else(|e| panic!("share({budget}, {powers:?}) = {counts:?}: {e}"));
+        // Equal power per photon, up to the rounding, where the minimum does not bind.
+        let total: f64 = powers.iter().sum();
+        for (&p, &n) in powers.iter().zip(&counts) {
+            if total > 0.0 && n > MIN_PHOTONS_PER_SHOOTER + 64 {
+                let exact = budget as f64 * p / total;
+                assert!(
+                    (n as f64 - exact).abs() < 64.0,
+                    "share({budget}, {powers:?}): {n} photons for a share of {exact}"
+                );
+            }
+        }
+        eprintln!("photon split of {budget} by {powers:?}: {counts:?} (sum {})", counts.iter().sum::<u32>());
+    }
+    // The planted defect: the first shooter's count 3 % off (still a multiple of 64).
+    let (budget, powers) = cases[0];
+    let mut wrong = share(budget, powers);
+    wrong[0] = (wrong[0] as f64 * 1.03 / 64.0).round() as u32 * 64;
+    let rejected = split_follows_power(budget, powers, &wrong);
+    eprintln!("photon split (planted defect {wrong:?}): {rejected:?}");
+    assert!(rejected.is_err(), "a split 3 % off the powers passed");
 }

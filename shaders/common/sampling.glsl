@@ -74,14 +74,21 @@ float cmj_randfloat(uint i, uint p) {
 // (sample s in cell (s mod m, s / m)) and in both 1-D projections, and uniform within its
 // cell over patterns, so the average over the whole pattern is an unbiased estimate (a
 // prefix of the pattern is not: it covers only the first rows). m * n must equal the
-// number of samples.
+// number of samples (at most 2^24).
+//
+// Each coordinate is (fine stratum + jitter) / (m n), one sum and one division, with the
+// jitter kept off the stratum's edges by more than their rounding (a few ulps of the
+// result, m n 2^-22 of a stratum): (sy + 0.99999994) / n rounded up onto the next stratum
+// before (measured: 1 pattern in 2000 of 7 x 7 lost a stratum). The sliver left out of
+// each stratum is below 4e-6 of it for up to 16 samples, 1/64 at 2^16 photons.
 vec2 cmj_sample(uint s, uint m, uint n, uint p) {
     uint sx = cmj_permute(s % m, m, p * 0xa511e9b3u);
     uint sy = cmj_permute(s / m, n, p * 0x63d83595u);
-    float jx = cmj_randfloat(s, p * 0xa399d265u);
-    float jy = cmj_randfloat(s, p * 0x711ad6a5u);
-    return vec2((float(s % m) + (float(sy) + jx) / float(n)) / float(m),
-                (float(s / m) + (float(sx) + jy) / float(m)) / float(n));
+    float margin = min(float(m * n) * (1.0 / 4194304.0), 0.5);
+    float jx = margin + (1.0 - 2.0 * margin) * cmj_randfloat(s, p * 0xa399d265u);
+    float jy = margin + (1.0 - 2.0 * margin) * cmj_randfloat(s, p * 0x711ad6a5u);
+    float strata = float(m * n);
+    return vec2((float((s % m) * n + sy) + jx) / strata, (float((s / m) * m + sx) + jy) / strata);
 }
 
 // The largest m <= sqrt(n) dividing n: an m x (n / m) stratification grid.
