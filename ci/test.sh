@@ -4,6 +4,19 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# Switches that make tests pass without testing are errors under CI (.ci/run exports
+# CI=true; tests/common/mod.rs refuses them too, as its one skip guard): here they fail
+# before anything is installed or built.
+skip_switches="RADIORAY_SKIP_GPU_TESTS RADIORAY_SKIP_MITSUBA_TESTS RADIORAY_SKIP_RAYQUERY_TESTS"
+if [ -n "${CI:-}" ] && [ "${CI}" != false ] && [ "${CI}" != 0 ]; then
+  for v in RADIORAY_BLESS $skip_switches; do
+    if [ "${!v:-0}" = 1 ]; then
+      echo "ci/test.sh: $v=1 under CI=$CI would make tests pass without testing; unset it" >&2
+      exit 1
+    fi
+  done
+fi
+
 ci/setup.sh
 # Mitsuba 3, the peer the path tracer is checked against (tests/peer_mitsuba.rs), unless
 # its tests are skipped explicitly.
@@ -27,17 +40,6 @@ export RADIORAY_CACHE_DIR="$PWD/target/radioray-cache"
 command -v Xvfb >/dev/null || { echo "ci/test.sh: Xvfb is missing; run ci/setup.sh (Debian package xvfb)" >&2; exit 1; }
 command -v xdotool >/dev/null || { echo "ci/test.sh: xdotool is missing; run ci/setup.sh (Debian package xdotool)" >&2; exit 1; }
 
-# Switches that make tests pass without testing are errors under CI (tests/common/mod.rs
-# refuses them too; here they fail before the build).
-if [ -n "${CI:-}" ] && [ "${CI}" != false ] && [ "${CI}" != 0 ]; then
-  for v in RADIORAY_BLESS RADIORAY_SKIP_GPU_TESTS; do
-    if [ "${!v:-0}" = 1 ]; then
-      echo "ci/test.sh: $v=1 under CI=$CI would make tests pass without testing; unset it" >&2
-      exit 1
-    fi
-  done
-fi
-
 # The suite must not change the repository: no golden rewritten, no cache or image written
 # beside a scene. The state before the run is compared with the state after it.
 # *.rrcache is git-ignored, so the ignored files under scenes/ are listed too.
@@ -55,7 +57,8 @@ if [ -n "$free_kb" ] && [ "$free_kb" -lt $((4 * 1024 * 1024)) ]; then
 fi
 
 before=$(tree_state)
-skipped_log=target/tmp/skipped-gpu-tests.txt
+# Every skipped test is a line here (tests/common/mod.rs, `skipped`): counted in the summary.
+skipped_log=target/tmp/skipped-tests.txt
 rm -f "$skipped_log"
 
 cargo build --locked --all-targets
@@ -88,9 +91,15 @@ if [ "$before" != "$after" ]; then
   status=1
 fi
 if [ -s "$skipped_log" ]; then
-  echo "ci/test.sh: SKIPPED $(wc -l < "$skipped_log") GPU tests (RADIORAY_SKIP_GPU_TESTS=1): $skipped_log"
+  for v in $skip_switches; do
+    n=$(grep -c "^$v " "$skipped_log" || true)
+    [ "$n" = 0 ] || echo "ci/test.sh: SKIPPED $n tests ($v=1)"
+  done
+  echo "ci/test.sh: SKIPPED $(wc -l < "$skipped_log") tests in all, listed in $skipped_log"
 else
-  echo "ci/test.sh: no GPU test skipped"
+  set_switches=""
+  for v in $skip_switches; do [ "${!v:-0}" = 1 ] && set_switches="$set_switches $v"; done
+  echo "ci/test.sh: no test skipped${set_switches:+ (set but unused:$set_switches)}"
 fi
 [ "$status" = 0 ] || exit "$status"
 

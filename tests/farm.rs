@@ -94,7 +94,7 @@ fn merged_tiles_are_the_single_render_bit_for_bit() {
     common::input_error(&["merge", "-o", s(&common::temp("m.exr")), s(&tiles[0]), s(&tiles[0])], &["tile 0 is also"]);
 
     // Tiles traced by the two traversals do not merge (they may differ in a rare edge pixel).
-    if std::env::var("RADIORAY_SKIP_RAYQUERY_TESTS").is_ok_and(|v| v == "1") {
+    if common::skipped(common::Skip::RayQuery) {
         return;
     }
     let traced: Vec<PathBuf> = ["bvh", "rayquery", "bvh"]

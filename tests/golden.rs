@@ -179,3 +179,30 @@ fn textured_floor() -> Scene {
 fn textured_floor_with_the_indirect_component() {
     golden_with("textured_floor", textured_floor(), 96, 72, 4, 16, IndirectMode::Face);
 }
+
+/// The golden check itself, on a real golden with planted defects (no GPU): the unchanged
+/// image passes; a thin object lost over 10 pixels of the 128² image fails (the limits
+/// before this allowed 82); a uniform 0.1 % shift fails the channel means.
+#[test]
+fn golden_check_fails_on_planted_localised_and_uniform_errors() {
+    let (w, h, reference) = common::read_golden("cornell_indirect");
+    assert_eq!((w, h), (128, 128));
+    let verdict = |pixels: &[[f32; 3]]| common::golden_verdict(w, h, pixels, &reference, 0.0).failures;
+    assert!(verdict(&reference).is_empty(), "the golden against itself: {:?}", verdict(&reference));
+
+    // A thin dark object missing: a vertical run of 10 pixels on the back wall (x = 64,
+    // rows 40-49) lit 1.5x (its shadow gone).
+    let mut leak = reference.clone();
+    for y in 40..50 {
+        for c in 0..3 {
+            leak[y * 128 + 64][c] *= 1.5;
+        }
+    }
+    let failures = verdict(&leak);
+    assert!(failures.iter().any(|f| f.contains("10 pixels differ")), "10 wrong pixels passed: {failures:?}");
+
+    let mut brighter = reference.clone();
+    brighter.iter_mut().flatten().for_each(|c| *c *= 1.001);
+    let failures = verdict(&brighter);
+    assert!(failures.iter().filter(|f| f.starts_with("channel")).count() == 3, "a 0.1 % shift passed: {failures:?}");
+}

@@ -12,8 +12,6 @@
 mod builder;
 mod common;
 
-use std::sync::{Mutex, MutexGuard, OnceLock};
-
 use glam::Vec3;
 use radioray::bvh::reference::{any_hit_brute_force, closest_hit_brute_force};
 use radioray::gpu::layout::{kind, probe_mode, GpuMaterial, GpuPrimitive, GpuProbeQuery, EMITTER_FLAG};
@@ -32,27 +30,17 @@ use serde_json::json;
 /// The issue's bound: mean FLIP between the two traversals' images.
 const MEAN_FLIP: f32 = 0.005;
 
-static RENDERER: OnceLock<Mutex<Renderer>> = OnceLock::new();
-
-/// A renderer created with `--accel rayquery`; the tests switch it to `bvh` and back.
-fn renderer() -> Option<MutexGuard<'static, Renderer>> {
-    for var in ["RADIORAY_SKIP_GPU_TESTS", "RADIORAY_SKIP_RAYQUERY_TESTS"] {
-        if std::env::var(var).is_ok_and(|v| v == "1") {
-            eprintln!("{var}=1: skipping a ray-query test");
-            return None;
-        }
+/// The shared test renderer (tests/common), made with `--accel rayquery`; the tests switch
+/// it to `bvh` and back. Its validation counter is the guard's, as in every GPU test.
+fn renderer() -> Option<common::TestRenderer> {
+    if common::skipped(common::Skip::RayQuery) {
+        return None;
     }
-    let renderer = RENDERER.get_or_init(|| {
-        match Renderer::new(&DeviceRequest { accel: Some(Accel::Rayquery), ..Default::default() }) {
-            Ok(r) => Mutex::new(r),
-            Err(e) => panic!(
-                "the ray-query tests need a Vulkan device with VK_KHR_ray_query: {e}\n(ci/setup.sh installs \
-                 Mesa 25's lavapipe, which has it; set RADIORAY_SKIP_RAYQUERY_TESTS=1 to skip these tests on a \
-                 machine without such a device)"
-            ),
-        }
-    });
-    Some(renderer.lock().unwrap_or_else(|e| e.into_inner()))
+    let request = DeviceRequest { accel: Some(Accel::Rayquery), ..Default::default() };
+    let needs = "the ray-query tests need a Vulkan device with VK_KHR_ray_query (ci/setup.sh installs Mesa 25's \
+                 lavapipe, which has it; set RADIORAY_SKIP_RAYQUERY_TESTS=1 to skip these tests on a machine \
+                 without such a device)";
+    common::renderer_for(&request, needs)
 }
 
 fn load(file: &str) -> Scene {

@@ -70,10 +70,6 @@ fn ok(display: Option<&str>, args: &[&str]) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
-fn skip_gpu() -> bool {
-    std::env::var("RADIORAY_SKIP_GPU_TESTS").is_ok_and(|v| v == "1")
-}
-
 fn srgb(path: &Path) -> (u32, u32, Vec<u8>) {
     let (w, h, pixels) = radioray::image_io::read_rgb(path).expect("read image");
     (w, h, radioray::image_io::to_srgb8(&pixels, 0.0))
@@ -81,7 +77,7 @@ fn srgb(path: &Path) -> (u32, u32, Vec<u8>) {
 
 #[test]
 fn accumulated_frames_match_the_render_of_their_sample_count() {
-    if skip_gpu() {
+    if common::gpu_tests_skipped() {
         return;
     }
     let x = Xvfb::start();
@@ -147,7 +143,7 @@ fn accumulated_frames_match_the_render_of_their_sample_count() {
 
 #[test]
 fn a_scripted_camera_path_runs_pass1_once_and_resizes_cleanly() {
-    if skip_gpu() {
+    if common::gpu_tests_skipped() {
         return;
     }
     let x = Xvfb::start();
@@ -194,7 +190,7 @@ fn a_scripted_camera_path_runs_pass1_once_and_resizes_cleanly() {
 
 #[test]
 fn scripted_switches_of_method_indirect_and_estimator() {
-    if skip_gpu() {
+    if common::gpu_tests_skipped() {
         return;
     }
     let x = Xvfb::start();
@@ -283,7 +279,7 @@ fn xdotool(display: &str, args: &[&str]) -> String {
 
 #[test]
 fn keys_switch_method_indirect_and_estimator_save_and_quit() {
-    if skip_gpu() {
+    if common::gpu_tests_skipped() {
         return;
     }
     let x = Xvfb::start();
