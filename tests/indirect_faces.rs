@@ -3,15 +3,19 @@
 //! code): at points spread uniformly over a face side, the irradiance of light that has
 //! bounced at least once, by cosine-sampled paths with next-event estimation on the
 //! emitters. The photons shoot from the lights; this gathers at the receivers, so the two
-//! share no estimator. Each photon figure is the mean of 4 pass-1 seeds; the comparison
-//! allows 4 standard errors of both (measured, printed) and nothing else. (Measured with
+//! share no estimator. Each photon figure is the mean of 16 pass-1 seeds; the comparison,
+//! in each channel on its own, is Welch's t from the standard errors of both (measured,
+//! printed) and nothing else. (Measured with
 //! 200 000 points a face and 16 seeds: every Cornell box face within 0.5 % of the gatherer.
 //! This test also found that a power-iteration tail after 4 flights put faces 3-7 % off:
 //! the photons now go on by Russian roulette.)
 
 mod common;
 
-use glam::DVec3;
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+use glam::{DVec3, Vec3};
 use radioray::bvh::reference::{any_hit_brute_force, closest_hit_brute_force, offset_ray_origin, primitive_normal};
 use radioray::gpu::layout::GpuPrimitive;
 use radioray::radiosity::RadiositySettings;
@@ -174,16 +178,31 @@ impl<'a> Gatherer<'a> {
     }
 }
 
-/// Per face and side, the photons' indirect irradiance: (mean over 4 seeds, its standard
-/// error).
+/// Pass-1 seeds per scene: the photons' standard error comes from their spread over these,
+/// with SEEDS − 1 degrees of freedom.
+const SEEDS: u32 = 16;
+/// Family-wise false-alarm rate of the comparisons, split evenly (Bonferroni) over the
+/// file's 3 scenes compared and, in each, its face sides and their 3 channels.
+const ALPHA: f64 = 0.01;
+const SCENES: f64 = 3.0;
+const CHANNELS: [&str; 3] = ["red", "green", "blue"];
+
+/// Per face and side, the photons' indirect irradiance: (mean over SEEDS seeds, its
+/// standard error).
 fn photon_faces(scene: &Scene) -> Option<(SceneArrays, Vec<[(DVec3, DVec3); 2]>)> {
     let mut runs = Vec::new();
     let mut arrays = None;
-    for seed in 0..4 {
+    for seed in 0..SEEDS {
         let mut s = scene.clone();
         s.settings.seed = seed;
         let mut renderer = common::renderer()?;
-        let options = FrameOptions { radiosity: RadiositySettings::default(), ..Default::default() };
+        // A quarter of the default photons a seed: SEEDS seeds cost what 4 seeds of the
+        // default did (rho_098's pass 1 is most of this binary's time), and their mean has
+        // the same standard error. (Measured: 16 seeds of each agree on every face of the
+        // Cornell box and box_on_floor within 1.8 standard errors of their difference, of
+        // rho_098 within 2.7.)
+        let radiosity = RadiositySettings { photons: RadiositySettings::default().photons / 4, ..Default::default() };
+        let options = FrameOptions { radiosity, ..Default::default() };
         let mut session = Session::new(&mut *renderer, &s).expect("prepare");
         session.solve(&s.camera, &s.settings, &options).expect("solve");
         common::assert_no_validation_messages();
@@ -191,58 +210,132 @@ fn photon_faces(scene: &Scene) -> Option<(SceneArrays, Vec<[(DVec3, DVec3); 2]>)
         arrays = Some(session.arrays().clone());
     }
     let arrays = arrays?;
+    let r = SEEDS as f64;
     let faces = (0..arrays.faces.len())
         .map(|f| {
             std::array::from_fn(|side| {
-                let values: Vec<DVec3> = runs.iter().map(|r| d(r[f].total[side])).collect();
-                let mean = values.iter().sum::<DVec3>() / 4.0;
-                let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / 3.0;
-                (mean, (var / 4.0).powf(0.5))
+                let values: Vec<DVec3> = runs.iter().map(|run| d(run[f].total[side])).collect();
+                let mean = values.iter().sum::<DVec3>() / r;
+                let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / (r - 1.0);
+                (mean, (var / r).powf(0.5))
             })
         })
         .collect();
     Some((arrays, faces))
 }
 
-fn lum(v: DVec3) -> f64 {
-    v.dot(DVec3::new(0.2126, 0.7152, 0.0722))
+/// One face side's indirect irradiance by the photons and by the gatherer, each a (mean,
+/// standard error) per channel.
+#[derive(Clone)]
+struct FaceSide {
+    face: usize,
+    side: usize,
+    object: String,
+    photons: (DVec3, DVec3),
+    gatherer: (DVec3, DVec3),
+    /// The gatherer's paths (one a point).
+    points: usize,
 }
 
-/// Every planar face side of the scene with the gatherer against the photons.
-fn check(name: &str, scene: &Scene, points: usize) {
-    let Some((arrays, photons)) = photon_faces(scene) else { return };
+/// Every planar, non-emitting face side of the scene, by the photons and by the gatherer
+/// with `points` points a side. Made once per process for each scene (`name`): the check
+/// and the planted-defect test judge the same figures (both are deterministic, so a second
+/// run would only cost time). None when the GPU tests are skipped.
+fn compared(name: &str, scene: &Scene, points: usize) -> Option<Arc<Vec<FaceSide>>> {
+    // Always taken before the renderer, so the two locks cannot deadlock.
+    static DONE: Mutex<BTreeMap<String, Arc<Vec<FaceSide>>>> = Mutex::new(BTreeMap::new());
+    let mut done = DONE.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some(sides) = done.get(name) {
+        return Some(sides.clone());
+    }
+    let (arrays, photons) = photon_faces(scene)?;
     let gatherer = Gatherer::new(&arrays);
     let mut rng = SmallRng::seed_from_u64(7);
-    let mut checked = 0;
+    let mut sides = Vec::new();
     for (face, f) in arrays.faces.iter().enumerate() {
         if f.polygon.is_empty() || arrays.materials[f.material as usize].emission[..3].iter().any(|&e| e > 0.0) {
             continue;
         }
         for side in 0..2 {
-            let (cpu, cpu_err) = gatherer.face_side(face, side, points, &mut rng);
-            let (gpu, gpu_err) = photons[face][side];
-            let allowed = 4.0 * (lum(cpu_err).powi(2) + lum(gpu_err).powi(2)).sqrt();
-            let object = &scene.objects[f.object as usize].name;
-            eprintln!(
-                "{name}: face {face} ({object}) side {side}: photons {:.5} ± {:.5}, gatherer {:.5} ± {:.5} (luminance, W/m²)",
-                lum(gpu),
-                lum(gpu_err),
-                lum(cpu),
-                lum(cpu_err)
-            );
-            // Sides no light reaches are 0 for both, up to what slips through the f32
-            // cracks at the edges of separate meshes (measured inside the Cornell box's
-            // blocks: 2e-5 W/m², against 0.1-0.4 outside), which the error bars cover.
-            assert!(
-                (lum(gpu) - lum(cpu)).abs() <= allowed,
-                "{name}: face {face} ({object}) side {side}: photons {} vs gatherer {} (allowed {allowed})",
-                lum(gpu),
-                lum(cpu)
-            );
-            checked += 1;
+            sides.push(FaceSide {
+                face,
+                side,
+                object: scene.objects[f.object as usize].name.clone(),
+                photons: photons[face][side],
+                gatherer: gatherer.face_side(face, side, points, &mut rng),
+                points,
+            });
         }
     }
-    assert!(checked >= 4, "{name}: {checked} face sides checked");
+    let sides = Arc::new(sides);
+    done.insert(name.into(), sides.clone());
+    Some(sides)
+}
+
+/// Two-sided p of the photons' and the gatherer's means in channel `c` being equal: Welch's
+/// t, its degrees of freedom from both standard errors (SEEDS − 1 for the photons, a point
+/// less than the points for the gatherer).
+fn welch_p(side: &FaceSide, c: usize) -> f64 {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    let ((gpu, gpu_err), (cpu, cpu_err)) = (side.photons, side.gatherer);
+    let (a, b) = (gpu_err[c].powi(2), cpu_err[c].powi(2));
+    let difference = (gpu[c] - cpu[c]).abs();
+    if a + b == 0.0 {
+        return if difference == 0.0 { 1.0 } else { 0.0 };
+    }
+    let dof = (a + b).powi(2) / (a * a / (SEEDS as f64 - 1.0) + b * b / (side.points as f64 - 1.0));
+    let t = StudentsT::new(0.0, 1.0, dof).unwrap();
+    2.0 * (1.0 - t.cdf(difference / (a + b).sqrt()))
+}
+
+/// Judges every face side in each channel: the photons' mean against the gatherer's, from
+/// both standard errors (measured, printed) and nothing else. Ok: what was measured.
+fn faces_verdict(name: &str, sides: &[FaceSide]) -> Result<String, String> {
+    let alpha = ALPHA / SCENES / (sides.len() * 3) as f64;
+    let (mut measured, mut failures) = (Vec::new(), Vec::new());
+    let rgb = |v: DVec3| format!("{:.5} {:.5} {:.5}", v.x, v.y, v.z);
+    for s in sides {
+        let what = format!("{name}: face {} ({}) side {}", s.face, s.object, s.side);
+        let p: [f64; 3] = std::array::from_fn(|c| welch_p(s, c));
+        measured.push(format!(
+            "{what}: photons {} ± {}, gatherer {} ± {} (rgb, W/m²), p {:.1e} {:.1e} {:.1e}",
+            rgb(s.photons.0),
+            rgb(s.photons.1),
+            rgb(s.gatherer.0),
+            rgb(s.gatherer.1),
+            p[0],
+            p[1],
+            p[2]
+        ));
+        // Sides no light reaches are 0 for both, up to what slips through the f32
+        // cracks at the edges of separate meshes (measured inside the Cornell box's
+        // blocks: 2e-5 W/m², against 0.1-0.4 outside), which the error bars cover.
+        for c in 0..3 {
+            if !(p[c] >= alpha) {
+                failures.push(format!(
+                    "{what}, {}: photons {} vs gatherer {}, p = {:.1e} < {alpha:.1e}",
+                    CHANNELS[c], s.photons.0[c], s.gatherer.0[c], p[c]
+                ));
+            }
+        }
+    }
+    if sides.len() < 4 {
+        failures.push(format!("{name}: {} face sides checked", sides.len()));
+    }
+    if failures.is_empty() {
+        Ok(measured.join("\n"))
+    } else {
+        Err(format!("{}\n{}", measured.join("\n"), failures.join("\n")))
+    }
+}
+
+/// Every planar face side of the scene with the gatherer against the photons.
+fn check(name: &str, scene: &Scene, points: usize) {
+    let Some(sides) = compared(name, scene, points) else { return };
+    match faces_verdict(name, &sides) {
+        Ok(measured) => eprintln!("{measured}"),
+        Err(failure) => panic!("{failure}"),
+    }
 }
 
 fn stress(name: &str) -> Scene {
@@ -264,8 +357,12 @@ fn a_box_standing_on_a_floor() {
 
 #[test]
 fn a_closed_room_that_reflects_98_percent() {
-    // Paths run about 25 bounces here (Russian roulette); fewer of them.
-    check("rho_098", &stress("rho_098"), 4_000);
+    // Paths run about 25 bounces here (Russian roulette); fewer of them. The lamp is white
+    // in the scene file; tinted here so that the three channels have different answers.
+    let mut scene = stress("rho_098");
+    let lamp = scene.materials.iter_mut().find(|m| m.name == "lamp").expect("lamp");
+    lamp.emission *= Vec3::new(1.0, 0.7, 0.4);
+    check("rho_098", &scene, 4_000);
 }
 
 #[test]
@@ -277,8 +374,47 @@ fn the_inside_of_a_closed_unlit_box_is_exactly_black() {
     for face in (0..arrays.faces.len()).filter(|&f| arrays.faces[f].object as usize == bx) {
         // The box's faces point outwards: their back side (1) is the inside.
         assert_eq!(photons[face][1].0, DVec3::ZERO, "inner side of box face {face} got indirect light");
-        assert!(lum(photons[face][0].0) > 0.0, "outer side of box face {face} got none: the test would show nothing");
+        assert!(
+            photons[face][0].0.min_element() > 0.0,
+            "outer side of box face {face} got none in some channel: the test would show nothing"
+        );
         inner += 1;
     }
     assert_eq!(inner, 6);
+}
+
+#[test]
+fn faces_verdict_rejects_a_planted_defect() {
+    // The Cornell box's figures as measured, and with the photons' value in one channel off
+    // by 8 % on every face. The gatherer's 20 000 points a side make its standard error
+    // ~1 % of a face's value, and the bound ~4.2 of the two errors together (measured: one
+    // channel 6 % off fails 4 to 9 face sides in each channel, 5 % 0 to 6, 3 % at most
+    // one), so 8 % is found with room to spare; 2 % would pass. Red and blue swapped (a
+    // channel read from the wrong place) fails too.
+    let Some(sides) = compared("cornell", &scene::cornell_box(), 20_000) else { return };
+    faces_verdict("cornell", &sides).expect("the Cornell box as measured");
+    let planted = |defect: &dyn Fn(DVec3) -> DVec3| -> Vec<FaceSide> {
+        sides
+            .iter()
+            .map(|s| {
+                let mut s = s.clone();
+                s.photons = (defect(s.photons.0), defect(s.photons.1));
+                s
+            })
+            .collect()
+    };
+    for c in 0..3 {
+        for scale in [1.08f64, 0.92] {
+            let verdict = faces_verdict(
+                "cornell",
+                &planted(&|mut v: DVec3| {
+                    v[c] *= scale;
+                    v
+                }),
+            );
+            assert!(verdict.is_err(), "the photons' {} × {scale} passed:\n{}", CHANNELS[c], verdict.unwrap());
+        }
+    }
+    let verdict = faces_verdict("cornell", &planted(&|v: DVec3| DVec3::new(v.z, v.y, v.x)));
+    assert!(verdict.is_err(), "red and blue swapped passed:\n{}", verdict.unwrap());
 }

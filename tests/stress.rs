@@ -1,6 +1,6 @@
 //! The stress suite: one scene per failure mode in `scenes/stress/` (each file's header
-//! says what it probes and what a failure looks like; docs/stress_suite.md lists what was
-//! observed). Every render is small (48 × 36, 1 spp, 4 shadow rays unless a test says
+//! says what it probes and what a failure looks like; the README's "Stress suite" lists
+//! what was observed). Every render is small (48 × 36, 1 spp, 4 shadow rays unless a test says
 //! otherwise), must finish, must be finite, and must pass a check aimed at its failure.
 //!
 //! Most checks use an independent oracle: an f64 ray caster over the scene model (not the
@@ -854,7 +854,7 @@ fn near_small_source_with_each_estimator() {
         .map(|k| {
             let mut s = base.clone();
             s.settings.form_factor = FormFactorEstimator::Area;
-            // Seeds far apart: consecutive seeds draw overlapping per-pixel streams.
+            // Seeds as measured (every seed is its own stream since seed_stream).
             s.settings.seed = (k + 1) << 20;
             let out = run(&format!("near_small_source (Area, seed {k})"), &s, IndirectMode::None);
             out.map_or(f64::NAN, |o| mean(&o) / mean(exact))
