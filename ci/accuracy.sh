@@ -10,8 +10,8 @@
 # settings (--spp 4 --shadow-rays 16) with --indirect face, paper, vertex, gather, none;
 # `face` with 2^22 photons (the best a constant per face and side can do: the photons'
 # exact face means); and the path tracer at 16 and 256 spp. Writes DIR/accuracy.csv
-# (scene, config, relMSE, SMAPE, FLIP, mean r/g/b as test/reference − 1, ms) and
-# DIR/accuracy.md. Not a test: nothing is judged here.
+# (scene, config, relMSE = mean (x − y)²/(y² + 0.01), SMAPE, FLIP, mean r/g/b as
+# test/reference − 1, ms) and DIR/accuracy.md. Not a test: nothing is judged here.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 width=96 spp=16384 out=target/accuracy stress=0 scenes=()

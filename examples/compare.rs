@@ -1,7 +1,7 @@
 //! A linear render against its reference, by the bench's metrics (src/bench/metrics.rs):
 //! `cargo run --release --example compare -- REFERENCE.exr TEST.exr` prints one line of
 //! `relmse smape flip mean_r mean_g mean_b` (the means as test / reference − 1), what
-//! ci/accuracy.sh tabulates.
+//! ci/accuracy.sh tabulates. relmse is the usual mean of (x − y)² / (y² + ε), ε = 0.01.
 
 use std::path::Path;
 

@@ -29,15 +29,17 @@ fn identical_images_have_zero_error() {
 
 #[test]
 fn relmse_of_small_cases() {
-    // One pixel, red off by 1 from black: 0.5 · mean(1² / (0 + 0.01), 0, 0) = 0.5 · 100 / 3.
-    assert!(close(relmse(&[[1.0, 0.0, 0.0]], &[[0.0, 0.0, 0.0]]), 50.0 / 3.0));
-    // Every channel 2 against 1: 0.5 · 1 / (1 + 0.01).
-    assert!(close(relmse(&[[2.0, 2.0, 2.0]], &[[1.0, 1.0, 1.0]]), 0.5 / 1.01));
-    // Two pixels, the mean over 6 values: (0.5² / (0.25 + 0.01) + 1² / (4 + 0.01)) / 6 · 0.5.
+    // relMSE = mean over pixels and channels of (x − y)² / (y² + 0.01), no factor ½.
+    // One pixel, red off by 1 from black: mean(1² / (0 + 0.01), 0, 0) = 100 / 3.
+    assert!(close(relmse(&[[1.0, 0.0, 0.0]], &[[0.0, 0.0, 0.0]]), 100.0 / 3.0));
+    // Every channel 2 against 1: mean(1² / (1 + 0.01), three times) = 1 / 1.01.
+    assert!(close(relmse(&[[2.0, 2.0, 2.0]], &[[1.0, 1.0, 1.0]]), 1.0 / 1.01));
+    // Two pixels, the mean over 6 values: (0.5² / (0.25 + 0.01) + 1² / (4 + 0.01)) / 6.
     let v = relmse(&[[1.0, 0.0, 0.0], [0.0, 0.0, 3.0]], &[[0.5, 0.0, 0.0], [0.0, 0.0, 2.0]]);
-    assert!(close(v, 0.5 * (0.25 / 0.26 + 1.0 / 4.01) / 6.0), "{v}");
-    // The reference is the denominator: swapping the images changes the value.
-    assert!(close(relmse(&[[0.0, 0.0, 0.0]], &[[1.0, 0.0, 0.0]]), 0.5 / 1.01 / 3.0));
+    assert!(close(v, (0.25 / 0.26 + 1.0 / 4.01) / 6.0), "{v}");
+    // The reference is the denominator: swapping the images changes the value,
+    // mean((−1)² / (1 + 0.01), 0, 0) = 1 / 1.01 / 3 instead of 100 / 3.
+    assert!(close(relmse(&[[0.0, 0.0, 0.0]], &[[1.0, 0.0, 0.0]]), 1.0 / 1.01 / 3.0));
 }
 
 #[test]

@@ -3,7 +3,7 @@
 
 use crate::image_io::to_srgb8;
 
-/// The ε of relMSE's denominator, (y² + ε).
+/// The ε of relMSE's denominator, (y² + ε): 0.01.
 pub const RELMSE_EPSILON: f64 = 0.01;
 /// The ε of SMAPE's denominator, (|x| + |y| + ε).
 pub const SMAPE_EPSILON: f64 = 1e-3;
@@ -13,15 +13,17 @@ fn pairs<'a>(test: &'a [[f32; 3]], reference: &'a [[f32; 3]]) -> impl Iterator<I
     test.iter().zip(reference).flat_map(|(x, y)| (0..3).map(move |c| (x[c] as f64, y[c] as f64)))
 }
 
-/// Relative mean squared error, 0.5 · mean over pixels and channels of (x − y)² / (y² + 0.01),
-/// x the test image, y the reference (linear radiance). 0 for an empty image.
+/// Relative mean squared error in its usual definition, the mean over pixels and channels of
+/// (x − y)² / (y² + ε), ε = [`RELMSE_EPSILON`] = 0.01, x the test image, y the reference
+/// (linear radiance). No factor ½ (an earlier version had one: its values were half these).
+/// 0 for an empty image.
 pub fn relmse(test: &[[f32; 3]], reference: &[[f32; 3]]) -> f64 {
     let n = test.len() * 3;
     if n == 0 {
         return 0.0;
     }
     let sum: f64 = pairs(test, reference).map(|(x, y)| (x - y) * (x - y) / (y * y + RELMSE_EPSILON)).sum();
-    0.5 * sum / n as f64
+    sum / n as f64
 }
 
 /// Symmetric mean absolute percentage error, mean over pixels and channels of

@@ -105,11 +105,12 @@ impl Config {
 
 /// Mitsuba's reference spp for the quick (64 wide) and stress (48 wide) presets. Two
 /// 16384-spp Mitsuba renders of the Cornell box at 64² with different seeds differ by a
-/// relMSE of 1.35e-5, so each is about 6.7e-6 from the converged image: 1 % of the 6.5e-4
-/// of our 256-spp path tracer, the smallest error the quick preset measures.
+/// relMSE of 2.70e-5, so each is about 1.34e-5 from the converged image: 1 % of the 1.3e-3
+/// of our 256-spp path tracer, the smallest error the quick preset measures (relMSE as
+/// `metrics::relmse`, ε = 0.01; measured with the former ½ factor and doubled).
 pub const MITSUBA_SPP: u32 = 16384;
 /// Mitsuba's reference spp for the full preset (256²): half the quick preset's, so about
-/// 1.3e-5 from the converged image, 2 % of the 256-spp path tracer's error.
+/// 2.6e-5 from the converged image, 2 % of the 256-spp path tracer's error.
 pub const MITSUBA_FULL_SPP: u32 = 8192;
 
 /// Sizes of the throughput figures.
