@@ -16,6 +16,9 @@ use std::path::{Path, PathBuf};
 use glam::{DVec3, Vec3};
 use radioray::peer::mitsuba::{self, Export, EMITTER_NUDGE};
 use radioray::peer::xml::Element;
+use radioray::radiosity::{IndirectMode, RadiositySettings};
+use radioray::render::frame::FrameOptions;
+use radioray::render::session::Session;
 use radioray::scene::{self, parse_scene, Camera, Material, Object, RenderSettings, Scene, Shape, Texture};
 
 const HEADER: &str = r#"
@@ -672,8 +675,7 @@ fn export_mitsuba_command() {
 /// The Mitsuba scripts, or None where RADIORAY_SKIP_MITSUBA_TESTS=1 says to skip; a
 /// missing Mitsuba fails loudly.
 fn mitsuba_scripts() -> Option<radioray::peer::Mitsuba> {
-    if std::env::var("RADIORAY_SKIP_MITSUBA_TESTS").is_ok_and(|v| v == "1") {
-        eprintln!("RADIORAY_SKIP_MITSUBA_TESTS=1: skipping a Mitsuba test");
+    if common::skipped(common::Skip::Mitsuba) {
         return None;
     }
     let m = radioray::peer::Mitsuba::locate();
@@ -948,7 +950,7 @@ fn path_tracer_agrees_with_mitsuba_on_the_shipped_scenes() {
 /// Independent renders per side in the per-pixel test, and paths per pixel in each.
 const PIXEL_RUNS: u32 = 8;
 const PIXEL_SPP: u32 = 256;
-const PIXEL_WIDTH: u32 = 24;
+const PIXEL_WIDTH: u32 = 32;
 /// Family-wise false-alarm rate of the per-pixel test: half for its least likely pixel
 /// (Bonferroni over every pixel tested), half for the count of pixels below p = 0.05.
 const PIXEL_ALPHA: f64 = 0.01;
@@ -957,16 +959,16 @@ const PIXEL_ALPHA: f64 = 0.01;
 fn path_tracer_pixels_agree_with_mitsuba() {
     // The per-pixel test Mitsuba and pbrt run on their own integrators: each pixel's mean
     // over independent renders, with the variance those renders show, on both sides; Welch's
-    // t per pixel. One pixel far off (a bad sample, a leak at an edge) fails the least
-    // likely pixel; a small bias spread over many pixels, which a per-pixel threshold
-    // misses, fails the count of pixels with p < 0.05 (binomial under agreement).
-    use statrs::distribution::{Binomial, ContinuousCDF, DiscreteCDF, StudentsT};
+    // t per pixel and channel (a sum of the channels would let a red error cancel a blue
+    // one). One pixel far off (a bad sample, a leak at an edge) fails the least likely
+    // pixel; a small bias spread over many pixels, which a per-pixel threshold misses,
+    // fails the count of pixels with p < 0.05 (binomial under agreement).
     let Some(m) = mitsuba_scripts() else { return };
     if common::renderer().is_none() {
         return;
     }
-    let scenes = ["builtin", "scenes/mirror_glass.toml"];
-    let mut tested: Vec<(String, usize, f64)> = Vec::new();
+    let scenes = ["builtin", "scenes/mirror_glass.toml", "scenes/soft_shadow.toml", "scenes/primitives.toml"];
+    let mut runs: Vec<PixelRuns> = Vec::new();
     for spec in scenes {
         let mut s = if spec == "builtin" {
             scene::cornell_box()
@@ -979,29 +981,60 @@ fn path_tracer_pixels_agree_with_mitsuba() {
         let dir = work_dir(&format!("pixels-{name}"));
         let _ = std::fs::remove_dir_all(&dir);
         radioray::peer::export_to_dir(&s, &dir).expect("export");
-        // One scalar per pixel: the sum of the channels.
-        let total = |p: &[f32; 3]| (p[0] + p[1] + p[2]) as f64;
-        let (mut our_runs, mut their_runs) = (Vec::new(), Vec::new());
+        // One scalar per pixel and channel, channel-major.
+        let channels = |pixels: &[[f32; 3]]| (0..3).flat_map(|c| pixels.iter().map(move |p| p[c] as f64)).collect();
+        let (mut our_runs, mut their_runs): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (Vec::new(), Vec::new());
         for k in 0..PIXEL_RUNS {
             let answer = m
                 .reference(&dir, PIXEL_SPP, k, &common::repo_path("target/peer-test/cache"), false)
                 .unwrap_or_else(|e| panic!("{name}: Mitsuba: {e}"));
             let (_, _, pixels) = radioray::image_io::read_rgb(&answer.exr).expect("the EXR");
-            their_runs.push(pixels.iter().map(total).collect::<Vec<f64>>());
+            their_runs.push(channels(&pixels));
             let mut mine = s.clone();
-            // Seeds far apart: consecutive seeds draw overlapping per-pixel streams.
-            mine.settings.seed = (k + 1) << 20;
+            // Each seed is its own stream (seed_stream in shaders/common/sampling.glsl).
+            mine.settings.seed = k + 1;
             let Some(pixels) = ours(&mine, PIXEL_SPP) else { return };
-            our_runs.push(pixels.iter().map(total).collect::<Vec<f64>>());
+            our_runs.push(channels(&pixels));
         }
-        let r = PIXEL_RUNS as f64;
+        runs.push((name, our_runs, their_runs));
+    }
+    let (failures, summary) = pixel_verdict(&runs);
+    eprintln!("{summary}");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    // Planted defects, on the same renders: one pixel's red 30 % too bright (a bad sample, a
+    // leak at an edge), and blue 5 % too bright over one whole scene (a colour bias no
+    // single pixel shows).
+    let mut one_pixel = runs.clone();
+    let centre = one_pixel[0].1[0].len() / 3 / 2 + PIXEL_WIDTH as usize / 2;
+    one_pixel[0].1.iter_mut().for_each(|run| run[centre] *= 1.3);
+    let mut blue = runs.clone();
+    let pixels = blue[0].1[0].len() / 3;
+    blue[0].1.iter_mut().for_each(|run| run[2 * pixels..].iter_mut().for_each(|v| *v *= 1.05));
+    for (what, planted) in [("one pixel's red x1.3", one_pixel), ("a scene's blue x1.05", blue)] {
+        let (failures, summary) = pixel_verdict(&planted);
+        eprintln!("planted {what}: {summary}");
+        assert!(!failures.is_empty(), "the per-pixel test passed a planted defect ({what})");
+    }
+}
+
+/// One scene's independent renders, ours and Mitsuba's: each run one value per pixel and
+/// channel, channel-major.
+type PixelRuns = (String, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// The per-pixel Welch test over every scene's pixel channels: its failures and summary.
+fn pixel_verdict(runs: &[PixelRuns]) -> (Vec<String>, String) {
+    use statrs::distribution::{Binomial, ContinuousCDF, DiscreteCDF, StudentsT};
+    let mut tested: Vec<(String, usize, usize, f64)> = Vec::new();
+    for (name, our_runs, their_runs) in runs {
+        let r = our_runs.len() as f64;
         let stats = |runs: &[Vec<f64>], i: usize| {
             let mean = runs.iter().map(|run| run[i]).sum::<f64>() / r;
             let var = runs.iter().map(|run| (run[i] - mean).powi(2)).sum::<f64>() / (r - 1.0);
             (mean, var / r)
         };
+        let pixels = our_runs[0].len() / 3;
         for i in 0..our_runs[0].len() {
-            let ((a, va), (b, vb)) = (stats(&our_runs, i), stats(&their_runs, i));
+            let ((a, va), (b, vb)) = (stats(our_runs, i), stats(their_runs, i));
             let p = if va + vb > 0.0 {
                 // Welch–Satterthwaite degrees of freedom.
                 let dof = (va + vb).powi(2) / (va * va / (r - 1.0) + vb * vb / (r - 1.0));
@@ -1012,23 +1045,181 @@ fn path_tracer_pixels_agree_with_mitsuba() {
             } else {
                 0.0
             };
-            tested.push((name.clone(), i, p));
+            tested.push((name.clone(), i % pixels, i / pixels, p));
         }
     }
     let n = tested.len();
-    let (worst_name, worst_pixel, worst_p) =
-        tested.iter().cloned().fold((String::new(), 0, 1.0), |w, t| if t.2 < w.2 { t } else { w });
-    let below = tested.iter().filter(|t| t.2 < 0.05).count();
+    let (worst_name, worst_pixel, worst_channel, worst_p) =
+        tested.iter().cloned().fold((String::new(), 0, 0, 1.0), |w, t| if t.3 < w.3 { t } else { w });
+    let below = tested.iter().filter(|t| t.3 < 0.05).count();
     let pixel_alpha = PIXEL_ALPHA / 2.0 / n as f64;
     // The smallest count whose exceedance has probability < PIXEL_ALPHA / 2 under agreement.
     let binomial = Binomial::new(0.05, n as u64).unwrap();
     let limit = (0..=n as u64).find(|&c| 1.0 - binomial.cdf(c) < PIXEL_ALPHA / 2.0).unwrap_or(n as u64);
-    eprintln!(
-        "per-pixel test, ours against Mitsuba ({PIXEL_RUNS} renders x {PIXEL_SPP} spp each side, {n} pixels): \
-         least likely pixel {worst_pixel} of {worst_name} (p = {worst_p:.2e}, limit {pixel_alpha:.1e}); \
-         {below} pixels below p = 0.05 ({:.1} expected, limit {limit})",
+    let summary = format!(
+        "per-pixel test, ours against Mitsuba ({PIXEL_RUNS} renders x {PIXEL_SPP} spp each side, {n} pixel \
+         channels): least likely pixel {worst_pixel} channel {worst_channel} of {worst_name} (p = {worst_p:.2e}, \
+         limit {pixel_alpha:.1e}); {below} pixel channels below p = 0.05 ({:.1} expected, limit {limit})",
         0.05 * n as f64
     );
-    assert!(worst_p >= pixel_alpha, "{worst_name}: pixel {worst_pixel} differs from Mitsuba's with p = {worst_p:.2e}");
-    assert!(below as u64 <= limit, "{below} of {n} pixels differ from Mitsuba's at p < 0.05 (limit {limit})");
+    let mut failures = Vec::new();
+    if worst_p < pixel_alpha {
+        failures.push(format!(
+            "{worst_name}: pixel {worst_pixel} channel {worst_channel} differs from Mitsuba's with p = {worst_p:.2e}"
+        ));
+    }
+    if below as u64 > limit {
+        failures.push(format!("{below} of {n} pixel channels differ from Mitsuba's at p < 0.05 (limit {limit})"));
+    }
+    (failures, summary)
+}
+
+// ---------------------------------------------------------------------------------------
+// The method itself against the peer
+// ---------------------------------------------------------------------------------------
+
+/// The scenes RadioRay's own image (pass 1, the reduction, pass 2) is checked on against
+/// Mitsuba: the Cornell box, a room lit off a lamp shade, glass spheres under area lights,
+/// mirrors under area lights. Each at its shipped settings, METHOD_WIDTH pixels wide.
+const METHOD_SCENES: &[&str] =
+    &["builtin", "scenes/lamp_shade_room.toml", "scenes/paper/fig3_spheres.toml", "scenes/paper/fig4_mirrors.toml"];
+const METHOD_MODES: [IndirectMode; 5] =
+    [IndirectMode::Face, IndirectMode::Vertex, IndirectMode::Gather, IndirectMode::Paper, IndirectMode::None];
+const METHOD_WIDTH: u32 = 48;
+const METHOD_MITSUBA_SPP: u32 = 16384;
+/// How far each channel's image mean may move from its measured deviation from Mitsuba
+/// (in the relative mean: 0.003 is 0.3 %). Our renders are deterministic and Mitsuba's at a
+/// fixed seed too, so an unchanged renderer reproduces the table to its last digit (measured:
+/// twice, from a fresh reference and from the cache); the band fails a 3 % error in the
+/// indirect term on every scene (the planted defect below moves the means 0.5-1.7 %).
+const METHOD_MEAN_BAND: f64 = 0.003;
+/// Mean FLIP may exceed its measured value by this much.
+const METHOD_FLIP_MARGIN: f64 = 0.003;
+
+/// What RadioRay measured against Mitsuba (METHOD_MITSUBA_SPP spp, seed 0) at METHOD_WIDTH:
+/// each channel's relative mean deviation and mean FLIP, per scene and indirect mode. The
+/// test prints these lines as measured; a change of the method that moves them is
+/// re-measured here on purpose, with the reason in its commit.
+struct Measured {
+    scene: &'static str,
+    mode: IndirectMode,
+    mean: [f64; 3],
+    flip: f64,
+}
+
+const MEASURED: &[Measured] = &[
+    Measured { scene: "builtin", mode: IndirectMode::Face, mean: [-0.00822, -0.00792, -0.01703], flip: 0.1575 },
+    Measured { scene: "builtin", mode: IndirectMode::Vertex, mean: [0.01113, 0.00446, -0.00825], flip: 0.1385 },
+    Measured { scene: "builtin", mode: IndirectMode::Gather, mean: [0.00795, 0.00073, -0.01471], flip: 0.1181 },
+    Measured { scene: "builtin", mode: IndirectMode::Paper, mean: [0.07934, 0.05453, 0.03189], flip: 0.2432 },
+    Measured { scene: "builtin", mode: IndirectMode::None, mean: [-0.27563, -0.23915, -0.17034], flip: 0.4050 },
+    Measured { scene: "lamp_shade_room", mode: IndirectMode::Face, mean: [-0.05462, -0.05576, -0.05458], flip: 0.1601 },
+    Measured { scene: "lamp_shade_room", mode: IndirectMode::Vertex, mean: [-0.00091, 0.00160, 0.00901], flip: 0.1318 },
+    Measured { scene: "lamp_shade_room", mode: IndirectMode::Gather, mean: [0.01601, 0.02516, 0.03730], flip: 0.1215 },
+    Measured {
+        scene: "lamp_shade_room",
+        mode: IndirectMode::Paper,
+        mean: [-0.16650, -0.14250, -0.10573],
+        flip: 0.2672,
+    },
+    Measured { scene: "lamp_shade_room", mode: IndirectMode::None, mean: [-0.60226, -0.58063, -0.55451], flip: 0.7362 },
+    Measured { scene: "fig3_spheres", mode: IndirectMode::Face, mean: [-0.01624, -0.01425, -0.01310], flip: 0.1498 },
+    Measured { scene: "fig3_spheres", mode: IndirectMode::Vertex, mean: [-0.00565, -0.00342, -0.00235], flip: 0.1381 },
+    Measured { scene: "fig3_spheres", mode: IndirectMode::Gather, mean: [0.00874, 0.01264, 0.01611], flip: 0.1285 },
+    Measured { scene: "fig3_spheres", mode: IndirectMode::Paper, mean: [-0.14831, -0.13987, -0.13100], flip: 0.2363 },
+    Measured { scene: "fig3_spheres", mode: IndirectMode::None, mean: [-0.42221, -0.42376, -0.41922], flip: 0.5063 },
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::Face, mean: [-0.14285, -0.14340, -0.14034], flip: 0.2529 },
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::Vertex, mean: [-0.10325, -0.10807, -0.11302], flip: 0.2173 },
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::Gather, mean: [-0.10349, -0.10701, -0.11059], flip: 0.1688 },
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::Paper, mean: [-0.19829, -0.18755, -0.17173], flip: 0.2978 },
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::None, mean: [-0.39589, -0.35860, -0.31492], flip: 0.6880 },
+];
+
+/// The failures of one render against the measured row, and the line that measures it.
+fn method_verdict(
+    scene: &str,
+    mode: IndirectMode,
+    ours: &[[f32; 3]],
+    theirs: &[[f32; 3]],
+    width: u32,
+) -> (Vec<String>, String) {
+    let height = ours.len() as u32 / width;
+    let (a, b) = (mean(ours), mean(theirs));
+    let deviation: [f64; 3] = std::array::from_fn(|c| if b[c] < BLACK { 0.0 } else { a[c] / b[c] - 1.0 });
+    let flip = radioray::bench::metrics::flip_mean(ours, theirs, width, height);
+    let line = format!(
+        "    Measured {{ scene: {scene:?}, mode: IndirectMode::{mode:?}, mean: [{:.5}, {:.5}, {:.5}], flip: {flip:.4} }},",
+        deviation[0], deviation[1], deviation[2]
+    );
+    let mut failures = Vec::new();
+    let Some(row) = MEASURED.iter().find(|m| m.scene == scene && m.mode == mode) else {
+        failures.push(format!("{scene} {mode:?}: no measured row (add the line printed above)"));
+        return (failures, line);
+    };
+    for c in 0..3 {
+        if b[c] < BLACK {
+            if a[c] >= BLACK {
+                failures.push(format!("{scene} {mode:?}: channel {c}: ours {:.3e}, Mitsuba black", a[c]));
+            }
+        } else if (deviation[c] - row.mean[c]).abs() > METHOD_MEAN_BAND {
+            failures.push(format!(
+                "{scene} {mode:?}: channel {c}: mean {:+.3} % from Mitsuba's, measured {:+.3} % (band {} %)",
+                100.0 * deviation[c],
+                100.0 * row.mean[c],
+                100.0 * METHOD_MEAN_BAND
+            ));
+        }
+    }
+    if flip > row.flip + METHOD_FLIP_MARGIN {
+        failures.push(format!(
+            "{scene} {mode:?}: mean FLIP {flip:.4} against Mitsuba, measured {:.4} (margin {METHOD_FLIP_MARGIN})",
+            row.flip
+        ));
+    }
+    (failures, line)
+}
+
+#[test]
+fn radioray_agrees_with_mitsuba_as_measured_in_every_indirect_mode() {
+    let Some(m) = mitsuba_scripts() else { return };
+    let Some(mut renderer) = common::renderer() else { return };
+    let (mut failures, mut lines, mut planted) = (Vec::new(), Vec::new(), Vec::new());
+    for spec in METHOD_SCENES {
+        let mut s = if *spec == "builtin" {
+            scene::cornell_box()
+        } else {
+            scene::load_scene(&common::repo_path(spec)).expect("scene")
+        };
+        let height = ((METHOD_WIDTH as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
+        (s.camera.width, s.camera.height) = (METHOD_WIDTH, height);
+        let name = Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned();
+        let theirs = mitsuba_image(&m, &s, &format!("method-{name}"), METHOD_MITSUBA_SPP);
+        let mut session = Session::new(&mut *renderer, &s).expect("prepare");
+        let mut render = |indirect: IndirectMode, scale: f32| {
+            let radiosity = RadiositySettings { indirect, inject_indirect_scale: scale, ..Default::default() };
+            let options = FrameOptions { radiosity, ..Default::default() };
+            session.render(&s.camera, &s.settings, &options).unwrap_or_else(|e| panic!("{name}: {e}")).pixels
+        };
+        for mode in METHOD_MODES {
+            let (f, line) = method_verdict(&name, mode, &render(mode, 1.0), &theirs, METHOD_WIDTH);
+            failures.extend(f);
+            lines.push(line);
+        }
+        // Planted defect: the default mode's indirect term 3 % too bright, and too dark.
+        for scale in [1.03f32, 0.97] {
+            let (f, _) =
+                method_verdict(&name, IndirectMode::Face, &render(IndirectMode::Face, scale), &theirs, METHOD_WIDTH);
+            planted.push((format!("{name}: indirect x{scale}"), f));
+        }
+        assert_eq!(session.pass1_runs(), 1, "{name}: every mode and scale reads the one pass 1");
+        drop(session);
+        common::assert_no_validation_messages();
+    }
+    eprintln!("RadioRay against Mitsuba ({METHOD_MITSUBA_SPP} spp), {METHOD_WIDTH} pixels wide:\n{}", lines.join("\n"));
+    for (what, f) in &planted {
+        eprintln!("planted {what}: {}", if f.is_empty() { "passed".to_string() } else { f.join("; ") });
+    }
+    assert!(failures.is_empty(), "RadioRay moved from what was measured against Mitsuba:\n{}", failures.join("\n"));
+    let unseen: Vec<&String> = planted.iter().filter(|(_, f)| f.is_empty()).map(|(w, _)| w).collect();
+    assert!(unseen.is_empty(), "a 3 % error in the indirect term passed the check: {unseen:?}");
 }

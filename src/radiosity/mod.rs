@@ -88,6 +88,11 @@ pub struct RadiositySettings {
     /// Fault injection for the energy-balance test only: one photon per shooter vanishes.
     #[doc(hidden)]
     pub inject_photon_loss: bool,
+    /// Fault injection for the peer tests only: pass 2 reads every indirect term (the per
+    /// face sides and the sample points' unshot radiosity) times this (1: as solved), so a
+    /// test can show that its bound against Mitsuba sees a 3 % error in the indirect term.
+    #[doc(hidden)]
+    pub inject_indirect_scale: f32,
 }
 
 impl Default for RadiositySettings {
@@ -100,6 +105,7 @@ impl Default for RadiositySettings {
             photons: 1 << 16,
             max_auto_steps: 256,
             inject_photon_loss: false,
+            inject_indirect_scale: 1.0,
         }
     }
 }

@@ -50,7 +50,7 @@ enum Bound {
     /// As uploaded: the scene's own sources, nothing indirect.
     Scene,
     /// The RadioRay method's: the pass-1 result `key`, read in this indirect mode.
-    Radioray { key: u64, indirect: IndirectMode, gather_rays: u32 },
+    Radioray { key: u64, indirect: IndirectMode, gather_rays: u32, indirect_scale: u32 },
     /// The path tracer's: the emitters as its lights.
     PathLights,
 }
@@ -249,19 +249,33 @@ impl<R: BorrowMut<Renderer>> Session<R> {
     fn bind_radioray(&mut self, camera: &Camera, settings: &RenderSettings, options: &FrameOptions) -> Result<()> {
         let solved = self.solved.as_ref().expect("solve before bind_radioray");
         let indirect = options.radiosity.indirect;
-        let want = Bound::Radioray { key: solved.key, indirect, gather_rays: options.radiosity.gather_rays };
+        let scale = options.radiosity.inject_indirect_scale;
+        let want = Bound::Radioray {
+            key: solved.key,
+            indirect,
+            gather_rays: options.radiosity.gather_rays,
+            indirect_scale: scale.to_bits(),
+        };
         if self.bound == want {
             return Ok(());
         }
         let faces = self.prepared.arrays.faces.len();
         let pass1 = &solved.result;
-        let face_indirect = frame::indirect_for(indirect, pass1, faces, &self.scene)?;
+        let mut face_indirect = frame::indirect_for(indirect, pass1, faces, &self.scene)?;
+        if scale != 1.0 {
+            for f in &mut face_indirect {
+                f.total.iter_mut().chain(&mut f.beyond_first).flatten().for_each(|c| *c *= scale);
+            }
+        }
         let r: &mut Renderer = self.renderer.borrow_mut();
         let ctx = &r.ctx;
         let buffers = &mut self.prepared.buffers;
         buffers.indirect.upload(ctx, bytemuck::cast_slice(&face_indirect))?;
         if matches!(indirect, IndirectMode::Vertex | IndirectMode::Gather) && !pass1.sample_radiosity.is_empty() {
-            let unshot = pass1.sample_unshot(&self.prepared.arrays);
+            let mut unshot = pass1.sample_unshot(&self.prepared.arrays);
+            if scale != 1.0 {
+                unshot.iter_mut().for_each(|v| v[..3].iter_mut().for_each(|c| *c *= scale));
+            }
             buffers.sample_unshot.upload(ctx, bytemuck::cast_slice(&unshot))?;
         }
         // Pass 2 lights the scene from the sources that shot, with the radiosity they
