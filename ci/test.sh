@@ -72,16 +72,26 @@ cargo test --locked --no-fail-fast "$@" || status=$?
 
 if [ $# -eq 0 ]; then
   # Synchronization validation (hazards between commands; Debian 12's layers take the
-  # feature from VK_LAYER_ENABLES, ':'-separated) over the tests that run every pass, and
-  # GPU-assisted validation (bounds of every buffer access in the shaders) over one binary
-  # that runs pass 1, the reduction and pass 2 with a texture (instrumented shaders run
-  # ~50x slower on lavapipe: 96 s here; tests/bvh_gpu.rs did not finish in 15 minutes).
-  # Any message fails the test that caused it, as in the run above.
-  VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT \
-    cargo test --locked --no-fail-fast --test shading --test pass1_reduction_cache --test radiosity \
-    --test texture --test indirect_variants --test path_reference --test cli || status=$?
-  VK_LAYER_ENABLES=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT \
-    cargo test --locked --no-fail-fast --test texture || status=$?
+  # feature from VK_LAYER_ENABLES, ':'-separated) over the tests that run every pass, the
+  # viewer's windows (view_present), and every kernel once at 8x8 with both traversals
+  # (tests/validation_guard.rs), and GPU-assisted validation (bounds of every buffer access
+  # in the shaders) over one binary that runs pass 1, the reduction and pass 2 with a
+  # texture, and the probe in its canary (instrumented shaders run ~50x slower on lavapipe:
+  # 96 s here; the every-kernel test took 409 s, tests/bvh_gpu.rs did not finish in 15
+  # minutes, so they run under it by hand, not in CI). Each run starts with its
+  # canary: a deliberate hazard, a deliberate out-of-bounds access, which the layer feature
+  # must report (else it is not on and the run would prove nothing). Any other message
+  # fails the test that caused it, as in the run above.
+  sync=VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT
+  gpu_av=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT
+  VK_LAYER_ENABLES=$sync cargo test --locked --test validation_guard -- --ignored --exact \
+    canary_synchronization_validation_reports_a_hazard || status=$?
+  VK_LAYER_ENABLES=$sync cargo test --locked --no-fail-fast --test shading --test pass1_reduction_cache \
+    --test radiosity --test texture --test indirect_variants --test path_reference --test cli --test view \
+    --test validation_guard || status=$?
+  VK_LAYER_ENABLES=$gpu_av cargo test --locked --test validation_guard -- --ignored --exact \
+    canary_gpu_assisted_validation_reports_an_out_of_bounds_access || status=$?
+  VK_LAYER_ENABLES=$gpu_av cargo test --locked --no-fail-fast --test texture || status=$?
 fi
 
 after=$(tree_state)

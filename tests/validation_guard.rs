@@ -111,3 +111,115 @@ fn a_validation_check_without_a_renderer_fails() {
     let (passed, output) = run_probe("probe_check_without_renderer", &[]);
     assert!(!passed && output.contains("has no test renderer"), "the check passed with nothing counted: {output}");
 }
+
+const SYNCHRONIZATION: &str = "VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT";
+const GPU_ASSISTED: &str = "VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT";
+
+/// The validation messages `defect` makes on the shared renderer (taken as deliberate).
+fn messages_of(defect: impl FnOnce(&mut radioray::resident::Renderer)) -> usize {
+    let mut renderer = common::renderer().expect("renderer");
+    assert!(renderer.ctx.validation, "the canaries run with RADIORAY_VALIDATION=1 (ci/test.sh sets it)");
+    let before = renderer.ctx.validation_messages();
+    defect(&mut renderer);
+    let reported = renderer.ctx.validation_messages() - before;
+    common::accept_deliberate_messages();
+    reported
+}
+
+/// ci/test.sh runs this under synchronization validation: a write-after-write hazard in one
+/// command buffer must be reported, or the layer feature the run relies on is not on.
+#[test]
+#[ignore = "run by ci/test.sh under VK_LAYER_ENABLES=...SYNCHRONIZATION_VALIDATION_EXT"]
+fn canary_synchronization_validation_reports_a_hazard() {
+    assert!(common::layer_feature(SYNCHRONIZATION), "run this with VK_LAYER_ENABLES={SYNCHRONIZATION}");
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let reported = messages_of(|r| radioray::gpu::buffer::write_after_write_hazard(&r.ctx).expect("submit"));
+    assert!(reported > 0, "synchronization validation did not report a write-after-write hazard: it is not on");
+}
+
+/// ci/test.sh runs this under GPU-assisted validation: a shader reading and writing past the
+/// end of its buffers must be reported, or the layer feature the run relies on is not on.
+#[test]
+#[ignore = "run by ci/test.sh under VK_LAYER_ENABLES=...GPU_ASSISTED_EXT"]
+fn canary_gpu_assisted_validation_reports_an_out_of_bounds_access() {
+    assert!(common::layer_feature(GPU_ASSISTED), "run this with VK_LAYER_ENABLES={GPU_ASSISTED}");
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let scene = radioray::scene::cornell_box();
+    let arrays = radioray::resident::arrays::scene_arrays(&scene);
+    let queries = vec![radioray::gpu::layout::GpuProbeQuery::default(); 64];
+    let request = radioray::render::probe::ProbeRequest {
+        mode: radioray::gpu::layout::probe_mode::ANY_HIT,
+        source: 0,
+        seed: 0,
+        shadow_rays: 1,
+        form_factor: radioray::scene::FormFactorEstimator::Area,
+        adaptive_shadow_rays: false,
+        queries: &queries,
+    };
+    let reported = messages_of(|r| {
+        radioray::render::probe::run_probe_past_the_end(r, &arrays, &request, 64).expect("probe");
+    });
+    assert!(reported > 0, "GPU-assisted validation did not report reads and writes past a buffer's end: it is not on");
+}
+
+/// Every kernel once, tiny, through the CLI (each render fails on any validation message
+/// under RADIORAY_VALIDATION=1): pass 1's vertex radiosity and photons, the reduction, the
+/// vertex gather, pass 2 with each indirect mode, the path tracer, each with both traversals,
+/// and the rays bench. ci/test.sh runs it again under synchronization and GPU-assisted
+/// validation, so every kernel (the probe in the canary above, the viewer's present kernel
+/// in tests/view.rs under synchronization validation) runs under both.
+#[test]
+fn every_kernel_runs_once_with_no_validation_message() {
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let out = common::temp("tiny.exr");
+    let tiny = ["--width", "8", "--height", "8", "--spp", "1", "--shadow-rays", "1", "--photons", "1024", "--no-cache"];
+    for accel in ["bvh", "rayquery"] {
+        for (method, indirect) in [("radioray", "face"), ("radioray", "vertex"), ("radioray", "gather"), ("path", "face")]
+        {
+            let args = [&["render", "-q", "-o", out.to_str().unwrap()][..], &tiny[..]].concat();
+            let args = [&args[..], &["--accel", accel, "--method", method, "--indirect", indirect, "--gather-rays", "2"]]
+                .concat();
+            let stdout = common::ok(&args);
+            assert!(out.exists(), "{args:?} wrote no image: {stdout}");
+        }
+    }
+    let bench = common::temp("bench");
+    common::ok(&[
+        "bench",
+        "--part",
+        "rays",
+        "--rays",
+        "256",
+        "--scene",
+        "builtin",
+        "--no-mitsuba",
+        "--quiet",
+        "--out",
+        bench.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(bench.join("rays.csv")).expect("rays.csv");
+    assert!(csv.lines().count() >= 3, "the rays bench cast closest-hit and any-hit rays: {csv}");
+    // The probe kernel (the sampling tests' window on the shaders), in this process.
+    let Some(mut renderer) = common::renderer() else { return };
+    let arrays = radioray::resident::arrays::scene_arrays(&radioray::scene::cornell_box());
+    let query = radioray::gpu::layout::GpuProbeQuery { a: [0.0, 0.3, 0.0, 1e30], b: [0.0, 1.0, 0.0, 0.0] };
+    let queries = vec![query; 64];
+    let request = radioray::render::probe::ProbeRequest {
+        mode: radioray::gpu::layout::probe_mode::CLOSEST_HIT,
+        source: 0,
+        seed: 0,
+        shadow_rays: 1,
+        form_factor: radioray::scene::FormFactorEstimator::Area,
+        adaptive_shadow_rays: false,
+        queries: &queries,
+    };
+    let hits = radioray::render::probe::run_probe(&mut renderer, &arrays, &request).expect("probe");
+    assert!(hits.iter().all(|h| h[0] > 0.0), "a ray up from inside the box hits the ceiling: {:?}", hits[0]);
+    common::assert_no_validation_messages();
+}

@@ -268,3 +268,17 @@ fn transfer_to_compute(device: &ash::Device, cmd: vk::CommandBuffer) {
         (vk::PipelineStageFlags::COMPUTE_SHADER, vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE),
     );
 }
+
+/// A deliberate defect for the synchronization validation canary (tests/validation_guard.rs)
+/// and nothing else: two transfer writes to one buffer in one command buffer with no barrier
+/// between them, a write-after-write hazard. Synchronization validation must report it;
+/// without that layer feature the layers see nothing wrong.
+#[doc(hidden)]
+pub fn write_after_write_hazard(ctx: &GpuContext) -> Result<()> {
+    let buffer = Buffer::storage(ctx, "synchronization canary", 256)?;
+    let raw = buffer.raw;
+    ctx.submit("two fills with no barrier (canary)", |device, cmd| unsafe {
+        device.cmd_fill_buffer(cmd, raw, 0, 256, 1);
+        device.cmd_fill_buffer(cmd, raw, 0, 256, 2);
+    })
+}

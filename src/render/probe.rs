@@ -35,7 +35,7 @@ pub fn bindings() -> Vec<u32> {
 /// The kernel is specialized to the arrays' primitive kinds, as a render's kernels are.
 pub fn run_probe(renderer: &mut Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
     let buffers = upload_arrays(renderer, arrays, request)?;
-    probe(renderer, &buffers, request, arrays.primitive_kinds())
+    probe(renderer, &buffers, request, arrays.primitive_kinds(), 0)
 }
 
 fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<SceneBuffers> {
@@ -59,7 +59,22 @@ fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeReque
 /// Evaluates the queries on scene buffers already uploaded (a solved scene's, say), with
 /// the leaf test of every primitive kind.
 pub fn run_probe_on(renderer: &mut Renderer, buffers: &SceneBuffers, request: &ProbeRequest) -> Result<Vec<[f32; 4]>> {
-    probe(renderer, buffers, request, crate::resident::features::ALL_PRIMITIVE_KINDS)
+    probe(renderer, buffers, request, crate::resident::features::ALL_PRIMITIVE_KINDS, 0)
+}
+
+/// A deliberate defect for the GPU-assisted validation canary (tests/validation_guard.rs)
+/// and nothing else: the probe told of `past_the_end` queries more than its buffers hold,
+/// so its shader reads and writes past their ends. GPU-assisted validation must report it;
+/// without that layer feature the layers see nothing wrong.
+#[doc(hidden)]
+pub fn run_probe_past_the_end(
+    renderer: &mut Renderer,
+    arrays: &SceneArrays,
+    request: &ProbeRequest,
+    past_the_end: u32,
+) -> Result<Vec<[f32; 4]>> {
+    let buffers = upload_arrays(renderer, arrays, request)?;
+    probe(renderer, &buffers, request, arrays.primitive_kinds(), past_the_end)
 }
 
 fn probe(
@@ -67,6 +82,7 @@ fn probe(
     buffers: &SceneBuffers,
     request: &ProbeRequest,
     primitive_kinds: u32,
+    past_the_end: u32,
 ) -> Result<Vec<[f32; 4]>> {
     let ctx = &renderer.ctx;
     let queries = Buffer::storage_with(ctx, "probe queries", request.queries)?;
@@ -85,7 +101,7 @@ fn probe(
     kernel.bind(ctx, &set)?;
     let params = GpuProbeParams {
         mode: request.mode,
-        count: request.queries.len() as u32,
+        count: request.queries.len() as u32 + past_the_end,
         source: request.source,
         seed: request.seed,
     };

@@ -196,6 +196,19 @@ pub fn assert_no_validation_messages() {
     assert_eq!(new, 0, "the Vulkan validation layers reported {new} messages during this test (see stderr)");
 }
 
+/// Takes the validation messages reported so far as this test's own deliberate ones (a
+/// canary's), so the guard does not fail the test for them.
+pub fn accept_deliberate_messages() {
+    let counter = COUNTER.get().expect("accept_deliberate_messages: this process has no test renderer");
+    AT_START.store(counter.load(Ordering::SeqCst), Ordering::SeqCst);
+}
+
+/// Whether the validation layers run with `feature` (one of VK_LAYER_ENABLES's names, which
+/// ci/test.sh sets for its synchronization and GPU-assisted runs).
+pub fn layer_feature(feature: &str) -> bool {
+    std::env::var("VK_LAYER_ENABLES").is_ok_and(|v| v.split([':', ',']).any(|f| f == feature))
+}
+
 /// `name` in this test binary's scratch folder (one per binary and process, under the
 /// system's temporary folder).
 pub fn temp(name: &str) -> PathBuf {
