@@ -84,7 +84,8 @@ fn skip_switches_are_refused_under_ci_and_counted_elsewhere() {
 
 #[test]
 fn ci_test_sh_refuses_skip_switches_before_installing_or_building() {
-    for v in ["RADIORAY_SKIP_GPU_TESTS", "RADIORAY_SKIP_MITSUBA_TESTS", "RADIORAY_SKIP_RAYQUERY_TESTS", "RADIORAY_BLESS"]
+    for v in
+        ["RADIORAY_SKIP_GPU_TESTS", "RADIORAY_SKIP_MITSUBA_TESTS", "RADIORAY_SKIP_RAYQUERY_TESTS", "RADIORAY_BLESS"]
     {
         let out = std::process::Command::new("bash")
             .arg(common::repo_path("ci/test.sh"))
@@ -180,11 +181,13 @@ fn every_kernel_runs_once_with_no_validation_message() {
     let out = common::temp("tiny.exr");
     let tiny = ["--width", "8", "--height", "8", "--spp", "1", "--shadow-rays", "1", "--photons", "1024", "--no-cache"];
     for accel in ["bvh", "rayquery"] {
-        for (method, indirect) in [("radioray", "face"), ("radioray", "vertex"), ("radioray", "gather"), ("path", "face")]
+        for (method, indirect) in
+            [("radioray", "face"), ("radioray", "vertex"), ("radioray", "gather"), ("path", "face")]
         {
             let args = [&["render", "-q", "-o", out.to_str().unwrap()][..], &tiny[..]].concat();
-            let args = [&args[..], &["--accel", accel, "--method", method, "--indirect", indirect, "--gather-rays", "2"]]
-                .concat();
+            let args =
+                [&args[..], &["--accel", accel, "--method", method, "--indirect", indirect, "--gather-rays", "2"]]
+                    .concat();
             let stdout = common::ok(&args);
             assert!(out.exists(), "{args:?} wrote no image: {stdout}");
         }
