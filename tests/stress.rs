@@ -508,6 +508,7 @@ fn oracle_pixels(oracle: &Oracle, out: &RenderOutput, grid: usize, step: u32) ->
     for row in (0..out.height).step_by(step as usize) {
         'pixel: for col in (0..out.width).step_by(step as usize) {
             let mut object = None;
+            let mut normal: Option<DVec3> = None;
             let mut points = Vec::new();
             let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
             let mut umbra = None;
@@ -518,6 +519,15 @@ fn oracle_pixels(oracle: &Oracle, out: &RenderOutput, grid: usize, step: u32) ->
                     if object.is_some_and(|o| o != obj) || !oracle.plain[obj] {
                         continue 'pixel;
                     }
+                    // Not across an edge of one object either (a box's top and side: normals
+                    // apart by more than 25°): there the 3 x 3 points do not bound the light
+                    // between them (measured: with new random numbers two pixels over the
+                    // box's top edge came out 12 % above all of their nine points). A sphere's
+                    // footprint turns by a few degrees.
+                    if normal.is_some_and(|m| m.dot(n) < 0.9) {
+                        continue 'pixel;
+                    }
+                    normal = Some(n);
                     object = Some(obj);
                     let Some((radiance, hidden, horizon)) = oracle.direct(obj, x, n, grid) else { continue 'pixel };
                     // An umbra: every lamp that could light the point is hidden from it.
