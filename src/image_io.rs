@@ -70,7 +70,7 @@ pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]], ex
         OutputFormat::Png => {
             let img = image::RgbImage::from_raw(width, height, to_srgb8(pixels, exposure))
                 .ok_or_else(|| Error::Gpu("image size does not match the pixel count".into()))?;
-            img.save_with_format(path, image::ImageFormat::Png).map_err(fail)
+            replace_atomically(path, |tmp| img.save_with_format(tmp, image::ImageFormat::Png).map_err(fail))
         }
         OutputFormat::Exr => {
             if pixels.len() != width as usize * height as usize {
@@ -79,6 +79,22 @@ pub fn write_image(path: &Path, width: u32, height: u32, pixels: &[[f32; 3]], ex
             write_exr(path, width as usize, height as usize, (0, 0), pixels, Vec::new())
         }
     }
+}
+
+/// Writes `path` through `write` into a temporary file beside it, then renames that over
+/// `path`: a render killed or failing while it writes leaves the file that was there whole
+/// (a rename within one folder is atomic), and never half an image under the name asked for.
+pub fn replace_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let written = write(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path)
+            .map_err(|e| Error::Input(format!("{}: cannot write the image: {e}", path.display())))
+    });
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// The EXR encoding of every file radioray writes: scan lines in increasing order,
@@ -123,11 +139,13 @@ pub fn write_exr_window(
     if let Some((w, h)) = display {
         image.attributes.display_window = IntegerBounds::from_dimensions((w, h));
     }
-    image
-        .write()
-        .non_parallel()
-        .to_file(path)
-        .map_err(|e| crate::error::Error::Input(format!("{}: cannot write the image: {e}", path.display())))
+    replace_atomically(path, |tmp| {
+        image
+            .write()
+            .non_parallel()
+            .to_file(tmp)
+            .map_err(|e| crate::error::Error::Input(format!("{}: cannot write the image: {e}", path.display())))
+    })
 }
 
 fn write_exr(

@@ -141,3 +141,59 @@ fn an_unwritable_cache_is_a_warning_for_render_and_an_error_for_prepare() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("farm.rrcache") && stderr.contains("prepare could not write"), "{stderr}");
 }
+
+#[test]
+fn four_renders_at_once_share_one_cache_folder() {
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let dir = temp_dir("four_at_once");
+    let cache = dir.join("cache");
+    std::fs::create_dir_all(&cache).expect("cache dir");
+    // A scene file: the built-in box has no file to key a default cache by.
+    let scene = scene_copy(&dir);
+    let size = ["--width", "32", "--height", "32", "--spp", "2", "--shadow-rays", "4"];
+    let render_args = |out: &Path| -> Vec<String> {
+        let mut a: Vec<String> = vec!["render".into(), scene.to_string_lossy().into_owned(), "-o".into()];
+        a.push(out.to_string_lossy().into_owned());
+        a.extend(size.iter().map(|s| s.to_string()));
+        a
+    };
+    let alone = dir.join("alone.exr");
+    let mut args = render_args(&alone);
+    args.push("--no-cache".into());
+    let out = radioray(&args.iter().map(String::as_str).collect::<Vec<_>>(), &cache);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let expected = std::fs::read(&alone).expect("alone");
+    // Four processes at once, one cache folder, none of them finding a cache yet.
+    let outputs: Vec<PathBuf> = (0..4).map(|i| dir.join(format!("together_{i}.exr"))).collect();
+    let children: Vec<std::process::Child> = outputs
+        .iter()
+        .map(|o| {
+            Command::new(env!("CARGO_BIN_EXE_radioray"))
+                .args(render_args(o))
+                .env("RADIORAY_CACHE_DIR", &cache)
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("run radioray")
+        })
+        .collect();
+    for child in children {
+        let out = child.wait_with_output().expect("wait");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success() && !stderr.contains("warning"), "a render beside three others: {stderr}");
+    }
+    for o in &outputs {
+        assert!(std::fs::read(o).expect("output") == expected, "{} differs from the render alone", o.display());
+    }
+    // The cache they left is whole: a fifth render loads it and gives the same bits.
+    let fifth = dir.join("fifth.exr");
+    let out = radioray(&render_args(&fifth).iter().map(String::as_str).collect::<Vec<_>>(), &cache);
+    let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success() && said.contains("loaded") && !said.contains("warning"), "{said}");
+    assert!(std::fs::read(&fifth).expect("fifth") == expected, "the render from the shared cache differs");
+    let names = listing(&cache);
+    assert_eq!(names.iter().filter(|n| n.ends_with(".rrcache")).count(), 1, "one pass-1 cache: {names:?}");
+    assert!(!names.iter().any(|n| n.ends_with(".tmp")), "temporary files left: {names:?}");
+}

@@ -138,3 +138,94 @@ fn stats_print_the_shooting_order_and_the_energy_balance() {
         assert!(stdout.contains(expected), "--stats output lacks {expected:?}: {stdout}");
     }
 }
+
+/// radioray with `args` and `env`, killed (and the test failed) if it runs past `limit`.
+fn run_with_deadline(args: &[&str], env: &[(&str, &str)], limit: std::time::Duration) -> std::process::Output {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_radioray"))
+        .args(args)
+        .envs(env.iter().copied())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run radioray");
+    let started = std::time::Instant::now();
+    while child.try_wait().expect("wait").is_none() {
+        if started.elapsed() > limit {
+            let _ = child.kill();
+            panic!("{args:?} did not end within {limit:?}: a hang");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.wait_with_output().expect("output")
+}
+
+#[test]
+fn a_submission_that_times_out_exits_3_saying_so_and_writes_nothing() {
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let out = common::temp("timed_out.png");
+    let args =
+        ["render", "-q", "--no-cache", "--width", "512", "--height", "512", "--spp", "64", "-o", out.to_str().unwrap()];
+    let result = run_with_deadline(&args, &[("RADIORAY_FENCE_TIMEOUT_MS", "1")], std::time::Duration::from_secs(300));
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(3), "a timed-out submission: want exit code 3; stderr: {stderr}");
+    assert!(stderr.contains("did not finish within 1 ms") && stderr.contains("abandoned"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!out.exists(), "a failed render wrote {}", out.display());
+}
+
+/// The README's first command, `radioray render -o cornell.png`: the built-in box at its
+/// defaults (256², 4 spp, 16 shadow rays), as its golden in linear EXR, and the PNG of the
+/// same command equal to that render's sRGB byte for byte. (The debug binary: CI builds no
+/// release one, and the GPU's work, all there is to an image, is the same in both.)
+#[test]
+fn readme_first_command_renders_the_builtin_box_as_its_golden() {
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let (exr, png) = (common::temp("cornell.exr"), common::temp("cornell.png"));
+    common::ok(&["render", "-q", "-o", exr.to_str().unwrap()]);
+    common::ok(&["render", "-q", "-o", png.to_str().unwrap()]);
+    let (w, h, pixels) = radioray::image_io::read_rgb(&exr).expect("the EXR");
+    assert_eq!((w, h), (256, 256), "the default size");
+    common::check_golden("cornell_default", w, h, &pixels, 0.0);
+    let written = image::open(&png).expect("the PNG").to_rgb8().into_raw();
+    assert!(written == radioray::image_io::to_srgb8(&pixels, 0.0), "the PNG is not the EXR's render");
+}
+
+/// A render killed before it is done leaves the image that was there whole, and so does a
+/// write that fails half-way (images go through a temporary file and a rename).
+#[test]
+fn an_interrupted_render_leaves_the_existing_image_whole() {
+    use radioray::image_io::replace_atomically;
+    let out = common::temp("kept.png");
+    radioray::image_io::write_image(&out, 2, 1, &[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], 0.0).expect("write");
+    let before = std::fs::read(&out).expect("read");
+    let half = replace_atomically(&out, |tmp| {
+        std::fs::write(tmp, &before[..before.len() / 2]).expect("half a file");
+        Err(radioray::Error::Input("the disk filled up (planted)".into()))
+    });
+    assert!(half.is_err());
+    assert_eq!(std::fs::read(&out).expect("read"), before, "a failed write changed the image");
+    let dir = out.parent().unwrap();
+    let left: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "a failed write left its temporary file: {left:?}");
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    // Killed mid-render (1 s into a render of several): the old image is untouched.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_radioray"))
+        .args(["render", "-q", "--no-cache", "--width", "512", "--height", "512", "--spp", "64", "-o"])
+        .arg(&out)
+        .spawn()
+        .expect("run radioray");
+    std::thread::sleep(std::time::Duration::from_secs(1));
+    child.kill().expect("kill");
+    let _ = child.wait();
+    assert_eq!(std::fs::read(&out).expect("read"), before, "a killed render changed the image");
+}

@@ -206,3 +206,10 @@ fn golden_check_fails_on_planted_localised_and_uniform_errors() {
     let failures = verdict(&brighter);
     assert!(failures.iter().filter(|f| f.starts_with("channel")).count() == 3, "a 0.1 % shift passed: {failures:?}");
 }
+
+/// scenes/whitted.toml, the classical ray-tracing scene (a point light, a glass ball and
+/// mirrors), with the default indirect term.
+#[test]
+fn whitted_scene_with_glass_and_mirrors() {
+    golden_with("whitted", load("scenes/whitted.toml"), 128, 96, 4, 1, IndirectMode::Face);
+}

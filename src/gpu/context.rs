@@ -17,6 +17,19 @@ const INSTALL_HINT: &str = "install a Vulkan driver: Mesa's lavapipe (`ci/setup.
 packages libvulkan1 mesa-vulkan-drivers) or your GPU vendor's driver";
 /// One submission never legitimately runs this long; past it the device is hung or lost.
 const FENCE_TIMEOUT_NS: u64 = 600_000_000_000;
+
+/// The longest one submission may run: FENCE_TIMEOUT_NS, or RADIORAY_FENCE_TIMEOUT_MS (a
+/// watchdog for a farm's jobs, and how the tests reach the timed-out path, exit code 3).
+fn fence_timeout_ns() -> u64 {
+    static TIMEOUT: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *TIMEOUT.get_or_init(|| {
+        std::env::var("RADIORAY_FENCE_TIMEOUT_MS")
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+            .filter(|&ms| ms > 0)
+            .map_or(FENCE_TIMEOUT_NS, |ms| ms.saturating_mul(1_000_000))
+    })
+}
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 
 /// Validation messages (warnings and errors) seen by any context in this process.
@@ -696,7 +709,7 @@ impl GpuContext {
                 unsafe { device.destroy_fence(fence, None) };
                 return Err(e).vk("vkQueueSubmit");
             }
-            match unsafe { device.wait_for_fences(&[fence], true, FENCE_TIMEOUT_NS) } {
+            match unsafe { device.wait_for_fences(&[fence], true, fence_timeout_ns()) } {
                 Ok(()) => {
                     unsafe { device.destroy_fence(fence, None) };
                     Ok(())
@@ -721,8 +734,9 @@ fn abandon(shared: &Shared, name: &str, e: vk::Result) -> Error {
     shared.abandoned.store(true, Ordering::SeqCst);
     let what = if e == vk::Result::TIMEOUT {
         format!(
-            "did not finish within {} s (a hung device, or a shader that never ends)",
-            FENCE_TIMEOUT_NS / 1_000_000_000
+            "did not finish within {} ms (a hung device, or a shader that never ends; RADIORAY_FENCE_TIMEOUT_MS sets \
+             the limit)",
+            fence_timeout_ns() / 1_000_000
         )
     } else {
         format!("failed while waiting: {e}")
@@ -776,7 +790,7 @@ impl Submission {
         let device = &self.shared.device;
         if self.submitted {
             self.submitted = false;
-            if let Err(e) = unsafe { device.wait_for_fences(&[self.fence], true, FENCE_TIMEOUT_NS) } {
+            if let Err(e) = unsafe { device.wait_for_fences(&[self.fence], true, fence_timeout_ns()) } {
                 // Still possibly running: leak the fence and the command buffer.
                 self.fence = vk::Fence::null();
                 self.cmd = vk::CommandBuffer::null();
