@@ -1223,3 +1223,87 @@ fn radioray_agrees_with_mitsuba_as_measured_in_every_indirect_mode() {
     let unseen: Vec<&String> = planted.iter().filter(|(_, f)| f.is_empty()).map(|(w, _)| w).collect();
     assert!(unseen.is_empty(), "a 3 % error in the indirect term passed the check: {unseen:?}");
 }
+
+// ---------------------------------------------------------------------------------------
+// The commands a user runs with the peer
+// ---------------------------------------------------------------------------------------
+
+/// `radioray export-mitsuba` from the command line, rendered by Mitsuba: the same image, bit
+/// for bit, as Mitsuba's render of the library's export of the same scene (which the path
+/// tracer's check above holds against ours), and not black.
+#[test]
+fn export_mitsuba_from_the_command_line_renders_in_mitsuba() {
+    let Some(m) = mitsuba_scripts() else { return };
+    let dir = work_dir("cli-export-soft_shadow");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (w, h, spp) = ("48", "36", 256);
+    let out = common::radioray(&[
+        "export-mitsuba",
+        common::repo_path("scenes/soft_shadow.toml").to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "--width",
+        w,
+        "--height",
+        h,
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let answer = m
+        .reference(&dir, spp, 0, &common::repo_path("target/peer-test/cache"), false)
+        .unwrap_or_else(|e| panic!("Mitsuba on the command line's export: {e}"));
+    let (_, _, theirs) = radioray::image_io::read_rgb(&answer.exr).expect("the EXR");
+    let mut s = scene::load_scene(&common::repo_path("scenes/soft_shadow.toml")).expect("scene");
+    (s.camera.width, s.camera.height) = (48, 36);
+    let library = mitsuba_image(&m, &s, "library-export-soft_shadow", spp);
+    assert!(mean(&theirs).min_element() > 0.01, "Mitsuba's render of the export is black: {}", mean(&theirs));
+    assert!(theirs == library, "the command line's export renders otherwise than the library's");
+}
+
+/// `radioray bench --preset quick` end to end on a small image of the built-in box: the
+/// sweep (every configuration, its CSV, charts and Pareto fronts), the throughput figures
+/// and the rays bench with Mitsuba's rows (the full preset at 64 pixels takes minutes;
+/// measured 386 s at 16 pixels wide with both scenes, 50 s like this).
+#[test]
+fn bench_quick_preset_runs_end_to_end() {
+    if mitsuba_scripts().is_none() || common::gpu_tests_skipped() {
+        return;
+    }
+    let out = work_dir("bench-quick");
+    let _ = std::fs::remove_dir_all(&out);
+    let cache = out.join("mitsuba-cache");
+    let result = common::radioray(&[
+        "bench",
+        "--preset",
+        "quick",
+        "--scene",
+        "builtin",
+        "--width",
+        "8",
+        "--runs",
+        "3",
+        "--reference-spp",
+        "64",
+        "--rays",
+        "4096",
+        "--mitsuba-cache",
+        cache.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let said = format!("{}{}", String::from_utf8_lossy(&result.stdout), String::from_utf8_lossy(&result.stderr));
+    assert!(result.status.success(), "radioray bench --preset quick: {said}");
+    let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}\n{said}"));
+    let bench = read("bench.csv");
+    assert_eq!(bench.lines().count(), 1 + 95, "a header and the quick preset's 95 configurations: {bench}");
+    assert!(read("pareto.md").contains("cornell"), "pareto.md names the scene");
+    for chart in ["cornell-relmse.png", "cornell-flip.png", "throughput.png"] {
+        let (w, h) = image::image_dimensions(out.join(chart)).unwrap_or_else(|e| panic!("{chart}: {e}"));
+        assert!(w >= 400 && h >= 300, "{chart}: {w}x{h}");
+    }
+    assert!(read("throughput.csv").lines().count() > 1, "throughput.csv has rows");
+    let rays = read("rays.csv");
+    for traversal in ["bvh", "mitsuba"] {
+        assert!(rays.lines().filter(|l| l.contains(traversal)).count() >= 2, "rays.csv lacks {traversal} rows: {rays}");
+    }
+}

@@ -383,9 +383,14 @@ fn mitsuba_unavailable() -> Option<String> {
     if mitsuba_script().is_none() {
         return Some("ci/mitsuba/cast_rays.py is not in this tree".into());
     }
-    match Command::new("python3").args(["-c", "import mitsuba"]).output() {
-        Err(e) => Some(format!("python3 cannot be run ({e})")),
-        Ok(o) if !o.status.success() => Some("python3 cannot import mitsuba (pip install mitsuba)".into()),
+    // The interpreter every Mitsuba script runs with (target/mitsuba-venv where
+    // ci/mitsuba_setup.sh made it), not whichever python3 is first on PATH.
+    let python = crate::peer::Mitsuba::locate().python;
+    match Command::new(&python).args(["-c", "import mitsuba"]).output() {
+        Err(e) => Some(format!("{} cannot be run ({e})", python.display())),
+        Ok(o) if !o.status.success() => {
+            Some(format!("{} cannot import mitsuba (run ci/mitsuba_setup.sh)", python.display()))
+        }
         Ok(_) => None,
     }
 }
@@ -463,13 +468,14 @@ fn cast_mitsuba(s: &RaysScene, rays: &SceneRays, out: &Path) -> std::result::Res
     );
     std::fs::write(&meta, meta_text).map_err(|e| format!("{}: cannot write: {e}", meta.display()))?;
     // The any-hit segment length goes as --maxt where the script takes it.
-    let help = Command::new("python3")
+    let python = crate::peer::Mitsuba::locate().python;
+    let help = Command::new(&python)
         .arg(&script)
         .arg("--help")
         .output()
         .map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
     let takes_maxt = help.as_deref().is_ok_and(|h| h.contains("--maxt"));
-    let mut cmd = Command::new("python3");
+    let mut cmd = Command::new(&python);
     cmd.arg(&script).arg(&scene_dir).arg(&bin).arg(&json);
     if takes_maxt {
         cmd.arg("--maxt").arg(maxt.to_string());
