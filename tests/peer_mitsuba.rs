@@ -865,11 +865,16 @@ fn mitsuba_renders_the_exported_conventions() {
     }
 }
 
-/// The shipped scenes our path tracer is checked on in CI, 32 pixels wide. The others
-/// (scenes/paper/*, lamp_shade_room, and the stress scenes facing_mirrors, glass_tir,
-/// grazing_light, nested_glass, rho_098) need 10-100× more paths from our path tracer on
-/// lavapipe before their FLIP is down to the reference's noise; they are measured by
-/// `radioray bench --part peer` (README, "The peer: Mitsuba 3").
+/// The shipped scenes our path tracer is checked on in CI, 32 pixels wide, by mean and
+/// FLIP. The others, measured again with this build (means, ours at 2048 spp against
+/// Mitsuba at 16384): grazing_light +0.22 % (FLIP 0.025), facing_mirrors +0.02 % (0.061),
+/// nested_glass +0.56 % (0.043), lamp_shade_room +0.43 % (0.053), rho_098 −1.41 % (0.074;
+/// our own means over three seeds span 0.604-0.639, so this is noise), the paper figures
+/// −0.1 to −1.2 % (0.054-0.124), glass_tir −7.2 % (0.124): noise-limited at this budget
+/// (FLIP above 0.02, or a mean the noise moves by more than 0.5 %) except glass_tir, whose
+/// mean is stable over seeds (0.257-0.261 against Mitsuba's 0.277) and is an open
+/// difference. glass_tir, rho_098, nested_glass and facing_mirrors are in the per-pixel test
+/// below, which judges by the noise both sides show, and all four pass it.
 const CHECKED: &[&str] = &[
     "builtin",
     "scenes/mirror_glass.toml",
@@ -884,6 +889,7 @@ const CHECKED: &[&str] = &[
     "scenes/stress/many_sources.toml",
     "scenes/stress/near_small_source.toml",
     "scenes/stress/slivers.toml",
+    "scenes/whitted.toml",
 ];
 /// The thresholds (not to be widened).
 const MEAN_TOLERANCE: f64 = 0.005;
@@ -967,7 +973,18 @@ fn path_tracer_pixels_agree_with_mitsuba() {
     if common::renderer().is_none() {
         return;
     }
-    let scenes = ["builtin", "scenes/mirror_glass.toml", "scenes/soft_shadow.toml", "scenes/primitives.toml"];
+    // The stress scenes whose references do not converge at the mean check's budget are
+    // here: the test judges each pixel by the noise both sides show.
+    let scenes = [
+        "builtin",
+        "scenes/mirror_glass.toml",
+        "scenes/soft_shadow.toml",
+        "scenes/primitives.toml",
+        "scenes/stress/glass_tir.toml",
+        "scenes/stress/rho_098.toml",
+        "scenes/stress/nested_glass.toml",
+        "scenes/stress/facing_mirrors.toml",
+    ];
     let mut runs: Vec<PixelRuns> = Vec::new();
     for spec in scenes {
         let mut s = if spec == "builtin" {
