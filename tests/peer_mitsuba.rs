@@ -873,8 +873,9 @@ fn mitsuba_renders_the_exported_conventions() {
 /// −0.1 to −1.2 % (0.054-0.124), glass_tir −7.2 % (0.124): noise-limited at this budget
 /// (FLIP above 0.02, or a mean the noise moves by more than 0.5 %) except glass_tir, whose
 /// mean is stable over seeds (0.257-0.261 against Mitsuba's 0.277) and is an open
-/// difference (Mitsuba's eight 256-spp renders spread 0.265-0.306: it samples light there
-/// that ours does not, with a variance the per-pixel test below cannot see through). glass_tir, rho_098, nested_glass and facing_mirrors are in the per-pixel test
+/// difference (Mitsuba's eight 256-spp renders spread 0.265-0.306), all of it in the three
+/// columns at the edge of total internal reflection, where light leaves the ball only after
+/// many internal reflections (every other column within 1 %). glass_tir, rho_098, nested_glass and facing_mirrors are in the per-pixel test
 /// below, which judges by the noise both sides show, and all four pass it.
 const CHECKED: &[&str] = &[
     "builtin",
