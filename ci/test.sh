@@ -76,9 +76,10 @@ if [ $# -eq 0 ]; then
   # viewer's windows (view_present), and every kernel once at 8x8 with both traversals
   # (tests/validation_guard.rs), and GPU-assisted validation (bounds of every buffer access
   # in the shaders) over one binary that runs pass 1, the reduction and pass 2 with a
-  # texture, and the probe in its canary (instrumented shaders run ~50x slower on lavapipe:
-  # 96 s here; the every-kernel test took 409 s, tests/bvh_gpu.rs did not finish in 15
-  # minutes, so they run under it by hand, not in CI). Each run starts with its
+  # texture, the viewer's present kernel, and the probe in its canary (instrumented shaders
+  # run ~50x slower on lavapipe: the texture test 96 s here; the every-kernel test took
+  # 409 s and tests/bvh_gpu.rs did not finish in 15 minutes, so they run under it by hand,
+  # not in CI). Each run starts with its
   # canary: a deliberate hazard, a deliberate out-of-bounds access, which the layer feature
   # must report (else it is not on and the run would prove nothing). Any other message
   # fails the test that caused it, as in the run above.
@@ -92,6 +93,9 @@ if [ $# -eq 0 ]; then
   VK_LAYER_ENABLES=$gpu_av cargo test --locked --test validation_guard -- --ignored --exact \
     canary_gpu_assisted_validation_reports_an_out_of_bounds_access || status=$?
   VK_LAYER_ENABLES=$gpu_av cargo test --locked --no-fail-fast --test texture || status=$?
+  # The viewer's present kernel (view_present) in one window: 8 s under it (the whole of
+  # tests/view.rs, 123 s).
+  VK_LAYER_ENABLES=$gpu_av cargo test --locked --test view accumulated_frames || status=$?
 fi
 
 after=$(tree_state)
