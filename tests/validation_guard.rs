@@ -87,7 +87,10 @@ fn ci_test_sh_refuses_skip_switches_before_installing_or_building() {
     for v in
         ["RADIORAY_SKIP_GPU_TESTS", "RADIORAY_SKIP_MITSUBA_TESTS", "RADIORAY_SKIP_RAYQUERY_TESTS", "RADIORAY_BLESS"]
     {
-        let out = std::process::Command::new("bash")
+        // Under `timeout`, which ends the whole process group: were the refusal broken,
+        // ci/test.sh would go on to run this suite again, this test in it.
+        let out = std::process::Command::new("timeout")
+            .args(["60", "bash"])
             .arg(common::repo_path("ci/test.sh"))
             .env("CI", "true")
             .env(v, "1")
