@@ -720,6 +720,19 @@ fn mitsuba_image(m: &radioray::peer::Mitsuba, scene: &Scene, name: &str, spp: u3
     pixels
 }
 
+/// A shipped scene (`builtin`: the built-in Cornell box) `width` pixels wide, its height
+/// from the camera's aspect, and its name (the file stem).
+fn shipped_scene(spec: &str, width: u32) -> (Scene, String) {
+    let mut s = if spec == "builtin" {
+        scene::cornell_box()
+    } else {
+        scene::load_scene(&common::repo_path(spec)).expect("scene")
+    };
+    let height = ((width as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
+    (s.camera.width, s.camera.height) = (width, height);
+    (s, Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned())
+}
+
 fn mean(pixels: &[[f32; 3]]) -> DVec3 {
     pixels.iter().map(|p| Vec3::from(*p).as_dvec3()).sum::<DVec3>() / pixels.len() as f64
 }
@@ -911,14 +924,8 @@ fn path_tracer_agrees_with_mitsuba_on_the_shipped_scenes() {
     let mut report = Vec::new();
     let mut failures = Vec::new();
     for spec in CHECKED {
-        let mut s = if *spec == "builtin" {
-            scene::cornell_box()
-        } else {
-            scene::load_scene(&common::repo_path(spec)).expect("scene")
-        };
-        let height = ((WIDTH as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
-        (s.camera.width, s.camera.height) = (WIDTH, height);
-        let name = Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned();
+        let (s, name) = shipped_scene(spec, WIDTH);
+        let height = s.camera.height;
         let theirs = mitsuba_image(&m, &s, &format!("shipped-{name}"), MITSUBA_SPP);
         let Some(ours) = ours(&s, OURS_SPP) else { return };
         let (a, b) = (mean(&ours), mean(&theirs));
@@ -989,14 +996,7 @@ fn path_tracer_pixels_agree_with_mitsuba() {
     ];
     let mut runs: Vec<PixelRuns> = Vec::new();
     for spec in scenes {
-        let mut s = if spec == "builtin" {
-            scene::cornell_box()
-        } else {
-            scene::load_scene(&common::repo_path(spec)).expect("scene")
-        };
-        let height = ((PIXEL_WIDTH as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
-        (s.camera.width, s.camera.height) = (PIXEL_WIDTH, height);
-        let name = Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned();
+        let (s, name) = shipped_scene(spec, PIXEL_WIDTH);
         let dir = work_dir(&format!("pixels-{name}"));
         let _ = std::fs::remove_dir_all(&dir);
         radioray::peer::export_to_dir(&s, &dir).expect("export");
@@ -1204,14 +1204,7 @@ fn radioray_agrees_with_mitsuba_as_measured_in_every_indirect_mode() {
     let Some(mut renderer) = common::renderer() else { return };
     let (mut failures, mut lines, mut planted) = (Vec::new(), Vec::new(), Vec::new());
     for spec in METHOD_SCENES {
-        let mut s = if *spec == "builtin" {
-            scene::cornell_box()
-        } else {
-            scene::load_scene(&common::repo_path(spec)).expect("scene")
-        };
-        let height = ((METHOD_WIDTH as f64 * s.camera.height as f64 / s.camera.width as f64).round() as u32).max(1);
-        (s.camera.width, s.camera.height) = (METHOD_WIDTH, height);
-        let name = Path::new(spec).file_stem().unwrap().to_string_lossy().into_owned();
+        let (s, name) = shipped_scene(spec, METHOD_WIDTH);
         let theirs = mitsuba_image(&m, &s, &format!("method-{name}"), METHOD_MITSUBA_SPP);
         let mut session = Session::new(&mut *renderer, &s).expect("prepare");
         let mut render = |indirect: IndirectMode, scale: f32| {

@@ -7,6 +7,8 @@ mod common;
 
 use std::panic::AssertUnwindSafe;
 
+use radioray::gpu::layout::GpuProbeQuery;
+
 #[test]
 fn a_validation_error_fails_the_test_that_made_it_and_no_other() {
     let Some(renderer) = common::renderer() else { return };
@@ -130,6 +132,19 @@ fn messages_of(defect: impl FnOnce(&mut radioray::resident::Renderer)) -> usize 
     reported
 }
 
+/// A probe of `queries` in `mode`, one shadow ray, seed 0.
+fn probe_request(mode: u32, queries: &[GpuProbeQuery]) -> radioray::render::probe::ProbeRequest<'_> {
+    radioray::render::probe::ProbeRequest {
+        mode,
+        source: 0,
+        seed: 0,
+        shadow_rays: 1,
+        form_factor: radioray::scene::FormFactorEstimator::Area,
+        adaptive_shadow_rays: false,
+        queries,
+    }
+}
+
 /// ci/test.sh runs this under synchronization validation: a write-after-write hazard in one
 /// command buffer must be reported, or the layer feature the run relies on is not on.
 #[test]
@@ -154,16 +169,8 @@ fn canary_gpu_assisted_validation_reports_an_out_of_bounds_access() {
     }
     let scene = radioray::scene::cornell_box();
     let arrays = radioray::resident::arrays::scene_arrays(&scene);
-    let queries = vec![radioray::gpu::layout::GpuProbeQuery::default(); 64];
-    let request = radioray::render::probe::ProbeRequest {
-        mode: radioray::gpu::layout::probe_mode::ANY_HIT,
-        source: 0,
-        seed: 0,
-        shadow_rays: 1,
-        form_factor: radioray::scene::FormFactorEstimator::Area,
-        adaptive_shadow_rays: false,
-        queries: &queries,
-    };
+    let queries = vec![GpuProbeQuery::default(); 64];
+    let request = probe_request(radioray::gpu::layout::probe_mode::ANY_HIT, &queries);
     let reported = messages_of(|r| {
         radioray::render::probe::run_probe_past_the_end(r, &arrays, &request, 64).expect("probe");
     });
@@ -214,17 +221,9 @@ fn every_kernel_runs_once_with_no_validation_message() {
     // The probe kernel (the sampling tests' window on the shaders), in this process.
     let Some(mut renderer) = common::renderer() else { return };
     let arrays = radioray::resident::arrays::scene_arrays(&radioray::scene::cornell_box());
-    let query = radioray::gpu::layout::GpuProbeQuery { a: [0.0, 0.3, 0.0, 1e30], b: [0.0, 1.0, 0.0, 0.0] };
+    let query = GpuProbeQuery { a: [0.0, 0.3, 0.0, 1e30], b: [0.0, 1.0, 0.0, 0.0] };
     let queries = vec![query; 64];
-    let request = radioray::render::probe::ProbeRequest {
-        mode: radioray::gpu::layout::probe_mode::CLOSEST_HIT,
-        source: 0,
-        seed: 0,
-        shadow_rays: 1,
-        form_factor: radioray::scene::FormFactorEstimator::Area,
-        adaptive_shadow_rays: false,
-        queries: &queries,
-    };
+    let request = probe_request(radioray::gpu::layout::probe_mode::CLOSEST_HIT, &queries);
     let hits = radioray::render::probe::run_probe(&mut renderer, &arrays, &request).expect("probe");
     assert!(hits.iter().all(|h| h[0] > 0.0), "a ray up from inside the box hits the ceiling: {:?}", hits[0]);
     common::assert_no_validation_messages();
