@@ -7,7 +7,7 @@
 # For each scene: `radioray export-mitsuba` at W pixels wide (height by the camera's
 # aspect), the Mitsuba reference rendered once into target/mitsuba-references (cached by
 # the exported files' hash, ci/mitsuba/render_reference.py), then radioray at the default
-# settings (--spp 4 --shadow-rays 16) with --indirect face, paper, vertex, gather, none;
+# settings (--spp 4 --shadow-rays 16) with --indirect face, patch, paper, vertex, gather, none;
 # `face` with 2^22 photons (the best a constant per face and side can do: the photons'
 # exact face means); and the path tracer at 16 and 256 spp. Writes DIR/accuracy.csv
 # (scene, config, relMSE = mean (x − y)²/(y² + 0.01), SMAPE, FLIP, mean r/g/b as
@@ -54,7 +54,7 @@ for scene in "${scenes[@]}"; do
     ended=$(date +%s%N)
     echo "$name,$label,$("$compare" "$ref" "$out/$name.$label.exr" | tr ' ' ','),$(( (ended - started) / 1000000 ))" >> "$csv"
   }
-  for mode in face paper vertex gather none; do
+  for mode in face patch paper vertex gather none; do
     run "$mode" --spp 4 --shadow-rays 16 --indirect "$mode"
   done
   run face-exact --spp 4 --shadow-rays 16 --indirect face --photons 4194304
@@ -65,16 +65,16 @@ done
 python3 - "$csv" "$out/accuracy.md" <<'PY'
 import csv, sys
 rows = list(csv.DictReader(open(sys.argv[1])))
-configs = ["face", "paper", "vertex", "gather", "none", "face-exact", "path16", "path256"]
+configs = ["face", "patch", "paper", "vertex", "gather", "none", "face-exact", "path16", "path256"]
 by = {}
 for r in rows:
     by.setdefault(r["scene"], {})[r["config"]] = r
 with open(sys.argv[2], "w") as f:
-    f.write("| scene | " + " | ".join(configs) + " | face mean (g) |\n")
-    f.write("|---|" + "---:|" * (len(configs) + 1) + "\n")
+    f.write("| scene | " + " | ".join(configs) + " | face mean (g) | patch mean (g) |\n")
+    f.write("|---|" + "---:|" * (len(configs) + 2) + "\n")
     for scene, c in by.items():
         cells = [f"{float(c[k]['relmse']):.4f} / {float(c[k]['flip']):.3f}" if k in c else "-" for k in configs]
-        mean = f"{float(c['face']['mean_g']) * 100:+.1f} %" if "face" in c else "-"
-        f.write(f"| {scene} | " + " | ".join(cells) + f" | {mean} |\n")
+        means = [f"{float(c[k]['mean_g']) * 100:+.1f} %" if k in c else "-" for k in ("face", "patch")]
+        f.write(f"| {scene} | " + " | ".join(cells + means) + " |\n")
 print(open(sys.argv[2]).read())
 PY

@@ -16,7 +16,8 @@
 // source shoots the light it reflects itself (pass 1's vertex radiosity gives it).
 //
 // Deterministic: the bins are 64-bit fixed-point sums added with integer atomics, exact
-// whatever the order the photons arrive in.
+// whatever the order the photons arrive in. Every arrival after the direct light is also
+// binned per patch and side (common/patches.glsl), after the specials.
 layout(local_size_x = 64) in;
 
 #include "common/features.glsl"
@@ -24,6 +25,7 @@ layout(local_size_x = 64) in;
 #include "common/bvh.glsl"
 #include "common/sampling.glsl"
 #include "common/materials.glsl"
+#include "common/patches.glsl"
 
 layout(std430, set = 0, binding = BINDING_FACES) readonly buffer FaceBuffer { Face faces[]; };
 layout(std430, set = 0, binding = BINDING_PHOTON_BINS) buffer PhotonBins { uint bins[]; };
@@ -62,6 +64,10 @@ uint bin_word(uint face, uint side, uint cls) {
 
 uint special_word(uint special) {
     return (uint(faces.length()) * 2u * PHOTON_CLASSES + special) * 6u;
+}
+
+uint patch_word(uint p, uint side, uint cls) {
+    return special_word(PHOTON_SPECIALS) + ((p * 2u + side) * PATCH_CLASSES + cls) * 6u;
 }
 
 // The photon's own totals (EMITTED, ESCAPED, ...), summed in registers and added to the
@@ -123,8 +129,13 @@ void main() {
         bool direct = flight == 1u && !specular;
         bool first_bounce = flight == 2u && !specular && (params.flags & PHOTON_FLAG_VERTEX_STEP) != 0u;
         deposit(bin_word(face, side, direct ? PHOTON_DIRECT : (first_bounce ? PHOTON_FIRST_BOUNCE : PHOTON_LATER)), power);
+        uint cell = direct ? 0u : patch_at(face, x);
+        if (!direct) {
+            deposit(patch_word(cell, side, PATCH_INDIRECT), power);
+        }
         if (flight == PHOTON_MAX_FLIGHTS) {
             deposit(bin_word(face, side, PHOTON_LAST_FLIGHT), power);
+            deposit(patch_word(cell, side, PATCH_LAST_FLIGHT), power);
         }
         // The tail's q from the last flights every photon travels (no roulette noise).
         if (flight == PHOTON_FLIGHTS) {

@@ -141,10 +141,11 @@ struct SceneArgs {
     /// With --sources auto: stop when the unshot power is below this fraction of the emitted.
     #[arg(long, default_value_t = 0.05)]
     unshot_target: f32,
-    /// The indirect term of pass 2: `face` (constant per face and side, from pass 1's
-    /// photons), `paper` (the paper's global ambient), `vertex` (first bounce at pass 1's
-    /// sample points, interpolated), `gather` (first bounce traced per pixel) or `none`.
-    #[arg(long, value_enum, default_value_t = IndirectMode::Face)]
+    /// The indirect term of pass 2: `patch` (pass 1's photons per patch of a grid on each
+    /// large face, blended; the default), `face` (constant per face and side), `paper`
+    /// (the paper's global ambient), `vertex` (first bounce at pass 1's sample points,
+    /// interpolated), `gather` (first bounce traced per pixel) or `none`.
+    #[arg(long, value_enum, default_value_t = IndirectMode::Patch)]
     indirect: IndirectMode,
     /// Final-gathering rays per visible diffuse point (--indirect gather) or per pass-1
     /// sample point and side (--indirect vertex).
@@ -154,6 +155,10 @@ struct SceneArgs {
     /// component; 2^16 gives face means within about 1 %).
     #[arg(long, default_value_t = RadiositySettings::default().photons)]
     photons: u32,
+    /// About how many patches the scene's indirect term is binned on (--indirect patch):
+    /// large diffuse faces are cut into cells of equal size to make up this many.
+    #[arg(long, default_value_t = RadiositySettings::default().patches)]
+    patches: u32,
     /// Pass-1 cache file (default: pass1-KEY.rrcache in $RADIORAY_CACHE_DIR, $XDG_CACHE_HOME/radioray
     /// or ~/.cache/radioray, KEY a hash of the scene's content; none for the built-in box).
     /// An existing file that is not a radioray cache is never overwritten.
@@ -185,6 +190,8 @@ struct SceneArgs {
 /// than 2^24 is far past where the bins' noise stops mattering.
 const MIN_PHOTONS: u32 = 64;
 const MAX_PHOTONS: u32 = 1 << 24;
+/// `--patches` bound: past 2^20 the patches hold fewer photons than they have neighbours.
+const MAX_PATCHES: u32 = 1 << 20;
 
 /// The most shadow rays `--shadow-rays auto` spends on one source at one point.
 const AUTO_MAX_SHADOW_RAYS: u32 = 64;
@@ -300,6 +307,9 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
     if !(MIN_PHOTONS..=MAX_PHOTONS).contains(&args.photons) {
         return Err(Error::Input(format!("--photons {}: must be {MIN_PHOTONS} to {MAX_PHOTONS}", args.photons)));
     }
+    if !(1..=MAX_PATCHES).contains(&args.patches) {
+        return Err(Error::Input(format!("--patches {}: must be 1 to {MAX_PATCHES}", args.patches)));
+    }
     if !(args.unshot_target > 0.0 && args.unshot_target < 1.0) {
         return Err(Error::Input(format!("--unshot-target {}: must be a fraction in (0, 1)", args.unshot_target)));
     }
@@ -322,6 +332,7 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
             indirect: args.indirect,
             gather_rays: args.gather_rays,
             photons: args.photons,
+            patches: args.patches,
             ..Default::default()
         },
         cache,

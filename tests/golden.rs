@@ -93,6 +93,11 @@ fn room_lit_through_a_lamp_shade_marked_as_a_source() {
 }
 
 #[test]
+fn cornell_with_the_indirect_term_on_patches() {
+    golden_with("cornell_patch", scene::cornell_box(), 128, 128, 4, 16, IndirectMode::Patch);
+}
+
+#[test]
 fn cornell_with_the_vertex_indirect_term() {
     golden_with("cornell_vertex", scene::cornell_box(), 96, 96, 4, 16, IndirectMode::Vertex);
 }

@@ -418,3 +418,173 @@ fn faces_verdict_rejects_a_planted_defect() {
     let verdict = faces_verdict("cornell", &planted(&|v: DVec3| DVec3::new(v.z, v.y, v.x)));
     assert!(verdict.is_err(), "red and blue swapped passed:\n{}", verdict.unwrap());
 }
+
+/// One patch side of the Cornell box by the photons (mean over SEEDS seeds, standard
+/// error) and the gatherer's mean over uniform points of the patch.
+struct PatchSide {
+    what: String,
+    photons: (DVec3, DVec3),
+    gatherer: (DVec3, DVec3),
+    points: usize,
+}
+
+/// The Cornell box's patches (`--indirect patch`, the default budget), by the photons over
+/// SEEDS seeds and by the gatherer at `points` uniform points of each of a face's corner
+/// cells and its middle one, on the front side of every wall, the floor and the ceiling.
+/// Also checks that every face's patches hold exactly its power: the same deposits,
+/// binned twice. The second list reads each photon figure from the cell mirrored along u
+/// (a planted defect: a grid read the wrong way round).
+fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
+    let scene = scene::cornell_box();
+    let mut runs = Vec::new();
+    let mut arrays = None;
+    for seed in 0..SEEDS {
+        let mut s = scene.clone();
+        s.settings.seed = seed;
+        let mut renderer = common::renderer()?;
+        let options = FrameOptions::default();
+        let mut session = Session::new(&mut *renderer, &s).expect("prepare");
+        session.solve(&s.camera, &s.settings, &options).expect("solve");
+        common::assert_no_validation_messages();
+        runs.push(session.pass1().expect("pass 1 ran").clone());
+        arrays = Some(session.arrays().clone());
+    }
+    let arrays = arrays?;
+    let layout = &runs[0].patches;
+    for run in &runs {
+        for (face, g) in layout.grids.iter().enumerate() {
+            for side in 0..2 {
+                let power: DVec3 = (g.first_patch..g.first_patch + g.cells_u * g.cells_v)
+                    .map(|p| d(run.patch_indirect[2 * p as usize + side].power_area))
+                    .sum();
+                let face_power = d(run.indirect[face].total[side]) * arrays.faces[face].area as f64;
+                let off = (power - face_power).abs().max_element();
+                assert!(
+                    off <= 1e-5 * face_power.max_element() + 1e-9,
+                    "face {face} side {side}: its patches hold {power}, the face {face_power}"
+                );
+            }
+        }
+    }
+    let gatherer = Gatherer::new(&arrays);
+    let mut rng = SmallRng::seed_from_u64(11);
+    let r = SEEDS as f64;
+    let (mut out, mut mirrored) = (Vec::new(), Vec::new());
+    for (face, f) in arrays.faces.iter().enumerate() {
+        let g = layout.grids[face];
+        let object = &scene.objects[f.object as usize].name;
+        if g.cells_u * g.cells_v < 4 || f.polygon.is_empty() || f.object as usize >= 5 {
+            continue; // the five room faces, whose front sides see the light
+        }
+        let polygon: Vec<DVec3> = f.polygon.iter().map(|v| v.as_dvec3()).collect();
+        let triangles = fan(&polygon);
+        let n = (polygon[1] - polygon[0]).cross(polygon[2] - polygon[0]).normalize();
+        let (nu, nv) = (g.cells_u, g.cells_v);
+        let full = f.area / (nu * nv) as f32;
+        for (i, j) in [(0, 0), (nu - 1, 0), (0, nv - 1), (nu - 1, nv - 1), (nu / 2, nv / 2)] {
+            let patch = g.first_patch + j * nu + i;
+            // A corner of the grid the (not quite rectangular) polygon leaves mostly empty
+            // is left out: few points would land there.
+            if layout.areas[patch as usize] < 0.5 * full
+                || layout.areas[(g.first_patch + j * nu + nu - 1 - i) as usize] < 0.5 * full
+            {
+                continue;
+            }
+            let photons = |read: u32| {
+                let values: Vec<DVec3> = runs
+                    .iter()
+                    .map(|run| {
+                        let v = run.patch_indirect[2 * read as usize].power_area;
+                        d(v) / v[3] as f64
+                    })
+                    .collect();
+                let mean = values.iter().sum::<DVec3>() / r;
+                let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / (r - 1.0);
+                (mean, (var / r).powf(0.5))
+            };
+            let (mut sum, mut sum2) = (DVec3::ZERO, DVec3::ZERO);
+            for _ in 0..points {
+                let x = loop {
+                    let x = sample_fan(&triangles, &mut rng);
+                    if layout.patch_at(face, x.as_vec3()) == patch {
+                        break x;
+                    }
+                };
+                let s = gatherer.indirect_sample(x, n, &mut rng);
+                sum += s;
+                sum2 += s * s;
+            }
+            let count = points as f64;
+            let g_mean = sum / count;
+            let g_var = (sum2 / count - g_mean * g_mean).max(DVec3::ZERO) * count / (count - 1.0);
+            let what = format!("face {face} ({object}) cell ({i}, {j}) of {nu} x {nv}");
+            let gathered = (g_mean, (g_var / count).powf(0.5));
+            out.push(PatchSide { what: what.clone(), photons: photons(patch), gatherer: gathered, points });
+            let mirror = g.first_patch + j * nu + (nu - 1 - i);
+            mirrored.push(PatchSide { what, photons: photons(mirror), gatherer: gathered, points });
+        }
+    }
+    Some((out, mirrored))
+}
+
+/// Every patch side in each channel by Welch's t, as `faces_verdict` judges the faces.
+fn patches_verdict(sides: &[PatchSide]) -> Result<String, String> {
+    let alpha = ALPHA / (sides.len() * 3) as f64;
+    let (mut measured, mut failures, mut lit) = (Vec::new(), Vec::new(), 0);
+    for s in sides {
+        let side = FaceSide {
+            face: 0,
+            side: 0,
+            object: String::new(),
+            photons: s.photons,
+            gatherer: s.gatherer,
+            points: s.points,
+        };
+        let p: [f64; 3] = std::array::from_fn(|c| welch_p(&side, c));
+        measured.push(format!(
+            "{}: photons {:.4} {:.4} {:.4} ± {:.1} %, gatherer {:.4} {:.4} {:.4} ± {:.1} %, p {:.1e} {:.1e} {:.1e}",
+            s.what,
+            s.photons.0.x,
+            s.photons.0.y,
+            s.photons.0.z,
+            100.0 * s.photons.1.y / s.photons.0.y,
+            s.gatherer.0.x,
+            s.gatherer.0.y,
+            s.gatherer.0.z,
+            100.0 * s.gatherer.1.y / s.gatherer.0.y,
+            p[0],
+            p[1],
+            p[2]
+        ));
+        // The ceiling behind the lamp is dark for both; the check needs lit patches.
+        if s.gatherer.0.min_element() > 0.0 {
+            lit += 1;
+        }
+        for c in 0..3 {
+            if !(p[c] >= alpha) {
+                failures.push(format!("{}, {}: p = {:.1e} < {alpha:.1e}", s.what, CHANNELS[c], p[c]));
+            }
+        }
+    }
+    if lit < 20 {
+        failures.push(format!("{lit} lit patch sides checked"));
+    }
+    if failures.is_empty() {
+        Ok(measured.join("\n"))
+    } else {
+        Err(format!("{}\n{}", measured.join("\n"), failures.join("\n")))
+    }
+}
+
+#[test]
+fn the_cornell_box_patches_agree_with_the_gatherer_and_hold_their_faces_power() {
+    let Some((sides, mirrored)) = patch_sides(4_000) else { return };
+    match patches_verdict(&sides) {
+        Ok(measured) => eprintln!("{measured}"),
+        Err(failure) => panic!("{failure}"),
+    }
+    // Planted: each figure read from the cell mirrored along u (the floor's corner by the
+    // red wall against the one by the green wall).
+    let verdict = patches_verdict(&mirrored);
+    assert!(verdict.is_err(), "patches read mirrored passed:\n{}", verdict.unwrap());
+}

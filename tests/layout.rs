@@ -188,6 +188,23 @@ fn host_structs() -> Vec<HostStruct> {
             ],
         ),
         (
+            "FacePatches",
+            size_of::<GpuFacePatches>(),
+            vec![
+                ("origin", offset_of!(GpuFacePatches, origin)),
+                ("first_patch", offset_of!(GpuFacePatches, first_patch)),
+                ("axis_u", offset_of!(GpuFacePatches, axis_u)),
+                ("cells_u", offset_of!(GpuFacePatches, cells_u)),
+                ("axis_v", offset_of!(GpuFacePatches, axis_v)),
+                ("cells_v", offset_of!(GpuFacePatches, cells_v)),
+            ],
+        ),
+        (
+            "PatchIndirect",
+            size_of::<GpuPatchIndirect>(),
+            vec![("power_area", offset_of!(GpuPatchIndirect, power_area))],
+        ),
+        (
             "ReduceParams",
             size_of::<GpuReduceParams>(),
             vec![

@@ -1102,8 +1102,14 @@ fn pixel_verdict(runs: &[PixelRuns]) -> (Vec<String>, String) {
 /// mirrors under area lights. Each at its shipped settings, METHOD_WIDTH pixels wide.
 const METHOD_SCENES: &[&str] =
     &["builtin", "scenes/lamp_shade_room.toml", "scenes/paper/fig3_spheres.toml", "scenes/paper/fig4_mirrors.toml"];
-const METHOD_MODES: [IndirectMode; 5] =
-    [IndirectMode::Face, IndirectMode::Vertex, IndirectMode::Gather, IndirectMode::Paper, IndirectMode::None];
+const METHOD_MODES: [IndirectMode; 6] = [
+    IndirectMode::Face,
+    IndirectMode::Patch,
+    IndirectMode::Vertex,
+    IndirectMode::Gather,
+    IndirectMode::Paper,
+    IndirectMode::None,
+];
 const METHOD_WIDTH: u32 = 48;
 const METHOD_MITSUBA_SPP: u32 = 16384;
 /// How far each channel's image mean may move from its measured deviation from Mitsuba
@@ -1128,11 +1134,18 @@ struct Measured {
 
 const MEASURED: &[Measured] = &[
     Measured { scene: "builtin", mode: IndirectMode::Face, mean: [-0.00822, -0.00792, -0.01703], flip: 0.1575 },
+    Measured { scene: "builtin", mode: IndirectMode::Patch, mean: [-0.02293, -0.02473, -0.02895], flip: 0.0562 },
     Measured { scene: "builtin", mode: IndirectMode::Vertex, mean: [0.01113, 0.00446, -0.00825], flip: 0.1385 },
     Measured { scene: "builtin", mode: IndirectMode::Gather, mean: [0.00795, 0.00073, -0.01471], flip: 0.1181 },
     Measured { scene: "builtin", mode: IndirectMode::Paper, mean: [0.07934, 0.05453, 0.03189], flip: 0.2432 },
     Measured { scene: "builtin", mode: IndirectMode::None, mean: [-0.27563, -0.23915, -0.17034], flip: 0.4050 },
     Measured { scene: "lamp_shade_room", mode: IndirectMode::Face, mean: [-0.05462, -0.05576, -0.05458], flip: 0.1601 },
+    Measured {
+        scene: "lamp_shade_room",
+        mode: IndirectMode::Patch,
+        mean: [-0.00135, -0.00357, -0.00314],
+        flip: 0.1043,
+    },
     Measured { scene: "lamp_shade_room", mode: IndirectMode::Vertex, mean: [-0.00091, 0.00160, 0.00901], flip: 0.1318 },
     Measured { scene: "lamp_shade_room", mode: IndirectMode::Gather, mean: [0.01601, 0.02516, 0.03730], flip: 0.1215 },
     Measured {
@@ -1143,11 +1156,13 @@ const MEASURED: &[Measured] = &[
     },
     Measured { scene: "lamp_shade_room", mode: IndirectMode::None, mean: [-0.60226, -0.58063, -0.55451], flip: 0.7362 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Face, mean: [-0.01624, -0.01425, -0.01310], flip: 0.1498 },
+    Measured { scene: "fig3_spheres", mode: IndirectMode::Patch, mean: [0.03358, 0.03450, 0.03476], flip: 0.0750 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Vertex, mean: [-0.00565, -0.00342, -0.00235], flip: 0.1381 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Gather, mean: [0.00874, 0.01264, 0.01611], flip: 0.1285 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Paper, mean: [-0.14831, -0.13987, -0.13100], flip: 0.2363 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::None, mean: [-0.42221, -0.42376, -0.41922], flip: 0.5063 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Face, mean: [-0.14285, -0.14340, -0.14034], flip: 0.2529 },
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::Patch, mean: [-0.07587, -0.08409, -0.09364], flip: 0.1082 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Vertex, mean: [-0.10325, -0.10807, -0.11302], flip: 0.2173 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Gather, mean: [-0.10349, -0.10701, -0.11059], flip: 0.1688 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Paper, mean: [-0.19829, -0.18755, -0.17173], flip: 0.2978 },
@@ -1217,11 +1232,12 @@ fn radioray_agrees_with_mitsuba_as_measured_in_every_indirect_mode() {
             failures.extend(f);
             lines.push(line);
         }
-        // Planted defect: the default mode's indirect term 3 % too bright, and too dark.
-        for scale in [1.03f32, 0.97] {
-            let (f, _) =
-                method_verdict(&name, IndirectMode::Face, &render(IndirectMode::Face, scale), &theirs, METHOD_WIDTH);
-            planted.push((format!("{name}: indirect x{scale}"), f));
+        // Planted defect: the indirect term 3 % too bright, and too dark, on faces and on patches.
+        for mode in [IndirectMode::Face, IndirectMode::Patch] {
+            for scale in [1.03f32, 0.97] {
+                let (f, _) = method_verdict(&name, mode, &render(mode, scale), &theirs, METHOD_WIDTH);
+                planted.push((format!("{name}: {mode:?} indirect x{scale}"), f));
+            }
         }
         assert_eq!(session.pass1_runs(), 1, "{name}: every mode and scale reads the one pass 1");
         drop(session);
@@ -1307,7 +1323,10 @@ fn bench_quick_preset_runs_end_to_end() {
     assert!(result.status.success(), "radioray bench --preset quick: {said}");
     let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap_or_else(|e| panic!("{name}: {e}\n{said}"));
     let bench = read("bench.csv");
-    assert_eq!(bench.lines().count(), 1 + 95, "a header and the quick preset's 95 configurations: {bench}");
+    let configs =
+        radioray::bench::presets::Preset::new(radioray::bench::presets::PresetName::Quick).configurations().len();
+    assert_eq!(bench.lines().count(), 1 + configs, "a header and the quick preset's {configs} configurations: {bench}");
+    assert!(configs >= 95, "the quick preset lost configurations: {configs}");
     assert!(read("pareto.md").contains("cornell"), "pareto.md names the scene");
     for chart in ["cornell-relmse.png", "cornell-flip.png", "throughput.png"] {
         let (w, h) = image::image_dimensions(out.join(chart)).unwrap_or_else(|e| panic!("{chart}: {e}"));

@@ -201,7 +201,7 @@ fn scripted_switches_of_method_indirect_and_estimator() {
         format!(
             "[[poses]]\nframes = 1\n{pose}[[poses]]\nframes = 1\n{pose}indirect = \"vertex\"\n\
              [[poses]]\nframes = 1\n{pose}method = \"path\"\n[[poses]]\nframes = 1\n{pose}method = \"radioray\"\n\
-             form_factor = \"disc\"\n[[poses]]\nframes = 2\n{pose}form_factor = \"area\"\nindirect = \"face\"\n"
+             form_factor = \"disc\"\n[[poses]]\nframes = 2\n{pose}form_factor = \"area\"\nindirect = \"patch\"\n"
         ),
     )
     .unwrap();
@@ -225,7 +225,7 @@ fn scripted_switches_of_method_indirect_and_estimator() {
     // Pass 1 for the area estimator, once for disc; back to area reuses the first.
     assert!(stdout.contains("pass 1 ran 2 times"), "{stdout}");
     assert!(stdout.contains("4 restarts"), "{stdout}");
-    // The last two frames (area, face) sum to what two frames of an untouched viewer sum to.
+    // The last two frames (area, patch) sum to what two frames of an untouched viewer sum to.
     let single = common::temp("single.exr");
     let args = [
         "view",
@@ -311,11 +311,11 @@ fn keys_switch_method_indirect_and_estimator_save_and_quit() {
             std::thread::sleep(std::time::Duration::from_millis(50));
         }
     };
-    wait_for("radioray face indirect, area form factors");
-    // M to the path tracer and back, I (face → vertex), F (area → disc), P (save), Escape.
+    wait_for("radioray patch indirect, area form factors");
+    // M to the path tracer and back, I (patch → vertex), F (area → disc), P (save), Escape.
     for (key, then) in [
         ("m", "path tracer"),
-        ("m", "radioray face indirect, area form factors"),
+        ("m", "radioray patch indirect, area form factors"),
         ("i", "radioray vertex indirect, area form factors"),
         ("f", "radioray vertex indirect, disc form factors"),
     ] {

@@ -39,6 +39,7 @@ bool has_textures() { bool v = HAS_TEXTURES; return v; }
 #define INDIRECT_FACE 0u
 #define INDIRECT_VERTEX 1u
 #define INDIRECT_GATHER 2u
+#define INDIRECT_PATCH 3u
 
 #define FORM_FACTOR_AREA 0u
 #define FORM_FACTOR_DISC 1u

@@ -7,7 +7,9 @@
 //          cosine rays into pass 1's interpolated unshot radiosity of the side each ray
 //          hits, beyond_first the photons' later bounces of x's face and side;
 // vertex - the same with G gathered once at every pass-1 sample point and side
-//          (camera-independent) and interpolated over each face from its sample points.
+//          (camera-independent) and interpolated over each face from its sample points;
+// patch  - what `face` holds, per patch of the face's grid (src/radiosity/patches.rs),
+//          blended bilinearly between the cells around x.
 // A face's own unshot radiosity is never added at x: it is the light the face reflects
 // directly, which pass 2 computes exactly through the form factors.
 #ifndef RADIORAY_INDIRECT_GLSL
@@ -76,11 +78,39 @@ vec3 gather_unshot(vec3 x, vec3 n, uint count, uint pattern, inout uint rays) {
 }
 
 #ifndef INDIRECT_GATHERS_VERTICES
+#include "patches.glsl"
+layout(std430, set = 0, binding = BINDING_PATCH_INDIRECT) readonly buffer PatchIndirectBuffer { PatchIndirect patch_indirect[]; };
+
+// The indirect irradiance at x on `side` of `face` from its patches: the bilinear blend of
+// the 2 x 2 cells whose centres surround x, powers over areas (a cell the face only
+// grazes weighs by the little area it has; at the border the edge cells carry on).
+vec3 patch_irradiance(uint face, uint side, vec3 x) {
+    FacePatches g = face_patches[face];
+    vec2 c = patch_coordinates(g, x) - 0.5;
+    vec2 base = floor(c);
+    vec2 f = clamp(c - base, 0.0, 1.0);
+    ivec2 top = ivec2(int(g.cells_u), int(g.cells_v)) - 1;
+    ivec2 b = clamp(ivec2(base), ivec2(-1), top);
+    vec4 sum = vec4(0.0);
+    for (int j = 0; j < 2; ++j) {
+        for (int i = 0; i < 2; ++i) {
+            ivec2 cell = clamp(b + ivec2(i, j), ivec2(0), top);
+            float w = (i == 0 ? 1.0 - f.x : f.x) * (j == 0 ? 1.0 - f.y : f.y);
+            uint index = g.first_patch + uint(cell.y) * g.cells_u + uint(cell.x);
+            sum += w * patch_indirect[2u * index + side].power_area;
+        }
+    }
+    return sum.w > 0.0 ? sum.rgb / sum.w : vec3(0.0);
+}
+
 // The indirect radiosity at diffuse point x (normal n, facing the viewer) on `side` of
 // face `face`, for reflectance rho (the texel's).
 vec3 indirect_at(uint face, uint side, vec3 x, vec3 n, vec3 rho, uint pattern, inout uint rays) {
     if (indirect_mode() == INDIRECT_VERTEX) {
         return rho * (interpolate_samples(face, side, x, true) + face_indirect[face].beyond_first[side].rgb);
+    }
+    if (indirect_mode() == INDIRECT_PATCH) {
+        return rho * patch_irradiance(face, side, x);
     }
     if (indirect_mode() == INDIRECT_GATHER) {
         return rho * (gather_unshot(x, n, max(frame.gather_rays, 1u), pattern, rays) + face_indirect[face].beyond_first[side].rgb);

@@ -179,6 +179,21 @@ struct FaceIndirect {
     vec4 beyond_first[2];  // less the first bounce off directly lit diffuse surfaces
 };
 
+// A face's patch grid (src/gpu/layout.rs, GpuFacePatches).
+struct FacePatches {
+    vec3 origin;
+    uint first_patch;
+    vec3 axis_u;  // u = (x - origin) . axis_u in [0, 1]
+    uint cells_u;
+    vec3 axis_v;
+    uint cells_v;
+};
+
+// Per patch and side: rgb = indirect power landed (W), w = area (m^2).
+struct PatchIndirect {
+    vec4 power_area;
+};
+
 struct EnergySums {
     vec4 rho_area;        // rgb = sum rho_i A_i, w = sum A_i
     vec4 value_area;      // rgb = sum U_i A_i
@@ -236,6 +251,9 @@ struct ReduceParams {
 #define PHOTON_FLIGHTS 4u
 #define PHOTON_MAX_FLIGHTS 32u
 #define PHOTON_MAX_SEGMENTS 48u
+#define PATCH_INDIRECT 0u
+#define PATCH_LAST_FLIGHT 1u
+#define PATCH_CLASSES 2u
 #define PHOTON_FLAG_VERTEX_STEP 1u
 #define PHOTON_FLAG_DROP_ONE 2u
 

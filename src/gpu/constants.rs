@@ -44,6 +44,10 @@ pub mod binding {
     /// index of every BLAS entry, per instance from its custom index on.
     pub const TLAS: u32 = 19;
     pub const ACCEL_PRIMS: u32 = 20;
+    /// The indirect term on patches (`--indirect patch`, src/radiosity/patches.rs): each
+    /// face's patch grid (the photons bin by it) and the per-patch result pass 2 reads.
+    pub const FACE_PATCHES: u32 = 21;
+    pub const PATCH_INDIRECT: u32 = 22;
 }
 
 /// Modes of the probe kernel (shaders/probe.comp; `PROBE_*` in the shaders). Random
@@ -134,6 +138,8 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_UVS", binding::UVS),
     ("BINDING_TLAS", binding::TLAS),
     ("BINDING_ACCEL_PRIMS", binding::ACCEL_PRIMS),
+    ("BINDING_FACE_PATCHES", binding::FACE_PATCHES),
+    ("BINDING_PATCH_INDIRECT", binding::PATCH_INDIRECT),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
     ("SPEC_AREA_LIGHTS", spec_id::AREA_LIGHTS),
     ("SPEC_POINT_LIGHTS", spec_id::POINT_LIGHTS),

@@ -302,6 +302,30 @@ pub struct GpuFaceIndirect {
     pub beyond_first: [[f32; 4]; 2],
 }
 
+/// A face's patch grid (src/radiosity/patches.rs): cell (i, j) of `cells_u × cells_v` holds
+/// the points x with u = (x − origin) · axis_u and v = (x − origin) · axis_v in
+/// [i / cells_u, (i + 1) / cells_u) × [j / cells_v, (j + 1) / cells_v), clamped to the grid;
+/// a face of one cell has zero axes. Its patches are `first_patch ..` in row order (u fastest).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuFacePatches {
+    pub origin: [f32; 3],
+    pub first_patch: u32,
+    pub axis_u: [f32; 3],
+    pub cells_u: u32,
+    pub axis_v: [f32; 3],
+    pub cells_v: u32,
+}
+
+/// One patch side as pass 2 reads it (index 2·patch + side): rgb = the indirect power
+/// that lands on it (W, every bounce after the direct light, tail included), w = its area
+/// (m²). Pass 2 divides the bilinear blend of the powers by that of the areas.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPatchIndirect {
+    pub power_area: [f32; 4],
+}
+
 /// One partial (or the final) result of the energy reduction, per channel.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -412,6 +436,23 @@ pub mod photon {
     /// First word of a special total's three (low, high) pairs.
     pub fn special_index(faces: u32, special: u32) -> usize {
         (faces as usize * 2 * CLASSES as usize + special as usize) * 6
+    }
+
+    /// The per-patch bins, after the specials: every arrival after the direct light, and
+    /// the last flight's (the tail's basis), per patch and side, as the face bins hold them.
+    pub const PATCH_INDIRECT: u32 = 0;
+    pub const PATCH_LAST_FLIGHT: u32 = 1;
+    pub const PATCH_CLASSES: u32 = 2;
+
+    /// u32 words of the bins of `faces` faces and `patches` patches.
+    pub fn all_bin_words(faces: u32, patches: u32) -> u64 {
+        bin_words(faces) + patches as u64 * 2 * PATCH_CLASSES as u64 * 6
+    }
+
+    /// First word of (patch, side, class)'s three (low, high) pairs.
+    pub fn patch_bin_index(faces: u32, patch: u32, side: u32, class: u32) -> usize {
+        bin_words(faces) as usize
+            + (((patch as usize * 2 + side as usize) * PATCH_CLASSES as usize) + class as usize) * 6
     }
 }
 

@@ -18,13 +18,13 @@ use std::sync::OnceLock;
 use super::energy::EnergyReport;
 use super::pass1::Pass1Result;
 use super::RadiositySettings;
-use crate::gpu::layout::{GpuFaceIndirect, GpuSource};
+use crate::gpu::layout::{GpuFaceIndirect, GpuFacePatches, GpuPatchIndirect, GpuSource};
 use crate::resident::arrays::SceneArrays;
 use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";
 /// Bump when the payload layout or anything pass 1 computes changes meaning.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// 64-bit FNV-1a: a stable hash (std's hasher may change between Rust releases, which
@@ -98,7 +98,7 @@ pub fn cache_key(
     }
     // The indirect mode is pass 2's business: both modes share one pass-1 result.
     let pass1 = format!(
-        "{:?}|{}|{}|{}|{:?}|{}|{}|{}|{}",
+        "{:?}|{}|{}|{}|{:?}|{}|{}|{}|{}|{}",
         render.form_factor,
         render.shadow_rays,
         render.adaptive_shadow_rays,
@@ -107,6 +107,7 @@ pub fn cache_key(
         settings.unshot_target,
         settings.photons,
         settings.max_auto_steps,
+        settings.patches,
         settings.inject_photon_loss
     );
     h.write(pass1.as_bytes());
@@ -128,6 +129,9 @@ fn encode(result: &Pass1Result) -> Vec<u8> {
     push_section(&mut payload, bytemuck::cast_slice(&result.sample_radiosity));
     push_section(&mut payload, bytemuck::cast_slice(&result.face_shot));
     push_section(&mut payload, bytemuck::cast_slice(&result.face_unshot));
+    push_section(&mut payload, bytemuck::cast_slice(&result.patches.grids));
+    push_section(&mut payload, bytemuck::cast_slice(&result.patches.areas));
+    push_section(&mut payload, bytemuck::cast_slice(&result.patch_indirect));
     // The report is small and for people: TOML keeps it readable in a hex dump too.
     let report = toml::to_string(&result.report).unwrap_or_default();
     push_section(&mut payload, report.as_bytes());
@@ -167,12 +171,24 @@ fn decode(payload: &[u8]) -> Option<Pass1Result> {
     let sample_radiosity: Vec<[f32; 4]> = r.section()?;
     let face_shot: Vec<[f32; 4]> = r.section()?;
     let face_unshot: Vec<[[f32; 4]; 2]> = r.section()?;
+    let grids: Vec<GpuFacePatches> = r.section()?;
+    let areas: Vec<f32> = r.section()?;
+    let patch_indirect: Vec<GpuPatchIndirect> = r.section()?;
     let report_bytes: Vec<u8> = r.section()?;
     let report: EnergyReport = toml::from_str(std::str::from_utf8(&report_bytes).ok()?).ok()?;
     if !r.0.is_empty() {
         return None;
     }
-    Some(Pass1Result { sources, indirect, sample_radiosity, face_shot, face_unshot, report })
+    Some(Pass1Result {
+        sources,
+        indirect,
+        sample_radiosity,
+        face_shot,
+        face_unshot,
+        patches: super::patches::PatchLayout { grids, areas },
+        patch_indirect,
+        report,
+    })
 }
 
 /// The default cache file of a key: `pass1-KEY.rrcache` in the user's cache folder

@@ -106,6 +106,17 @@ pub struct EnergyReport {
     pub area: f64,
     pub unshot_area: [f64; 3],
     pub steps: Vec<StepReport>,
+    /// The patches the photons were binned on (`--indirect patch`).
+    pub patches: PatchReport,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PatchReport {
+    pub count: u32,
+    /// Faces cut into a grid of more than one cell.
+    pub faces_split: u32,
+    /// The cell side the budget asked for, m.
+    pub cell_size: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

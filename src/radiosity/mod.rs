@@ -7,6 +7,7 @@ pub mod energy;
 pub mod pass1;
 pub mod pass1_photons;
 pub mod pass1_vertex_radiosity;
+pub mod patches;
 pub mod reduce_energy;
 pub mod report;
 pub mod sources;
@@ -46,7 +47,6 @@ pub enum IndirectMode {
     None,
     /// Constant per face as the paper says, per side, from pass 1's photons: what lands on
     /// the side after the direct light, closed with a power-iteration tail.
-    #[default]
     Face,
     /// The paper's literal global ambient: I_i = ρ_i · R · Σ U_j A_j / Σ A_j with
     /// R = 1 / (1 − ρ_avg), on both sides of every face (assumes a closed room).
@@ -57,6 +57,11 @@ pub enum IndirectMode {
     /// The first bounce traced per visible point (`--gather-rays` cosine rays into pass 1's
     /// unshot radiosity, the side each ray sees), plus the photons' further bounces.
     Gather,
+    /// `face`'s photons binned per patch (`--patches` over the scene, a grid on each large
+    /// face) and blended bilinearly between patches: the term follows the light over a face
+    /// (the default: FLIP against Mitsuba 1.5-3 times lower than `face`'s on the shipped scenes).
+    #[default]
+    Patch,
 }
 
 impl IndirectMode {
@@ -67,6 +72,7 @@ impl IndirectMode {
             IndirectMode::None | IndirectMode::Face | IndirectMode::Paper => 0,
             IndirectMode::Vertex => 1,
             IndirectMode::Gather => 2,
+            IndirectMode::Patch => 3,
         }
     }
 }
@@ -85,6 +91,8 @@ pub struct RadiositySettings {
     pub photons: u32,
     /// Most steps `auto` may take, so a scene that cannot reach the target still ends.
     pub max_auto_steps: u32,
+    /// About how many patches the scene's indirect term is binned on (`--indirect patch`).
+    pub patches: u32,
     /// Fault injection for the energy-balance test only: one photon per shooter vanishes.
     #[doc(hidden)]
     pub inject_photon_loss: bool,
@@ -100,10 +108,11 @@ impl Default for RadiositySettings {
         RadiositySettings {
             sources: SourceLimit::All,
             unshot_target: 0.05,
-            indirect: IndirectMode::Face,
+            indirect: IndirectMode::Patch,
             gather_rays: 16,
             photons: 1 << 16,
             max_auto_steps: 256,
+            patches: patches::DEFAULT_PATCHES,
             inject_photon_loss: false,
             inject_indirect_scale: 1.0,
         }

@@ -17,11 +17,14 @@ use glam::DVec3;
 use super::energy::{EnergyReport, PaperAmbient, PhotonBalance, StepReport};
 use super::pass1_photons::{self, PhotonPass};
 use super::pass1_vertex_radiosity::{self, add_ms, lum};
+use super::patches::{self, PatchLayout};
 use super::reduce_energy::{self, ReductionPlan};
 use super::sources::{source_set, Shooter};
 use super::{RadiositySettings, SourceLimit};
 use crate::error::{Error, Result};
-use crate::gpu::layout::{pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuSource};
+use crate::gpu::layout::{
+    pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuPatchIndirect, GpuSource,
+};
 use crate::gpu::{shaders, Buffer, Timestamps};
 use crate::resident::arrays::SceneArrays;
 use crate::resident::buffers::binding;
@@ -52,6 +55,10 @@ pub struct Pass1Result {
     /// vertex steps' shooters, as the photons measure it (the face's exact mean, where the
     /// sample points see only its corners).
     pub face_unshot: Vec<[[f32; 4]; 2]>,
+    /// The patch grids the photons were binned on, and per patch and side (index
+    /// 2·patch + side) the indirect power that landed and the area (`--indirect patch`).
+    pub patches: PatchLayout,
+    pub patch_indirect: Vec<GpuPatchIndirect>,
     pub report: EnergyReport,
 }
 
@@ -209,8 +216,10 @@ pub fn run(
     }
     prepared.buffers.faces.upload(ctx, bytemuck::cast_slice(&faces))?;
     drop(vertex_set);
+    let patch_layout = patches::layout(&prepared.arrays, settings.patches);
+    let face_patches = Buffer::storage_with(ctx, "face patches", &patch_layout.grids)?;
     let mut photon_set = scene_set.clone();
-    photon_set.push((binding::FACES, &prepared.buffers.faces));
+    photon_set.extend([(binding::FACES, &prepared.buffers.faces), (binding::FACE_PATCHES, &face_patches)]);
     let face_count = faces.len() as u32;
     // The fixed-point scale only needs a bound of the order of the total.
     let bound: DVec3 = shots.iter().map(|s| s.power).sum::<DVec3>() * 2.0;
@@ -218,7 +227,8 @@ pub fn run(
     for (shot, n) in shots.iter_mut().zip(pass1_photons::share(settings.photons, &powers)) {
         shot.photon.photons = n;
     }
-    let mut pass = PhotonPass::new(renderer, face_count, bound, seed, settings.inject_photon_loss)?;
+    let mut pass =
+        PhotonPass::new(renderer, face_count, patch_layout.count(), bound, seed, settings.inject_photon_loss)?;
     let mut pass2_sources = Vec::new();
     let mut balances = Vec::with_capacity(shots.len());
     let mut face_unshot = Vec::new();
@@ -315,6 +325,8 @@ pub fn run(
     let sums = reduce_energy::read_result(ctx, &partials_buf, &plan)?;
     let mut indirect: Vec<GpuFaceIndirect> = prepared.buffers.indirect.read_as(ctx)?;
     indirect.truncate(faces.len());
+    let patch_indirect =
+        patches::patch_indirect(&pass.read_words(renderer)?, face_count, &patch_layout, pass.unit, tail);
 
     let d3 = |v: [f32; 4]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
     let area = sums.rho_area[3] as f64;
@@ -351,6 +363,7 @@ pub fn run(
                 unshot_fraction: s.unshot_fraction,
             })
             .collect(),
+        patches: patches::report(&patch_layout, &prepared.arrays, settings.patches),
     };
     let result = Pass1Result {
         sources: pass2_sources,
@@ -358,6 +371,8 @@ pub fn run(
         sample_radiosity: radiosity,
         face_shot: faces.iter().map(|f| f.shot).collect(),
         face_unshot,
+        patches: patch_layout,
+        patch_indirect,
         report,
     };
     let timing = Pass1Timing {
@@ -367,3 +382,4 @@ pub fn run(
     };
     Ok((result, timing))
 }
+

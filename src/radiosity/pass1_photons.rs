@@ -66,7 +66,7 @@ pub struct PhotonPass {
 /// The kernel's bindings: the scene's, the faces (kill rule) and the bins.
 pub fn bindings() -> Vec<u32> {
     let mut b = binding::SCENE.to_vec();
-    b.extend([binding::FACES, binding::PHOTON_BINS]);
+    b.extend([binding::FACES, binding::FACE_PATCHES, binding::PHOTON_BINS]);
     b
 }
 
@@ -75,12 +75,19 @@ fn units(words: &[u32]) -> Vec<u64> {
 }
 
 impl PhotonPass {
-    /// Empty bins for `face_count` faces. `bound` is an upper bound of the total power the
+    /// Empty bins for `face_count` faces and `patch_count` patches. `bound` is an upper bound of the total power the
     /// shooters will shoot (W, rgb): the fixed-point scale is set from it, so no sum can
     /// overflow.
-    pub fn new(renderer: &Renderer, face_count: u32, bound: DVec3, seed: u32, drop_one: bool) -> Result<PhotonPass> {
+    pub fn new(
+        renderer: &Renderer,
+        face_count: u32,
+        patch_count: u32,
+        bound: DVec3,
+        seed: u32,
+        drop_one: bool,
+    ) -> Result<PhotonPass> {
         let ctx = &renderer.ctx;
-        let bins = Buffer::storage(ctx, "photon bins", photon::bin_words(face_count) * 4)?;
+        let bins = Buffer::storage(ctx, "photon bins", photon::all_bin_words(face_count, patch_count) * 4)?;
         let unit: [f64; 3] = std::array::from_fn(|c| bound[c] / photon::FIXED_ONE);
         let fixed_scale: [f32; 4] =
             std::array::from_fn(|c| if c < 3 && bound[c] > 0.0 { (photon::FIXED_ONE / bound[c]) as f32 } else { 0.0 });
@@ -181,6 +188,11 @@ impl PhotonPass {
         let offset = photon::bin_index(face, side, class) as u64 * 4;
         let u = units(&bytemuck::pod_collect_to_vec::<u8, u32>(&self.bins.read_range(&renderer.ctx, offset, 24)?));
         Ok(DVec3::new(u[0] as f64 * self.unit[0], u[1] as f64 * self.unit[1], u[2] as f64 * self.unit[2]))
+    }
+
+    /// Every word of the bins: the faces', the specials, the patches'.
+    pub fn read_words(&self, renderer: &Renderer) -> Result<Vec<u32>> {
+        self.bins.read_as(&renderer.ctx)
     }
 
     /// Every (face, side, class) bin as W (rgb): `[face][side][class]`.

@@ -63,6 +63,11 @@ pub fn format_report(r: &EnergyReport) -> String {
         "  indirect component lands  {} (Σ over faces and sides of irradiance × area)",
         rgb(r.indirect_landed)
     );
+    let _ = writeln!(
+        out,
+        "  patches (--indirect patch): {} ({} faces cut into cells about {:.3} m on a side)",
+        r.patches.count, r.patches.faces_split, r.patches.cell_size
+    );
     match &r.paper {
         Some(paper) => {
             let _ = writeln!(

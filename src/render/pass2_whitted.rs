@@ -17,7 +17,15 @@ pub use super::tiles::PassTiming;
 /// them against the SPIR-V).
 pub fn bindings() -> Vec<u32> {
     let mut b = binding::SCENE.to_vec();
-    b.extend([binding::SAMPLES, binding::SAMPLE_RADIOSITY, binding::SAMPLE_GATHERED, binding::FACES, binding::OUTPUT]);
+    b.extend([
+        binding::SAMPLES,
+        binding::SAMPLE_RADIOSITY,
+        binding::SAMPLE_GATHERED,
+        binding::FACES,
+        binding::FACE_PATCHES,
+        binding::PATCH_INDIRECT,
+        binding::OUTPUT,
+    ]);
     b
 }
 

@@ -278,6 +278,12 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             }
             buffers.sample_unshot.upload(ctx, bytemuck::cast_slice(&unshot))?;
         }
+        if indirect == IndirectMode::Patch && !pass1.patches.grids.is_empty() {
+            let mut values = pass1.patch_indirect.clone();
+            values.iter_mut().for_each(|v| v.power_area[..3].iter_mut().for_each(|c| *c *= scale));
+            buffers.face_patches = Buffer::storage_with(ctx, "face patches", &pass1.patches.grids)?;
+            buffers.patch_indirect = Buffer::storage_with(ctx, "patch indirect", &values)?;
+        }
         // Pass 2 lights the scene from the sources that shot, with the radiosity they
         // shot, and from the emitters that took no step, with their emission.
         // (With none shot, pass 2 reads no source: the buffer may hold anything.)

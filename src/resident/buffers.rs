@@ -4,7 +4,7 @@
 use super::arrays::SceneArrays;
 use crate::bvh::Bvh;
 use crate::error::Result;
-use crate::gpu::layout::{GpuFaceIndirect, GpuFrame};
+use crate::gpu::layout::{GpuFaceIndirect, GpuFacePatches, GpuFrame, GpuPatchIndirect};
 use crate::gpu::{AccelKind, AccelStructure, Buffer, GpuContext};
 
 /// Binding numbers of set 0 (src/gpu/constants.rs, generated into the shaders).
@@ -35,6 +35,10 @@ pub struct SceneBuffers {
     pub sample_unshot: Buffer,
     /// The first-bounce irradiance gathered at each sample point and side (`vertex`).
     pub sample_gathered: Buffer,
+    /// `--indirect patch`: every face's patch grid and the per-patch indirect power, as
+    /// pass 1 left them (until then every face is one patch of nothing).
+    pub face_patches: Buffer,
+    pub patch_indirect: Buffer,
     /// The driver's acceleration structures of the same primitives, under `--accel rayquery`.
     pub accel: Option<AccelStructure>,
 }
@@ -66,6 +70,12 @@ impl SceneBuffers {
             faces: Buffer::storage_with(ctx, "faces", &super::arrays::gpu_faces(arrays))?,
             sample_unshot: Buffer::storage(ctx, "sample unshot radiosity", arrays.samples.len() as u64 * 32)?,
             sample_gathered: Buffer::storage(ctx, "sample gathered irradiance", arrays.samples.len() as u64 * 32)?,
+            face_patches: Buffer::storage_with(
+                ctx,
+                "face patches",
+                &vec![GpuFacePatches { cells_u: 1, cells_v: 1, ..Default::default() }; arrays.faces.len().max(1)],
+            )?,
+            patch_indirect: Buffer::storage_with(ctx, "patch indirect", &[GpuPatchIndirect::default(); 2])?,
         })
     }
 
@@ -76,6 +86,8 @@ impl SceneBuffers {
             (binding::SAMPLE_RADIOSITY, &self.sample_unshot),
             (binding::SAMPLE_GATHERED, &self.sample_gathered),
             (binding::FACES, &self.faces),
+            (binding::FACE_PATCHES, &self.face_patches),
+            (binding::PATCH_INDIRECT, &self.patch_indirect),
         ]
     }
 

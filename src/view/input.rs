@@ -99,7 +99,8 @@ impl Viewer {
                 use IndirectMode::*;
                 let r = &mut self.options.radiosity;
                 r.indirect = match r.indirect {
-                    Face => Vertex,
+                    Face => Patch,
+                    Patch => Vertex,
                     Vertex => Gather,
                     Gather => Paper,
                     Paper => None,

@@ -1,0 +1,285 @@
+//! The indirect term on patches (`--indirect patch`): pass 1's photons are binned per
+//! patch and side as well as per face, so the term follows the light over a large face
+//! (a Cornell wall is one quad) instead of being one constant there.
+//!
+//! Every diffuse planar face is cut into a grid of cells about `h` on a side in its own
+//! plane, `h` chosen so the scene holds about the budget's number of patches (`--patches`);
+//! a face smaller than a cell, a curved face or one that reflects nothing diffusely is one
+//! patch. A cell's area is the exact area of the face polygon inside it, so a cell the
+//! polygon only grazes has the area it really has.
+//!
+//! Pass 2 (shaders/common/indirect.glsl) reads the bilinear blend of the 2 × 2 cells
+//! around the shaded point, powers over areas: E(x) = Σ w_i Φ_i / Σ w_i A_i. Inside a face
+//! it is the bilinear interpolation of the cells' irradiance (no visible cell edges); a
+//! cell with little area weighs little; the two sides are never mixed, and faces are never
+//! blended with each other (a wall's term does not reach through to the next room).
+
+use glam::{DVec2, DVec3, Vec3};
+
+use crate::gpu::layout::{photon, GpuFacePatches, GpuPatchIndirect};
+use crate::resident::arrays::SceneArrays;
+
+/// Patches of the whole scene `--patches` asks for by default.
+pub const DEFAULT_PATCHES: u32 = 1024;
+/// Most cells along either axis of one face (a long thin face is not cut into slivers
+/// finer than the rest of the scene either).
+pub const MAX_CELLS_PER_AXIS: u32 = 64;
+
+/// Every face's patch grid and every patch's area.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PatchLayout {
+    /// Per face, as pass 1's photons and pass 2 read it.
+    pub grids: Vec<GpuFacePatches>,
+    /// Per patch, m².
+    pub areas: Vec<f32>,
+}
+
+/// What `--stats` says of a layout: its patches, the faces cut, the cell side asked for.
+pub fn report(layout: &PatchLayout, arrays: &SceneArrays, budget: u32) -> super::energy::PatchReport {
+    super::energy::PatchReport {
+        count: layout.count(),
+        faces_split: layout.grids.iter().filter(|g| g.cells_u * g.cells_v > 1).count() as u32,
+        cell_size: cell_size(arrays, budget),
+    }
+}
+
+/// The faces a grid may cut: planar, with a diffuse reflectance, of some area.
+fn splittable(arrays: &SceneArrays, f: &crate::resident::arrays::Face) -> bool {
+    f.polygon.len() >= 3 && f.area > 0.0 && arrays.materials[f.material as usize].albedo[..3].iter().any(|&a| a > 0.0)
+}
+
+/// The cell side that cuts the splittable area into `budget` squares (infinite: no cut).
+fn cell_size(arrays: &SceneArrays, budget: u32) -> f64 {
+    let area: f64 = arrays.faces.iter().filter(|f| splittable(arrays, f)).map(|f| f.area as f64).sum();
+    if area > 0.0 && budget > 0 {
+        (area / budget as f64).sqrt()
+    } else {
+        f64::INFINITY
+    }
+}
+
+impl PatchLayout {
+    pub fn count(&self) -> u32 {
+        self.areas.len() as u32
+    }
+
+    /// The cell of face `face` that holds point x, as the photons' shader computes it.
+    pub fn patch_at(&self, face: usize, x: Vec3) -> u32 {
+        let g = &self.grids[face];
+        let o = Vec3::from(g.origin);
+        let cell = |axis: [f32; 3], n: u32| {
+            let t = (x - o).dot(Vec3::from(axis)) * n as f32;
+            (t.floor().max(0.0) as u32).min(n - 1)
+        };
+        g.first_patch + cell(g.axis_v, g.cells_v) * g.cells_u + cell(g.axis_u, g.cells_u)
+    }
+}
+
+/// The patch grids of a scene for a budget of about `budget` patches.
+pub fn layout(arrays: &SceneArrays, budget: u32) -> PatchLayout {
+    let h = cell_size(arrays, budget);
+    let mut out = PatchLayout::default();
+    for f in &arrays.faces {
+        let first_patch = out.areas.len() as u32;
+        let grid = if splittable(arrays, f) { planar_grid(&f.polygon, h) } else { None };
+        match grid {
+            Some((g, areas)) => {
+                out.grids.push(GpuFacePatches { first_patch, ..g });
+                out.areas.extend(areas);
+            }
+            None => {
+                out.grids.push(GpuFacePatches { first_patch, cells_u: 1, cells_v: 1, ..Default::default() });
+                out.areas.push(f.area);
+            }
+        }
+    }
+    out
+}
+
+/// A planar polygon's grid of cells about `h` on a side (its frame along its longest
+/// edge), with the polygon's area in each cell; None where one cell holds it all.
+fn planar_grid(polygon: &[Vec3], h: f64) -> Option<(GpuFacePatches, Vec<f32>)> {
+    let p: Vec<DVec3> = polygon.iter().map(|v| v.as_dvec3()).collect();
+    let mut newell = DVec3::ZERO;
+    for i in 1..p.len() - 1 {
+        newell += (p[i] - p[0]).cross(p[i + 1] - p[0]);
+    }
+    let n = newell.try_normalize()?;
+    let longest = (0..p.len()).map(|i| p[(i + 1) % p.len()] - p[i]).max_by(|a, b| a.length().total_cmp(&b.length()))?;
+    let e_u = longest.try_normalize()?;
+    let e_v = n.cross(e_u);
+    let flat: Vec<DVec2> = p.iter().map(|v| DVec2::new((*v - p[0]).dot(e_u), (*v - p[0]).dot(e_v))).collect();
+    let (lo, hi) = flat
+        .iter()
+        .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+    let size = hi - lo;
+    let cells = |l: f64| ((l / h).round().max(1.0) as u32).min(MAX_CELLS_PER_AXIS);
+    let (nu, nv) = (cells(size.x), cells(size.y));
+    if nu * nv <= 1 || size.min_element() <= 0.0 {
+        return None;
+    }
+    let origin = p[0] + lo.x * e_u + lo.y * e_v;
+    let mut areas = Vec::with_capacity((nu * nv) as usize);
+    for j in 0..nv {
+        for i in 0..nu {
+            let a = lo + size * DVec2::new(i as f64 / nu as f64, j as f64 / nv as f64);
+            let b = lo + size * DVec2::new((i + 1) as f64 / nu as f64, (j + 1) as f64 / nv as f64);
+            areas.push(polygon_area(&clip_to_rect(&flat, a, b)) as f32);
+        }
+    }
+    let axis = |e: DVec3, l: f64| (e / l).as_vec3().to_array();
+    let grid = GpuFacePatches {
+        origin: origin.as_vec3().to_array(),
+        first_patch: 0,
+        axis_u: axis(e_u, size.x),
+        cells_u: nu,
+        axis_v: axis(e_v, size.y),
+        cells_v: nv,
+    };
+    Some((grid, areas))
+}
+
+/// A convex polygon clipped to the rectangle [a, b] (Sutherland–Hodgman, one edge at a time).
+fn clip_to_rect(polygon: &[DVec2], a: DVec2, b: DVec2) -> Vec<DVec2> {
+    let mut out = polygon.to_vec();
+    // Each half-plane as (axis, bound, keep below): x ≥ a.x, x ≤ b.x, y ≥ a.y, y ≤ b.y.
+    for (axis, bound, below) in [(0, a.x, false), (0, b.x, true), (1, a.y, false), (1, b.y, true)] {
+        let inside = |v: DVec2| if below { v[axis] <= bound } else { v[axis] >= bound };
+        let input = std::mem::take(&mut out);
+        for k in 0..input.len() {
+            let (s, e) = (input[k], input[(k + 1) % input.len()]);
+            let cross = |s: DVec2, e: DVec2| s + (e - s) * ((bound - s[axis]) / (e[axis] - s[axis]));
+            match (inside(s), inside(e)) {
+                (true, true) => out.push(e),
+                (true, false) => out.push(cross(s, e)),
+                (false, true) => {
+                    out.push(cross(s, e));
+                    out.push(e);
+                }
+                (false, false) => {}
+            }
+        }
+    }
+    out
+}
+
+fn polygon_area(p: &[DVec2]) -> f64 {
+    if p.len() < 3 {
+        return 0.0;
+    }
+    0.5 * (0..p.len()).map(|i| p[i].perp_dot(p[(i + 1) % p.len()])).sum::<f64>().abs()
+}
+
+/// Per patch and side (index 2·patch + side), what pass 2 reads: the power that landed
+/// after the direct light plus the tail's `tail[c]` times the last flight's, and the area.
+/// `words` are the photon bins (faces first, then the patches), `unit` W per fixed-point unit.
+pub fn patch_indirect(
+    words: &[u32],
+    faces: u32,
+    layout: &PatchLayout,
+    unit: [f64; 3],
+    tail: [f64; 3],
+) -> Vec<GpuPatchIndirect> {
+    let watts = |w: usize, c: usize| (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64 * unit[c];
+    let mut out = Vec::with_capacity(2 * layout.areas.len());
+    for (patch, &area) in layout.areas.iter().enumerate() {
+        for side in 0..2 {
+            let landed = photon::patch_bin_index(faces, patch as u32, side, photon::PATCH_INDIRECT);
+            let last = photon::patch_bin_index(faces, patch as u32, side, photon::PATCH_LAST_FLIGHT);
+            let power: [f64; 3] = std::array::from_fn(|c| watts(landed, c) + tail[c] * watts(last, c));
+            out.push(GpuPatchIndirect { power_area: [power[0] as f32, power[1] as f32, power[2] as f32, area] });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad_arrays(polygons: &[Vec<Vec3>]) -> SceneArrays {
+        let mut scene = crate::scene::cornell_box();
+        scene.objects.clear();
+        for (k, p) in polygons.iter().enumerate() {
+            scene.objects.push(crate::scene::Object {
+                name: format!("polygon {k}"),
+                material: 0,
+                shape: crate::scene::Shape::Polygon { vertices: p.clone() },
+                source: None,
+            });
+        }
+        crate::resident::arrays::scene_arrays(&scene)
+    }
+
+    #[test]
+    fn cells_hold_the_whole_face_and_the_budget_is_kept() {
+        // A 2 × 1 rectangle, a right triangle and a pentagon, none aligned with the axes.
+        let r = glam::Mat3::from_rotation_y(0.3) * glam::Mat3::from_rotation_x(0.7);
+        let polygons: Vec<Vec<Vec3>> = [
+            vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(2.0, 0.0, 0.0),
+                Vec3::new(2.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+            ],
+            vec![Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 1.5, 1.0)],
+            vec![
+                Vec3::new(0.0, 0.0, 2.0),
+                Vec3::new(1.0, -0.2, 2.0),
+                Vec3::new(1.4, 0.7, 2.0),
+                Vec3::new(0.5, 1.3, 2.0),
+                Vec3::new(-0.3, 0.8, 2.0),
+            ],
+        ]
+        .into_iter()
+        .map(|p| p.into_iter().map(|v| r * v).collect())
+        .collect();
+        let arrays = quad_arrays(&polygons);
+        for budget in [1, 16, 256, 4096] {
+            let layout = layout(&arrays, budget);
+            for (face, f) in arrays.faces.iter().enumerate() {
+                let g = layout.grids[face];
+                let cells =
+                    (g.first_patch..g.first_patch + g.cells_u * g.cells_v).map(|p| layout.areas[p as usize] as f64);
+                let sum: f64 = cells.sum();
+                assert!(
+                    (sum / f.area as f64 - 1.0).abs() < 1e-5,
+                    "budget {budget}, face {face}: cells {sum}, face {}",
+                    f.area
+                );
+            }
+            let count = layout.count() as f64;
+            assert!(count <= 1.6 * budget as f64 + 3.0, "budget {budget}: {count} patches");
+            if budget >= 256 {
+                assert!(count >= 0.6 * budget as f64, "budget {budget}: {count} patches");
+            }
+        }
+    }
+
+    #[test]
+    fn a_point_falls_in_the_cell_whose_area_holds_it() {
+        // Points of the rectangle land in cells of non-zero area, each cell in turn, and a
+        // point on the border (or just off it by rounding) still finds a cell of the face.
+        let p = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(2.0, 0.0, 1.0),
+            Vec3::new(0.0, 0.0, 1.0),
+        ];
+        let arrays = quad_arrays(&[p]);
+        let layout = layout(&arrays, 32);
+        let g = layout.grids[0];
+        assert_eq!((g.cells_u, g.cells_v), (8, 4));
+        let mut seen = vec![0u32; 32];
+        for j in 0..40 {
+            for i in 0..80 {
+                let x = Vec3::new((i as f32 + 0.5) / 40.0, 0.0, (j as f32 + 0.5) / 40.0);
+                seen[layout.patch_at(0, x) as usize] += 1;
+            }
+        }
+        assert!(seen.iter().all(|&n| n == 100), "{seen:?}");
+        for x in [Vec3::new(-1e-6, 0.0, -1e-6), Vec3::new(2.0 + 1e-6, 0.0, 1.0 + 1e-6)] {
+            assert!(layout.patch_at(0, x) < 32);
+        }
+    }
+}
