@@ -934,6 +934,28 @@ fn rho_098_is_finite_with_an_energy_factor_of_50() {
 }
 
 #[test]
+fn a_closed_room_that_reflects_99_3_percent_keeps_its_whole_tail() {
+    // rho_098 with ρ = 0.993 everywhere: the photons' q (0.993) lies between the 0.99 the
+    // tail was once clamped at and the 0.995 above which a scene is refused. The tail
+    // q / (1 − q) must be the exact one (141.9), or the light after the last flight is
+    // lost without a word (with the clamp at 0.99: a factor 99, about 25 % of the
+    // indirect light). Landed: Φ ρ / (1 − ρ), Φ = π W.
+    let mut scene = small(load("rho_098"));
+    let rho = 0.993f64;
+    for m in &mut scene.materials {
+        m.diffuse = Vec3::splat(rho as f32);
+    }
+    let Some(out) = run("rho_0993", &scene, IndirectMode::Face) else { return };
+    let e = out.stats.energy.as_ref().expect("pass 1 ran");
+    eprintln!("rho 0.993: tail q {:?}, factor {:?}, indirect landed {:?}", e.tail_q, e.tail_factor, e.indirect_landed);
+    for c in 0..3 {
+        assert!((e.tail_q[c] - rho).abs() < 2e-3, "tail q {} (expected rho = {rho})", e.tail_q[c]);
+        let landed = e.indirect_landed[c] / (PI * rho / (1.0 - rho));
+        assert!((landed - 1.0).abs() < 0.02, "indirect landed {landed} of Φ ρ / (1 − ρ)");
+    }
+}
+
+#[test]
 fn many_sources() {
     let scene = analytic(small(load("many_sources")));
     let Some(out) = run("many_sources", &scene, IndirectMode::None) else { return };

@@ -32,10 +32,9 @@ use crate::resident::prepared::PreparedScene;
 use crate::resident::Renderer;
 use crate::scene::Scene;
 
-/// The largest q the tail accepts: q / (1 − q) ≤ 99 (a room with ρ = 0.99 everywhere).
-const MAX_TAIL_Q: f64 = 0.99;
 /// A q above this (a closed scene that absorbs almost nothing) is refused: its indirect
-/// light has no finite value to converge to.
+/// light has no finite value to converge to, or none the 32 flights' tail could stand for
+/// (q / (1 − q) = 199 times the last flight). Below it the tail is the exact q / (1 − q).
 const DIVERGENT_Q: f64 = 0.995;
 
 /// What pass 1 leaves for pass 2 (and for the cache).
@@ -290,7 +289,7 @@ pub fn run(
             scene.origin
         )));
     }
-    let q = measured_q.map(|q| q.clamp(0.0, MAX_TAIL_Q));
+    let q = measured_q.map(|q| q.clamp(0.0, DIVERGENT_Q));
     let tail: [f64; 3] = std::array::from_fn(|c| q[c] / (1.0 - q[c]));
     let plan = ReductionPlan::new(face_count);
     let partials_buf = Buffer::storage(
