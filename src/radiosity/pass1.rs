@@ -81,23 +81,75 @@ impl Pass1Result {
         for (face, f) in arrays.faces.iter().enumerate() {
             let Some(target) = self.face_unshot.get(face) else { continue };
             let range = 2 * f.first_sample as usize..2 * (f.first_sample + f.sample_count) as usize;
-            calibrate_sides(&mut out[range], target);
+            calibrate_sides(&mut out[range], target, &interpolant_weights(arrays, face));
         }
         out
     }
 }
 
-/// Scales one face's per-point, per-side values (index 2·point + side) so each side's mean
-/// is `target`'s, per channel; a side whose points are near zero where the target is not
+/// Each of a face's sample points' share of the area mean of the interpolant pass 2 reads
+/// over the face (Shepard's, `interpolate_samples` in shaders/common/indirect.glsl):
+/// ∫ φ_p dA / A, by the midpoint rule on 64 sub-triangles of each triangle of the polygon.
+/// Curved faces (their points spread evenly over the surface) weigh their points equally.
+/// (A 1 × 2 quad's four corners weigh 24 % together, not the 44 % of a plain mean of its
+/// nine points: a corner's value reaches little of the face.)
+pub fn interpolant_weights(arrays: &SceneArrays, face: usize) -> Vec<f64> {
+    let f = &arrays.faces[face];
+    let samples = &arrays.samples[f.first_sample as usize..(f.first_sample + f.sample_count) as usize];
+    let n = samples.len();
+    if f.polygon.len() < 3 || n == 0 {
+        return vec![1.0 / n.max(1) as f64; n];
+    }
+    let points: Vec<DVec3> =
+        samples.iter().map(|s| DVec3::new(s.position[0] as f64, s.position[1] as f64, s.position[2] as f64)).collect();
+    let mut weights = vec![0.0; n];
+    let mut phi = vec![0.0; n];
+    let mut add = |x: DVec3, area: f64, weights: &mut [f64]| {
+        let mut total = 0.0;
+        for (p, w) in points.iter().zip(phi.iter_mut()) {
+            let d2 = (*p - x).length_squared();
+            *w = if d2 > 0.0 { 1.0 / d2 } else { f64::MAX };
+            total += *w;
+        }
+        for (w, p) in weights.iter_mut().zip(&phi) {
+            *w += area * p / total;
+        }
+    };
+    const N: usize = 8;
+    let v: Vec<DVec3> = f.polygon.iter().map(|p| p.as_dvec3()).collect();
+    for k in 1..v.len() - 1 {
+        let (a, e1, e2) = (v[0], v[k] - v[0], v[k + 1] - v[0]);
+        let area = 0.5 * e1.cross(e2).length() / (N * N) as f64;
+        let at = |s: f64, t: f64| a + e1 * (s / N as f64) + e2 * (t / N as f64);
+        for i in 0..N {
+            for j in 0..N - i {
+                add(at(i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0), area, &mut weights);
+                if i + j + 1 < N {
+                    add(at(i as f64 + 2.0 / 3.0, j as f64 + 2.0 / 3.0), area, &mut weights);
+                }
+            }
+        }
+    }
+    let sum: f64 = weights.iter().sum();
+    if sum > 0.0 {
+        weights.iter_mut().for_each(|w| *w /= sum);
+    }
+    weights
+}
+
+/// Scales one face's per-point, per-side values (index 2·point + side) so each side's
+/// mean, each point weighing `weights` (its share of the interpolant's area mean), is
+/// `target`'s, per channel; a side whose points are near zero where the target is not
 /// takes the target everywhere.
-pub fn calibrate_sides(values: &mut [[f32; 4]], target: &[[f32; 4]; 2]) {
+pub fn calibrate_sides(values: &mut [[f32; 4]], target: &[[f32; 4]; 2], weights: &[f64]) {
     let points = values.len() / 2;
     if points == 0 {
         return;
     }
+    let weight = |p: usize| weights.get(p).copied().unwrap_or(1.0 / points as f64);
     for side in 0..2 {
         for c in 0..3 {
-            let mean = (0..points).map(|p| values[2 * p + side][c] as f64).sum::<f64>() / points as f64;
+            let mean = (0..points).map(|p| weight(p) * values[2 * p + side][c] as f64).sum::<f64>();
             let want = target[side][c] as f64;
             for p in 0..points {
                 let v = &mut values[2 * p + side][c];
@@ -382,3 +434,80 @@ pub fn run(
     Ok((result, timing))
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    /// The Shepard interpolant of a face's points at x (indirect.glsl's rule, in f64).
+    fn shepard(points: &[DVec3], values: &[f64], x: DVec3) -> f64 {
+        let (mut sum, mut weight) = (0.0, 0.0);
+        for (p, v) in points.iter().zip(values) {
+            let d2 = (*p - x).length_squared();
+            sum += v / d2;
+            weight += 1.0 / d2;
+        }
+        sum / weight
+    }
+
+    #[test]
+    fn calibration_holds_the_area_mean_of_the_interpolant_not_the_points_mean() {
+        // A 1 × 2 quad with its nine points (four corners, the centre, four half-way):
+        // corners 1, half-way 2, centre 4, calibrated to a target of 3. The interpolant's
+        // mean over the face, by a fine grid, must then be 3; a plain mean of the points
+        // (the corners 44 % of it) leaves it well off.
+        let mut scene = crate::scene::cornell_box();
+        scene.objects.truncate(1);
+        scene.objects[0].shape = crate::scene::Shape::Quad {
+            origin: Vec3::ZERO,
+            edge_u: Vec3::new(1.0, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 2.0),
+        };
+        let arrays = crate::resident::arrays::scene_arrays(&scene);
+        let f = &arrays.faces[0];
+        assert_eq!(f.sample_count, 9);
+        let points: Vec<DVec3> = arrays.samples.iter().map(|s| Vec3::from_slice(&s.position[..3]).as_dvec3()).collect();
+        let start: Vec<f64> = (0..9)
+            .map(|p| {
+                if p < 4 {
+                    1.0
+                } else if p == 4 {
+                    4.0
+                } else {
+                    2.0
+                }
+            })
+            .collect();
+        let weights = interpolant_weights(&arrays, 0);
+        let corners: f64 = weights[..4].iter().sum();
+        // Measured 0.239 for this 1 × 2 quad (a plain mean gives them 4/9).
+        assert!((0.1..0.3).contains(&corners), "the corners weigh {corners}");
+        let area_mean = |values: &[f64]| {
+            let n = 400;
+            let mut sum = 0.0;
+            for i in 0..n {
+                for j in 0..2 * n {
+                    let x = DVec3::new((i as f64 + 0.5) / n as f64, 0.0, (j as f64 + 0.5) / n as f64);
+                    sum += shepard(&points, values, x);
+                }
+            }
+            sum / (2 * n * n) as f64
+        };
+        let target = [[3.0f32, 3.0, 3.0, 0.0]; 2];
+        for (w, off) in [(weights.clone(), 2e-3), (vec![1.0 / 9.0; 9], -1.0)] {
+            let mut values: Vec<[f32; 4]> = start.iter().flat_map(|&v| [[v as f32; 4]; 2]).collect();
+            calibrate_sides(&mut values, &target, &w);
+            let calibrated: Vec<f64> = (0..9).map(|p| values[2 * p][1] as f64).collect();
+            let mean = area_mean(&calibrated);
+            if off > 0.0 {
+                assert!((mean / 3.0 - 1.0).abs() < off, "the interpolant's mean {mean}, target 3");
+            } else {
+                // The planted defect: the points' plain mean.
+                assert!(
+                    (mean / 3.0 - 1.0).abs() > 0.05,
+                    "a plain mean of the points gave {mean}: the test shows nothing"
+                );
+            }
+        }
+    }
+}

@@ -50,12 +50,12 @@ pub fn vertex_gather(
     // The corners give the shape of the first bounce over each face; its level is the
     // photons' exact face-side mean of the same light (what `face` adds for it).
     let mut gathered: Vec<[f32; 4]> = prepared.buffers.sample_gathered.read_as(ctx)?;
-    for (f, fi) in prepared.arrays.faces.iter().zip(&pass1.indirect) {
+    for (face, (f, fi)) in prepared.arrays.faces.iter().zip(&pass1.indirect).enumerate() {
         let first: [[f32; 4]; 2] = std::array::from_fn(|side| {
             std::array::from_fn(|c| (fi.total[side][c] - fi.beyond_first[side][c]).max(0.0))
         });
         let range = 2 * f.first_sample as usize..2 * (f.first_sample + f.sample_count) as usize;
-        pass1::calibrate_sides(&mut gathered[range], &first);
+        pass1::calibrate_sides(&mut gathered[range], &first, &pass1::interpolant_weights(&prepared.arrays, face));
     }
     prepared.buffers.sample_gathered.upload(ctx, bytemuck::cast_slice(&gathered))
 }
