@@ -187,29 +187,35 @@ const ALPHA: f64 = 0.01;
 const SCENES: f64 = 3.0;
 const CHANNELS: [&str; 3] = ["red", "green", "blue"];
 
-/// Per face and side, the photons' indirect irradiance: (mean over SEEDS seeds, its
-/// standard error).
-fn photon_faces(scene: &Scene) -> Option<(SceneArrays, Vec<[(DVec3, DVec3); 2]>)> {
+/// Pass 1 of `scene` at seeds 0 .. SEEDS with `photons` photons, and the scene's arrays.
+fn pass1_runs(scene: &Scene, photons: u32) -> Option<(SceneArrays, Vec<radioray::radiosity::pass1::Pass1Result>)> {
     let mut runs = Vec::new();
     let mut arrays = None;
     for seed in 0..SEEDS {
         let mut s = scene.clone();
         s.settings.seed = seed;
         let mut renderer = common::renderer()?;
-        // A quarter of the default photons a seed: SEEDS seeds cost what 4 seeds of the
-        // default did (rho_098's pass 1 is most of this binary's time), and their mean has
-        // the same standard error. (Measured: 16 seeds of each agree on every face of the
-        // Cornell box and box_on_floor within 1.8 standard errors of their difference, of
-        // rho_098 within 2.7.)
-        let radiosity = RadiositySettings { photons: RadiositySettings::default().photons / 4, ..Default::default() };
+        let radiosity = RadiositySettings { photons, ..Default::default() };
         let options = FrameOptions { radiosity, ..Default::default() };
         let mut session = Session::new(&mut *renderer, &s).expect("prepare");
         session.solve(&s.camera, &s.settings, &options).expect("solve");
         common::assert_no_validation_messages();
-        runs.push(session.pass1().expect("pass 1 ran").indirect.clone());
+        runs.push(session.pass1().expect("pass 1 ran").clone());
         arrays = Some(session.arrays().clone());
     }
-    let arrays = arrays?;
+    Some((arrays?, runs))
+}
+
+/// Per face and side, the photons' indirect irradiance: (mean over SEEDS seeds, its
+/// standard error).
+fn photon_faces(scene: &Scene) -> Option<(SceneArrays, Vec<[(DVec3, DVec3); 2]>)> {
+    // A quarter of the default photons a seed: SEEDS seeds cost what 4 seeds of the
+    // default did (rho_098's pass 1 is most of this binary's time), and their mean has
+    // the same standard error. (Measured: 16 seeds of each agree on every face of the
+    // Cornell box and box_on_floor within 1.8 standard errors of their difference, of
+    // rho_098 within 2.7.)
+    let (arrays, results) = pass1_runs(scene, RadiositySettings::default().photons / 4)?;
+    let runs: Vec<_> = results.into_iter().map(|r| r.indirect).collect();
     let r = SEEDS as f64;
     let faces = (0..arrays.faces.len())
         .map(|f| {
@@ -436,20 +442,7 @@ struct PatchSide {
 /// (a planted defect: a grid read the wrong way round).
 fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
     let scene = scene::cornell_box();
-    let mut runs = Vec::new();
-    let mut arrays = None;
-    for seed in 0..SEEDS {
-        let mut s = scene.clone();
-        s.settings.seed = seed;
-        let mut renderer = common::renderer()?;
-        let options = FrameOptions::default();
-        let mut session = Session::new(&mut *renderer, &s).expect("prepare");
-        session.solve(&s.camera, &s.settings, &options).expect("solve");
-        common::assert_no_validation_messages();
-        runs.push(session.pass1().expect("pass 1 ran").clone());
-        arrays = Some(session.arrays().clone());
-    }
-    let arrays = arrays?;
+    let (arrays, runs) = pass1_runs(&scene, RadiositySettings::default().photons)?;
     let layout = &runs[0].patches;
     for run in &runs {
         for (face, g) in layout.grids.iter().enumerate() {
