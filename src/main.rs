@@ -237,9 +237,29 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("radioray: {e}");
+            if radioray::gpu::any_device_abandoned() {
+                exit_now(e.exit_code());
+            }
             ExitCode::from(e.exit_code() as u8)
         }
     }
+}
+
+/// Ends the process at once, without the C library's exit handlers: a device was abandoned
+/// with a submission still running on the driver's threads, and those handlers (Mesa's,
+/// LLVM's) tear down state the threads use; a returning `main` crashed that way (SIGSEGV)
+/// in about 1 of 15 timed-out renders on lavapipe.
+fn exit_now(code: i32) -> ! {
+    use std::io::Write;
+    let _ = std::io::stderr().flush();
+    let _ = std::io::stdout().flush();
+    #[cfg(unix)]
+    // SAFETY: _exit only ends the process; nothing after it runs.
+    unsafe {
+        libc::_exit(code)
+    }
+    #[cfg(not(unix))]
+    std::process::exit(code)
 }
 
 /// The scene with its view chosen and the command line's overrides applied, validated

@@ -159,20 +159,69 @@ fn run_with_deadline(args: &[&str], env: &[(&str, &str)], limit: std::time::Dura
     child.wait_with_output().expect("output")
 }
 
+/// A timed-out submission leaves the driver's threads running it. The process must still
+/// end with exit code 3, never a crash: returning from `main` ran the C exit handlers under
+/// those threads and died of SIGSEGV in about 1 of 15 such renders on lavapipe under load,
+/// so several renders run side by side here, each of which must exit 3.
 #[test]
 fn a_submission_that_times_out_exits_3_saying_so_and_writes_nothing() {
     if common::gpu_tests_skipped() {
         return;
     }
-    let out = common::temp("timed_out.png");
-    let args =
-        ["render", "-q", "--no-cache", "--width", "512", "--height", "512", "--spp", "64", "-o", out.to_str().unwrap()];
-    let result = run_with_deadline(&args, &[("RADIORAY_FENCE_TIMEOUT_MS", "1")], std::time::Duration::from_secs(300));
-    let stderr = String::from_utf8_lossy(&result.stderr);
-    assert_eq!(result.status.code(), Some(3), "a timed-out submission: want exit code 3; stderr: {stderr}");
-    assert!(stderr.contains("did not finish within 1 ms") && stderr.contains("abandoned"), "{stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(!out.exists(), "a failed render wrote {}", out.display());
+    const RENDERS: usize = 12;
+    let outs: Vec<_> = (0..RENDERS).map(|i| common::temp(&format!("timed_out_{i}.png"))).collect();
+    let results: Vec<_> = std::thread::scope(|scope| {
+        let runs: Vec<_> = outs
+            .iter()
+            .map(|out| {
+                scope.spawn(move || {
+                    let args = [
+                        "render",
+                        "-q",
+                        "--no-cache",
+                        "--width",
+                        "512",
+                        "--height",
+                        "512",
+                        "--spp",
+                        "64",
+                        "-o",
+                        out.to_str().unwrap(),
+                    ];
+                    let limit = std::time::Duration::from_secs(300);
+                    run_with_deadline(&args, &[("RADIORAY_FENCE_TIMEOUT_MS", "1")], limit)
+                })
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().expect("a render's thread")).collect()
+    });
+    for (result, out) in results.iter().zip(&outs) {
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(
+            result.status.code(),
+            Some(3),
+            "a timed-out submission: want exit code 3 ({:?}); stderr: {stderr}",
+            result.status
+        );
+        assert!(stderr.contains("did not finish within 1 ms") && stderr.contains("abandoned"), "{stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        assert!(!out.exists(), "a failed render wrote {}", out.display());
+    }
+}
+
+/// A watchdog set to something unusable is refused, not silently replaced by the default.
+#[test]
+fn an_unusable_fence_timeout_is_an_input_error() {
+    for bad in ["abc", "0", "-5", "1.5"] {
+        let out = run_with_deadline(
+            &["render", "-q", "-o", common::temp("bad_timeout.png").to_str().unwrap()],
+            &[("RADIORAY_FENCE_TIMEOUT_MS", bad)],
+            std::time::Duration::from_secs(60),
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "RADIORAY_FENCE_TIMEOUT_MS={bad}: {stderr}");
+        assert!(stderr.contains("RADIORAY_FENCE_TIMEOUT_MS") && stderr.contains(bad), "{stderr}");
+    }
 }
 
 /// The README's first command, `radioray render -o cornell.png`: the built-in box at its

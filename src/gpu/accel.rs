@@ -439,6 +439,9 @@ fn scratch_alignment(ctx: &GpuContext) -> u64 {
 
 impl Drop for AccelStructure {
     fn drop(&mut self) {
+        if self.shared.is_abandoned() {
+            return; // an unfinished submission may still trace it (its buffers leak too)
+        }
         if let Some(loader) = &self.shared.accel_loader {
             for &s in &self.structures {
                 unsafe { loader.destroy_acceleration_structure(s, None) };

@@ -228,6 +228,11 @@ impl Buffer {
 
 impl Drop for Buffer {
     fn drop(&mut self) {
+        if self.shared.is_abandoned() {
+            // An unfinished submission may still read or write it: leak it to the OS.
+            std::mem::forget(self.allocation.take());
+            return;
+        }
         unsafe { self.shared.device.destroy_buffer(self.raw, None) };
         if let Some(allocation) = self.allocation.take() {
             if let Ok(mut a) = self.shared.allocator.lock() {

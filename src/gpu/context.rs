@@ -20,17 +20,45 @@ const FENCE_TIMEOUT_NS: u64 = 600_000_000_000;
 
 /// The longest one submission may run: FENCE_TIMEOUT_NS, or RADIORAY_FENCE_TIMEOUT_MS (a
 /// watchdog for a farm's jobs, and how the tests reach the timed-out path, exit code 3).
+/// A value that is not a whole number of milliseconds above 0 is refused when the device
+/// is created ([`check_fence_timeout`]), so this never guesses.
 fn fence_timeout_ns() -> u64 {
-    static TIMEOUT: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
-    *TIMEOUT.get_or_init(|| {
-        std::env::var("RADIORAY_FENCE_TIMEOUT_MS")
-            .ok()
-            .and_then(|v| v.parse::<u64>().ok())
-            .filter(|&ms| ms > 0)
-            .map_or(FENCE_TIMEOUT_NS, |ms| ms.saturating_mul(1_000_000))
+    parse_fence_timeout().ok().flatten().map_or(FENCE_TIMEOUT_NS, |ms| ms.saturating_mul(1_000_000))
+}
+
+fn parse_fence_timeout() -> std::result::Result<Option<u64>, String> {
+    match std::env::var("RADIORAY_FENCE_TIMEOUT_MS") {
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Ok(v) => match v.trim().parse::<u64>() {
+            Ok(ms) if ms > 0 => Ok(Some(ms)),
+            _ => Err(v),
+        },
+        Err(std::env::VarError::NotUnicode(v)) => Err(v.to_string_lossy().into_owned()),
+    }
+}
+
+/// RADIORAY_FENCE_TIMEOUT_MS set to something unusable is an input error, not a silent
+/// fall-back to the 10-minute default a farm's watchdog was meant to shorten.
+fn check_fence_timeout() -> Result<()> {
+    parse_fence_timeout().map(|_| ()).map_err(|v| {
+        Error::Input(format!(
+            "RADIORAY_FENCE_TIMEOUT_MS is {v:?}: give a whole number of milliseconds above 0, or unset it for the \
+             {} s default",
+            FENCE_TIMEOUT_NS / 1_000_000_000
+        ))
     })
 }
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
+
+/// Set once any context in this process abandoned its device (see [`any_device_abandoned`]).
+static ANY_ABANDONED: AtomicBool = AtomicBool::new(false);
+
+/// Whether a device in this process was abandoned: a submission of it never finished, so
+/// the driver's threads may still be running it. Such a process must end with
+/// `_exit` (as `main` does): the C library's exit handlers tear down the driver under them.
+pub fn any_device_abandoned() -> bool {
+    ANY_ABANDONED.load(Ordering::SeqCst)
+}
 
 /// Validation messages (warnings and errors) seen by any context in this process.
 static VALIDATION_MESSAGES: AtomicUsize = AtomicUsize::new(0);
@@ -145,6 +173,12 @@ pub(crate) struct Shared {
 }
 
 impl Shared {
+    /// Whether a submission never finished: then nothing it may still use is destroyed
+    /// (every Drop of a GPU object leaks instead), since the driver may still read it.
+    pub fn is_abandoned(&self) -> bool {
+        self.abandoned.load(Ordering::SeqCst)
+    }
+
     /// Gives a Vulkan object a debug-utils name (shown by validation layers and tools).
     pub fn name<H: vk::Handle>(&self, handle: H, name: &str) {
         if let Some(debug) = &self.debug_device {
@@ -456,6 +490,7 @@ fn present_family(
 
 impl GpuContext {
     pub fn new(request: &DeviceRequest) -> Result<GpuContext> {
+        check_fence_timeout()?;
         let validation = validation_wanted(request);
         let entry = load_entry()?;
         let instance = create_instance(&entry, validation, request.window.as_ref())?;
@@ -732,6 +767,7 @@ impl GpuContext {
 /// will neither wait for it nor destroy what it may still use) and the error says so.
 fn abandon(shared: &Shared, name: &str, e: vk::Result) -> Error {
     shared.abandoned.store(true, Ordering::SeqCst);
+    ANY_ABANDONED.store(true, Ordering::SeqCst);
     let what = if e == vk::Result::TIMEOUT {
         format!(
             "did not finish within {} ms (a hung device, or a shader that never ends; RADIORAY_FENCE_TIMEOUT_MS sets \

@@ -12,7 +12,8 @@ pub mod timestamps;
 pub use accel::{Accel, AccelKind, AccelStructure};
 pub use buffer::Buffer;
 pub use context::{
-    enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext, Submission, WindowHandles,
+    any_device_abandoned, enumerate_devices, validation_message_count, DeviceInfo, DeviceRequest, GpuContext,
+    Submission, WindowHandles,
 };
 pub use pipeline::ComputeKernel;
 pub use timestamps::Timestamps;

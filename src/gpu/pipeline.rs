@@ -293,6 +293,9 @@ pub fn record_compute_barrier(device: &ash::Device, cmd: vk::CommandBuffer) {
 
 impl Drop for ComputeKernel {
     fn drop(&mut self) {
+        if self.shared.is_abandoned() {
+            return; // an unfinished submission may still run it
+        }
         let device = &self.shared.device;
         unsafe {
             device.destroy_pipeline(self.pipeline, None);

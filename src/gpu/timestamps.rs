@@ -71,6 +71,9 @@ impl Timestamps {
 
 impl Drop for Timestamps {
     fn drop(&mut self) {
+        if self.shared.is_abandoned() {
+            return; // an unfinished submission may still write its queries
+        }
         unsafe { self.shared.device.destroy_query_pool(self.pool, None) };
     }
 }
