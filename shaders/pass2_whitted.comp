@@ -64,7 +64,7 @@ vec3 trace_sample(vec3 eye, vec3 direction, uint sample_key, inout uint rays) {
             vec3 irradiance = source_irradiance(x, n, prim.face, pattern, rays)
                             + point_light_irradiance(x, n, rays);
             vec3 rho = diffuse_reflectance(prim, mat, x);
-            vec3 indirect = indirect_at(prim.face, front ? 0u : 1u, x, n, rho, hash_combine(pattern, 0x85ebca6bu), rays);
+            vec3 indirect = indirect_at(prim, front ? 0u : 1u, x, n, rho, hash_combine(pattern, 0x85ebca6bu), rays);
             radiance += b.weight * (rho * irradiance + indirect) / PI;
         }
         if (b.depth >= frame.max_depth) {

@@ -581,3 +581,228 @@ fn the_cornell_box_patches_agree_with_the_gatherer_and_hold_their_faces_power() 
     let verdict = patches_verdict(&mirrored);
     assert!(verdict.is_err(), "patches read mirrored passed:\n{}", verdict.unwrap());
 }
+
+/// The built-in Cornell box with a bumpy ball of 2·(n − 1)·n triangles (an n × n latitude–
+/// longitude grid, radius 62 mm, 4 % bumps) floating 10 mm over the floor by the red wall:
+/// a tessellated mesh, as glTF models are, for mesh clustering (src/resident/clusters.rs).
+fn cornell_with_a_bumpy_ball(n: usize, source: Option<bool>) -> Scene {
+    let mut scene = scene::cornell_box();
+    let centre = Vec3::new(400.0, 75.0, 140.0);
+    let mut vertices = Vec::with_capacity(n * n);
+    for i in 0..n {
+        let theta = std::f32::consts::PI * (i as f32 + 0.5) / n as f32;
+        for j in 0..n {
+            let phi = std::f32::consts::TAU * j as f32 / n as f32;
+            let r = 62.0 * (1.0 + 0.04 * (9.0 * theta).sin() * (9.0 * phi).sin());
+            vertices.push(centre + r * Vec3::new(theta.sin() * phi.cos(), theta.cos(), theta.sin() * phi.sin()));
+        }
+    }
+    let mut triangles = Vec::new();
+    for i in 0..n - 1 {
+        for j in 0..n {
+            let at = |i: usize, j: usize| (i * n + j % n) as u32;
+            triangles.push([at(i, j), at(i, j + 1), at(i + 1, j)]);
+            triangles.push([at(i, j + 1), at(i + 1, j + 1), at(i + 1, j)]);
+        }
+    }
+    let white = scene.materials.iter().position(|m| m.name == "white").expect("white");
+    scene.objects.push(scene::Object {
+        name: "ball".into(),
+        material: white,
+        shape: scene::Shape::Mesh { vertices, triangles, uvs: Vec::new() },
+        source,
+    });
+    scene::validate(&scene).expect("valid");
+    scene
+}
+
+#[test]
+fn a_tessellated_ball_is_clustered_into_few_faces_that_keep_its_area() {
+    let cornell = radioray::resident::arrays::scene_arrays(&scene::cornell_box());
+    let scene = cornell_with_a_bumpy_ball(60, None);
+    let arrays = radioray::resident::arrays::scene_arrays(&scene);
+    let ball = scene.objects.len() as u32 - 1;
+    let prims: Vec<&GpuPrimitive> = arrays.primitives.iter().filter(|p| p.object == ball).collect();
+    let faces: Vec<usize> = (0..arrays.faces.len()).filter(|&f| arrays.faces[f].object == ball).collect();
+    assert_eq!(prims.len(), 2 * 59 * 60);
+    assert!(
+        (100..=prims.len() / 3).contains(&faces.len()),
+        "{} triangles in {} faces: clustering did not merge them",
+        prims.len(),
+        faces.len()
+    );
+    assert_eq!(arrays.faces.len() - faces.len(), cornell.faces.len(), "the box's faces are left as they are");
+    let triangle_area: f64 = prims.iter().map(|p| 0.5 * d(p.p1).cross(d(p.p2)).length()).sum();
+    let face_area: f64 = faces.iter().map(|&f| arrays.faces[f].area as f64).sum();
+    assert!((face_area / triangle_area - 1.0).abs() < 1e-5, "faces {face_area} against triangles {triangle_area}");
+    for &f in &faces {
+        let face = &arrays.faces[f];
+        assert!(face.polygon.is_empty() && (1..=7).contains(&face.sample_count), "face {f}: {face:?}");
+        for s in &arrays.samples[face.first_sample as usize..(face.first_sample + face.sample_count) as usize] {
+            assert_eq!(s.face as usize, f, "a sample point of face {f} names another");
+        }
+    }
+    for p in &prims {
+        assert_eq!(arrays.faces[p.face as usize].object, ball, "a ball triangle in another object's face");
+        assert!(p.p1[3].to_bits() > 0, "a cluster triangle without its nodes");
+    }
+    // A mesh marked as a source is sampled face by face: never clustered.
+    let marked = cornell_with_a_bumpy_ball(8, Some(true));
+    let scene::Shape::Mesh { vertices, triangles, .. } = &marked.objects.last().expect("ball").shape else {
+        unreachable!()
+    };
+    let mesh_faces = radioray::resident::arrays::mesh_faces(vertices, triangles).len();
+    let source = radioray::resident::arrays::scene_arrays(&marked);
+    assert_eq!(source.faces.len() - cornell.faces.len(), mesh_faces, "a source mesh was clustered");
+    assert_eq!(source.clusters.clusters, 0);
+}
+
+#[test]
+fn node_blending_keeps_a_constant_term_and_reaches_every_node() {
+    use radioray::gpu::layout::GpuPatchIndirect;
+    use radioray::radiosity::patches;
+    let scene = cornell_with_a_bumpy_ball(60, None);
+    let arrays = radioray::resident::arrays::scene_arrays(&scene);
+    let layout = patches::layout(&arrays, patches::DEFAULT_PATCHES);
+    // Every patch side 2.5 W/m² in red, 1.5 in green, 0.5 in blue on the front, 0 behind.
+    let values: Vec<GpuPatchIndirect> = layout
+        .areas
+        .iter()
+        .flat_map(|&a| {
+            [
+                GpuPatchIndirect { power_area: [2.5 * a, 1.5 * a, 0.5 * a, a] },
+                GpuPatchIndirect { power_area: [0.0, 0.0, 0.0, a] },
+            ]
+        })
+        .collect();
+    let nodes = patches::node_irradiance(&arrays, &layout, &values);
+    assert_eq!(nodes.len(), 2 * arrays.node_count as usize);
+    for (k, pair) in nodes.chunks(2).enumerate() {
+        let [front, back] = [pair[0], pair[1]];
+        assert!(front[3] > 0.0, "node {k} has no cluster within reach: its pixels would be black");
+        for (c, want) in [2.5f32, 1.5, 0.5].iter().enumerate() {
+            assert!((front[c] - want).abs() < 1e-5 * want, "node {k} front {front:?}");
+        }
+        assert_eq!(back[..3], [0.0; 3], "node {k} back {back:?}");
+    }
+}
+
+/// The pixels of the ball of [`cornell_with_a_bumpy_ball`] in a `width`² view of the box:
+/// a disc just inside its outline, from the camera's projection.
+fn ball_pixels(scene: &Scene, width: u32) -> Vec<usize> {
+    let cam = &scene.camera;
+    let f = 0.5 * width as f32 / (0.5 * cam.fov_y_deg.to_radians()).tan();
+    let c = Vec3::new(400.0, 75.0, 140.0) - cam.eye;
+    let (x, y, r) = (0.5 * width as f32 - f * c.x / c.z, 0.5 * width as f32 - f * c.y / c.z, f * 62.0 / c.z);
+    (0..(width * width) as usize)
+        .filter(|&i| {
+            let (px, py) = ((i as u32 % width) as f32 + 0.5, (i as u32 / width) as f32 + 0.5);
+            (px - x).powi(2) + (py - y).powi(2) < (0.92 * r).powi(2)
+        })
+        .collect()
+}
+
+/// The ball's pixels against the path tracer's (1 = equal), and their relMSE.
+fn ball_verdict(ours: &[[f32; 3]], reference: &[[f32; 3]], pixels: &[usize]) -> (f64, f64) {
+    let sum = |img: &[[f32; 3]]| pixels.iter().map(|&i| img[i].iter().map(|&c| c as f64).sum::<f64>()).sum::<f64>();
+    let rel: f64 = pixels
+        .iter()
+        .flat_map(|&i| (0..3).map(move |c| (ours[i][c] as f64, reference[i][c] as f64)))
+        .map(|(x, r)| (x - r).powi(2) / (r * r + 0.01))
+        .sum::<f64>()
+        / (3 * pixels.len()) as f64;
+    (sum(ours) / sum(reference), rel)
+}
+
+/// A mesh of 7 080 small triangles, lit only indirectly on its lower half: the clusters'
+/// term (the default `patch`) against the path tracer over the ball's pixels, 96², mean of
+/// 4 pass-1 seeds. Measured: the ball +0.5 to +4.5 % a seed, +3.0 % over the 4 (clusters
+/// average their normals' light, which lifts the dim side; +3.4 % at 256² on a
+/// 4·10⁵-triangle ball against Mitsuba 3), relMSE 0.0024-0.0027 a seed; before clustering,
+/// every triangle a face, relMSE 0.06 (speckle) and the 4·10⁵-triangle ball −17 %.
+/// Planted: the indirect term 25 % too dark fails the bound on the mean (measured −9 %;
+/// 20 % gives −6.7 %, too near the bound to show much: the check's resolution is its bias
+/// plus the seeds' noise, a few %).
+#[test]
+fn a_tessellated_ball_is_lit_like_the_path_tracer() {
+    use radioray::render::frame::Method;
+    const WIDTH: u32 = 96;
+    let mut scene = cornell_with_a_bumpy_ball(60, None);
+    scene.camera.width = WIDTH;
+    scene.camera.height = WIDTH;
+    let pixels = ball_pixels(&scene, WIDTH);
+    assert!(pixels.len() > 150, "{} ball pixels", pixels.len());
+    let Some(mut renderer) = common::renderer() else { return };
+    let mut path = scene.clone();
+    path.settings.spp = 256;
+    let reference = {
+        let mut session = Session::new(&mut *renderer, &path).expect("prepare");
+        let options = FrameOptions { method: Method::Path, ..Default::default() };
+        session.render(&path.camera, &path.settings, &options).expect("path tracer").pixels
+    };
+    let seeds = |scale: f32, renderer: &mut radioray::resident::Renderer| {
+        let (mut mean, mut worst) = (0.0, 0.0f64);
+        for seed in 1..=4 {
+            let mut s = scene.clone();
+            s.settings.seed = seed;
+            let radiosity = RadiositySettings { inject_indirect_scale: scale, ..Default::default() };
+            let options = FrameOptions { radiosity, ..Default::default() };
+            let mut session = Session::new(&mut *renderer, &s).expect("prepare");
+            let ours = session.render(&s.camera, &s.settings, &options).expect("render").pixels;
+            assert!(ours.iter().flatten().all(|c| c.is_finite()), "seed {seed}: a pixel that is not finite");
+            let (ratio, rel) = ball_verdict(&ours, &reference, &pixels);
+            eprintln!(
+                "bumpy ball, indirect ×{scale}, seed {seed}: ball {:+.2} % of the path tracer, relMSE {rel:.5}",
+                100.0 * (ratio - 1.0)
+            );
+            mean += ratio / 4.0;
+            worst = worst.max(rel);
+        }
+        (mean, worst)
+    };
+    let (mean, worst) = seeds(1.0, &mut renderer);
+    common::assert_no_validation_messages();
+    assert!((mean - 1.0).abs() < 0.06, "the ball is {:+.2} % off the path tracer (bound 6 %)", 100.0 * (mean - 1.0));
+    assert!(worst < 0.005, "the ball's relMSE {worst:.5} (bound 0.005): speckled or blotchy");
+    let (planted, _) = seeds(0.75, &mut renderer);
+    assert!(
+        (planted - 1.0).abs() >= 0.06,
+        "the indirect term 25 % too dark passed: ball {:+.2} %",
+        100.0 * (planted - 1.0)
+    );
+}
+
+/// A mesh of 998 284 triangles (the ball of the test above, a 707 × 707 grid) renders at
+/// the default settings: its clusters keep every per-face array small (before, the
+/// photon bins alone needed 192 MB, past lavapipe's 128 MiB binding limit, and pass 1
+/// traced 7·10⁶ sample points). The ball's pixels match the 7 080-triangle ball's within
+/// 5 % (measured −3.0 %, relMSE 0.0007): the term follows the surface, not its
+/// tessellation.
+#[test]
+fn a_million_triangle_ball_renders_like_its_coarse_tessellation() {
+    const WIDTH: u32 = 48;
+    let views: Vec<Scene> = [60, 707]
+        .iter()
+        .map(|&n| {
+            let mut s = cornell_with_a_bumpy_ball(n, None);
+            s.camera.width = WIDTH;
+            s.camera.height = WIDTH;
+            s
+        })
+        .collect();
+    let pixels = ball_pixels(&views[0], WIDTH);
+    let Some(mut renderer) = common::renderer() else { return };
+    let mut images = Vec::new();
+    for s in &views {
+        let mut session = Session::new(&mut *renderer, s).expect("prepare");
+        let frame = session.render(&s.camera, &s.settings, &FrameOptions::default()).expect("render");
+        assert!(frame.pixels.iter().flatten().all(|c| c.is_finite()), "a pixel that is not finite");
+        eprintln!("{} primitives in {} faces", frame.stats.primitives, frame.stats.faces);
+        assert!(frame.stats.faces < 5_000, "{} faces: the mesh was not clustered", frame.stats.faces);
+        images.push(frame.pixels);
+    }
+    common::assert_no_validation_messages();
+    let (ratio, rel) = ball_verdict(&images[1], &images[0], &pixels);
+    eprintln!("ball of 998 284 triangles against 7 080: {:+.2} %, relMSE {rel:.5}", 100.0 * (ratio - 1.0));
+    assert!((ratio - 1.0).abs() < 0.05, "the fine ball is {:+.2} % off the coarse one", 100.0 * (ratio - 1.0));
+}

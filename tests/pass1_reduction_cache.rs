@@ -13,8 +13,10 @@ use radioray::resident::arrays::gpu_faces;
 use radioray::scene::*;
 
 /// A floor of `n × n × 2` triangles under a square light, with a box on it. The vertices
-/// are lifted by up to 4 mm in a fixed pattern, so no two triangles lie in one plane and
-/// every triangle is a face of its own.
+/// are lifted by up to 4 mm in a fixed pattern, so no two triangles lie in one plane; each
+/// triangle is a polygon object of its own, so every triangle is a face of its own (the
+/// triangles of one mesh would be clustered into a few thousand faces: this is the
+/// reduction at 10⁵ faces).
 fn big_floor(n: usize) -> Scene {
     let mut vertices = Vec::new();
     for j in 0..=n {
@@ -53,30 +55,34 @@ fn big_floor(n: usize) -> Scene {
             height: 16,
         },
         materials: vec![m("floor", 0.6, 0.0), m("light", 0.5, 20.0), m("box", 0.4, 0.0)],
-        objects: vec![
-            Object {
-                name: "floor".into(),
+        objects: triangles
+            .iter()
+            .enumerate()
+            .map(|(k, t)| Object {
+                name: format!("floor {k}"),
                 material: 0,
-                shape: Shape::Mesh { vertices, triangles, uvs: vec![] },
+                shape: Shape::Polygon { vertices: t.iter().map(|&i| vertices[i as usize]).collect() },
                 source: None,
-            },
-            Object {
-                name: "light".into(),
-                material: 1,
-                shape: Shape::Quad { origin: Vec3::new(-0.5, 3.0, -0.5), edge_u: Vec3::X, edge_v: Vec3::Z },
-                source: None,
-            },
-            Object {
-                name: "box".into(),
-                material: 2,
-                shape: Shape::Box {
-                    min: Vec3::new(-1.0, 0.0, -1.0),
-                    max: Vec3::new(0.0, 1.0, 0.0),
-                    rotate_y_deg: 20.0,
+            })
+            .chain([
+                Object {
+                    name: "light".into(),
+                    material: 1,
+                    shape: Shape::Quad { origin: Vec3::new(-0.5, 3.0, -0.5), edge_u: Vec3::X, edge_v: Vec3::Z },
+                    source: None,
                 },
-                source: None,
-            },
-        ],
+                Object {
+                    name: "box".into(),
+                    material: 2,
+                    shape: Shape::Box {
+                        min: Vec3::new(-1.0, 0.0, -1.0),
+                        max: Vec3::new(0.0, 1.0, 0.0),
+                        rotate_y_deg: 20.0,
+                    },
+                    source: None,
+                },
+            ])
+            .collect(),
         point_lights: vec![],
         textures: vec![],
         views: vec![],

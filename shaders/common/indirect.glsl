@@ -9,7 +9,9 @@
 // vertex - the same with G gathered once at every pass-1 sample point and side
 //          (camera-independent) and interpolated over each face from its sample points;
 // patch  - what `face` holds, per patch of the face's grid (src/radiosity/patches.rs),
-//          blended bilinearly between the cells around x.
+//          blended bilinearly between the cells around x; on a mesh cluster's triangle
+//          (src/resident/clusters.rs), the clusters' term at its three nodes, blended
+//          barycentrically (continuous across the clusters of one mesh).
 // A face's own unshot radiosity is never added at x: it is the light the face reflects
 // directly, which pass 2 computes exactly through the form factors.
 #ifndef RADIORAY_INDIRECT_GLSL
@@ -103,14 +105,45 @@ vec3 patch_irradiance(uint face, uint side, vec3 x) {
     return sum.w > 0.0 ? sum.rgb / sum.w : vec3(0.0);
 }
 
+// Each cluster triangle's nodes (xyz), found through p1.w (index + 1 as bits).
+layout(std430, set = 0, binding = BINDING_TRIANGLE_NODES) readonly buffer TriangleNodeBuffer { uvec4 triangle_nodes[]; };
+// The term per node and side (index 2 node + side): rgb irradiance.
+layout(std430, set = 0, binding = BINDING_NODE_INDIRECT) readonly buffer NodeIndirectBuffer { vec4 node_indirect[]; };
+
+// Index + 1 of the primitive's node record; 0 where it has none (not a cluster triangle).
+uint node_record(Primitive prim) {
+    return prim.kind == PRIM_TRIANGLE ? floatBitsToUint(prim.p1.w) : 0u;
+}
+
+// The nodes' term at x on a cluster triangle, by x's barycentric coordinates (clamped to
+// the triangle, so a point off it by rounding reads its nearest edge).
+vec3 node_irradiance(Primitive prim, uint record, uint side, vec3 x) {
+    uvec4 nodes = triangle_nodes[record - 1u];
+    vec3 e1 = prim.p1.xyz, e2 = prim.p2.xyz, d = x - prim.p0.xyz;
+    float d00 = dot(e1, e1), d01 = dot(e1, e2), d11 = dot(e2, e2);
+    float d20 = dot(d, e1), d21 = dot(d, e2);
+    float denom = d00 * d11 - d01 * d01;
+    vec2 uv = denom > 0.0 ? vec2(d11 * d20 - d01 * d21, d00 * d21 - d01 * d20) / denom : vec2(1.0 / 3.0);
+    uv = clamp(uv, 0.0, 1.0);
+    float w0 = 1.0 - uv.x - uv.y;
+    if (w0 < 0.0) {
+        uv /= uv.x + uv.y;
+        w0 = 0.0;
+    }
+    return w0 * node_indirect[2u * nodes.x + side].rgb + uv.x * node_indirect[2u * nodes.y + side].rgb
+         + uv.y * node_indirect[2u * nodes.z + side].rgb;
+}
+
 // The indirect radiosity at diffuse point x (normal n, facing the viewer) on `side` of
-// face `face`, for reflectance rho (the texel's).
-vec3 indirect_at(uint face, uint side, vec3 x, vec3 n, vec3 rho, uint pattern, inout uint rays) {
+// primitive `prim`'s face, for reflectance rho (the texel's).
+vec3 indirect_at(Primitive prim, uint side, vec3 x, vec3 n, vec3 rho, uint pattern, inout uint rays) {
+    uint face = prim.face;
     if (indirect_mode() == INDIRECT_VERTEX) {
         return rho * (interpolate_samples(face, side, x, true) + face_indirect[face].beyond_first[side].rgb);
     }
     if (indirect_mode() == INDIRECT_PATCH) {
-        return rho * patch_irradiance(face, side, x);
+        uint record = node_record(prim);
+        return rho * (record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(face, side, x));
     }
     if (indirect_mode() == INDIRECT_GATHER) {
         return rho * (gather_unshot(x, n, max(frame.gather_rays, 1u), pattern, rays) + face_indirect[face].beyond_first[side].rgb);

@@ -48,6 +48,10 @@ pub mod binding {
     /// face's patch grid (the photons bin by it) and the per-patch result pass 2 reads.
     pub const FACE_PATCHES: u32 = 21;
     pub const PATCH_INDIRECT: u32 = 22;
+    /// Mesh clusters (src/resident/clusters.rs): each cluster triangle's three nodes, and
+    /// the term per node and side that pass 2 blends across the triangle.
+    pub const TRIANGLE_NODES: u32 = 23;
+    pub const NODE_INDIRECT: u32 = 24;
 }
 
 /// Modes of the probe kernel (shaders/probe.comp; `PROBE_*` in the shaders). Random
@@ -140,6 +144,8 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_ACCEL_PRIMS", binding::ACCEL_PRIMS),
     ("BINDING_FACE_PATCHES", binding::FACE_PATCHES),
     ("BINDING_PATCH_INDIRECT", binding::PATCH_INDIRECT),
+    ("BINDING_TRIANGLE_NODES", binding::TRIANGLE_NODES),
+    ("BINDING_NODE_INDIRECT", binding::NODE_INDIRECT),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
     ("SPEC_AREA_LIGHTS", spec_id::AREA_LIGHTS),
     ("SPEC_POINT_LIGHTS", spec_id::POINT_LIGHTS),

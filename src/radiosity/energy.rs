@@ -115,8 +115,16 @@ pub struct PatchReport {
     pub count: u32,
     /// Faces cut into a grid of more than one cell.
     pub faces_split: u32,
-    /// The cell side the budget asked for, m.
+    /// The cell side the budget asked for, scene units.
     pub cell_size: f64,
+    /// Mesh clusters (src/resident/clusters.rs): clusters made and the input faces in them.
+    #[serde(default)]
+    pub clusters: u32,
+    #[serde(default)]
+    pub clustered_faces: u32,
+    /// The cluster cell side, scene units.
+    #[serde(default)]
+    pub cluster_cell: f64,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -65,8 +65,14 @@ pub fn format_report(r: &EnergyReport) -> String {
     );
     let _ = writeln!(
         out,
-        "  patches (--indirect patch): {} ({} faces cut into cells about {:.3} m on a side)",
-        r.patches.count, r.patches.faces_split, r.patches.cell_size
+        "  patches (--indirect patch): {} ({} faces cut into cells about {:.4} scene units on a side; {} mesh clusters \
+         of {} small mesh faces, in cells about {:.4})",
+        r.patches.count,
+        r.patches.faces_split,
+        r.patches.cell_size,
+        r.patches.clusters,
+        r.patches.clustered_faces,
+        r.patches.cluster_cell
     );
     match &r.paper {
         Some(paper) => {

@@ -33,13 +33,16 @@ pub fn vertex_gather(
         specialization,
     )?;
     let mut set = prepared.buffers.bindings();
-    set.extend(
-        prepared
-            .buffers
-            .pass1_result_bindings()
-            .into_iter()
-            .filter(|(b, _)| ![binding::SAMPLE_GATHERED, binding::FACE_PATCHES, binding::PATCH_INDIRECT].contains(b)),
-    );
+    set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| {
+        ![
+            binding::SAMPLE_GATHERED,
+            binding::FACE_PATCHES,
+            binding::PATCH_INDIRECT,
+            binding::TRIANGLE_NODES,
+            binding::NODE_INDIRECT,
+        ]
+        .contains(b)
+    }));
     set.push((binding::OUTPUT, &prepared.buffers.sample_gathered));
     kernel.bind(ctx, &set)?;
     let groups = (prepared.arrays.samples.len() as u32).div_ceil(64);

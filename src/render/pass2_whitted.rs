@@ -24,6 +24,8 @@ pub fn bindings() -> Vec<u32> {
         binding::FACES,
         binding::FACE_PATCHES,
         binding::PATCH_INDIRECT,
+        binding::TRIANGLE_NODES,
+        binding::NODE_INDIRECT,
         binding::OUTPUT,
     ]);
     b

@@ -283,6 +283,10 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             values.iter_mut().for_each(|v| v.power_area[..3].iter_mut().for_each(|c| *c *= scale));
             buffers.face_patches = Buffer::storage_with(ctx, "face patches", &pass1.patches.grids)?;
             buffers.patch_indirect = Buffer::storage_with(ctx, "patch indirect", &values)?;
+            if self.prepared.arrays.node_count > 0 {
+                let nodes = crate::radiosity::patches::node_irradiance(&self.prepared.arrays, &pass1.patches, &values);
+                buffers.node_indirect = Buffer::storage_with(ctx, "node indirect", &nodes)?;
+            }
         }
         // Pass 2 lights the scene from the sources that shot, with the radiosity they
         // shot, and from the emitters that took no step, with their emission.

@@ -4,6 +4,7 @@
 
 use glam::Vec3;
 
+use super::clusters::{cluster_mesh_faces, Candidate, ClusterReport, CLUSTER_CELLS};
 use crate::gpu::layout::{
     kind, GpuFace, GpuMaterial, GpuPointLight, GpuPrimitive, GpuSamplePoint, GpuSource, GpuTexture, GpuTriangleUv,
     EMITTER_FLAG, NEVER_SHOT,
@@ -47,6 +48,15 @@ pub struct SceneArrays {
     pub texels: Vec<u32>,
     /// Texture coordinates of the textured triangles.
     pub uvs: Vec<GpuTriangleUv>,
+    /// How the small faces of meshes were clustered into faces.
+    pub clusters: ClusterReport,
+    /// Per triangle of a mesh cluster, its three mesh vertices as nodes (w unused): pass 2
+    /// blends the clusters' term at the nodes across the triangle (src/resident/clusters.rs).
+    /// A triangle finds its record through p1.w (index + 1 as bits; 0: none).
+    pub triangle_nodes: Vec<[u32; 4]>,
+    /// Nodes: the vertices of the cluster triangles, numbered across meshes (a vertex of
+    /// two meshes is two nodes).
+    pub node_count: u32,
 }
 
 impl SceneArrays {
@@ -81,6 +91,8 @@ fn v4(v: Vec3, w: f32) -> [f32; 4] {
 struct Builder<'a> {
     scene: &'a Scene,
     out: SceneArrays,
+    /// Faces of meshes that are not sources, which clustering may merge.
+    cluster_candidates: Vec<Candidate>,
 }
 
 impl Builder<'_> {
@@ -174,9 +186,24 @@ impl Builder<'_> {
             }
             Shape::Mesh { vertices, triangles, uvs } => {
                 let textured = !uvs.is_empty() && self.scene.materials[m].texture.is_some();
+                let clusterable = !obj.source.unwrap_or(self.scene.materials[m].is_emissive());
+                let node_base = self.out.node_count;
+                if clusterable {
+                    self.out.node_count += vertices.len() as u32;
+                }
                 for group in mesh_faces(vertices, triangles) {
                     let polygon: Vec<Vec3> = group.polygon.iter().map(|&i| vertices[i as usize]).collect();
                     let face = self.planar_face(&polygon, m, object);
+                    if clusterable {
+                        let f = &self.out.faces[face as usize];
+                        // The face's centroid sample and normal (planar_face's order).
+                        let s = &self.out.samples[(f.first_sample as usize) + polygon.len()];
+                        self.cluster_candidates.push(Candidate {
+                            face,
+                            centroid: Vec3::from_slice(&s.position[..3]),
+                            normal: Vec3::from_slice(&s.normal[..3]),
+                        });
+                    }
                     for t in &triangles[group.triangles.clone()] {
                         let [a, b, c] = t.map(|i| vertices[i as usize]);
                         // A textured triangle finds its texture coordinates through p0.w.
@@ -189,9 +216,16 @@ impl Builder<'_> {
                         } else {
                             0.0
                         };
+                        let node_ref = if clusterable {
+                            let [na, nb, nc] = t.map(|i| node_base + i);
+                            self.out.triangle_nodes.push([na, nb, nc, 0]);
+                            f32::from_bits(self.out.triangle_nodes.len() as u32)
+                        } else {
+                            0.0
+                        };
                         self.primitive(
                             kind::TRIANGLE,
-                            [v4(a, uv_ref), v4(b - a, 0.0), v4(c - a, 0.0)],
+                            [v4(a, uv_ref), v4(b - a, node_ref), v4(c - a, 0.0)],
                             face,
                             m,
                             object,
@@ -414,7 +448,7 @@ fn disc_samples(center: Vec3, normal: Vec3, r: f32) -> Vec<(Vec3, Vec3)> {
 /// Flattens a validated scene. Validation guarantees the invariants relied on here
 /// (polygons with ≥ 3 vertices, indices in range, materials that exist).
 pub fn scene_arrays(scene: &Scene) -> SceneArrays {
-    let mut b = Builder { scene, out: SceneArrays::default() };
+    let mut b = Builder { scene, out: SceneArrays::default(), cluster_candidates: Vec::new() };
     for object in 0..scene.objects.len() {
         b.object(object);
     }
@@ -446,6 +480,9 @@ pub fn scene_arrays(scene: &Scene) -> SceneArrays {
         .iter()
         .map(|l| GpuPointLight { position: v4(l.position, 1.0), intensity: v4(l.intensity, 0.0) })
         .collect();
+    // After the materials: clustering reads their albedo.
+    let candidates = std::mem::take(&mut b.cluster_candidates);
+    b.out.clusters = cluster_mesh_faces(&mut b.out, &candidates, CLUSTER_CELLS);
     b.out
 }
 

@@ -39,6 +39,10 @@ pub struct SceneBuffers {
     /// pass 1 left them (until then every face is one patch of nothing).
     pub face_patches: Buffer,
     pub patch_indirect: Buffer,
+    /// Mesh clusters: every cluster triangle's nodes (with the scene), and the term per
+    /// node and side (once pass 1 has run; until then none is read).
+    pub triangle_nodes: Buffer,
+    pub node_indirect: Buffer,
     /// The driver's acceleration structures of the same primitives, under `--accel rayquery`.
     pub accel: Option<AccelStructure>,
 }
@@ -76,6 +80,8 @@ impl SceneBuffers {
                 &vec![GpuFacePatches { cells_u: 1, cells_v: 1, ..Default::default() }; arrays.faces.len().max(1)],
             )?,
             patch_indirect: Buffer::storage_with(ctx, "patch indirect", &[GpuPatchIndirect::default(); 2])?,
+            triangle_nodes: Buffer::storage_with(ctx, "triangle nodes", &arrays.triangle_nodes)?,
+            node_indirect: Buffer::storage(ctx, "node indirect", (2 * arrays.node_count.max(1)) as u64 * 16)?,
         })
     }
 
@@ -88,6 +94,8 @@ impl SceneBuffers {
             (binding::FACES, &self.faces),
             (binding::FACE_PATCHES, &self.face_patches),
             (binding::PATCH_INDIRECT, &self.patch_indirect),
+            (binding::TRIANGLE_NODES, &self.triangle_nodes),
+            (binding::NODE_INDIRECT, &self.node_indirect),
         ]
     }
 

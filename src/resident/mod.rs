@@ -6,6 +6,7 @@
 
 pub mod arrays;
 pub mod buffers;
+pub mod clusters;
 pub mod features;
 pub mod prepared;
 mod renderer;

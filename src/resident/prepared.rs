@@ -68,6 +68,9 @@ fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camer
         ("photon bins", crate::gpu::layout::photon::bin_words(arrays.faces.len() as u32) * 4),
         ("pass2 radiance", camera.width as u64 * camera.height as u64 * 16),
         ("texels", arrays.texels.len() as u64 * 4),
+        ("sample points", (arrays.samples.len() * size_of::<crate::gpu::layout::GpuSamplePoint>()) as u64),
+        ("triangle nodes", arrays.triangle_nodes.len() as u64 * 16),
+        ("node indirect", 2 * arrays.node_count as u64 * 16),
     ];
     for (name, size) in sizes {
         Buffer::check_storage_size(ctx, name, size)?;
