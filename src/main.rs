@@ -46,6 +46,10 @@ struct ExportArgs {
     /// Output folder (created if missing): scene.xml, meshes/, textures/.
     #[arg(short, long, value_name = "DIR")]
     output: PathBuf,
+    /// Mitsuba's path depth limit (its `max_depth`, 1 to 1024); default unbounded, as our
+    /// path tracer. (`--max-depth` is the render's own pass-2 depth, exported as nothing.)
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    mitsuba_max_depth: Option<u32>,
     #[command(flatten)]
     input: SceneArgs,
 }
@@ -535,7 +539,8 @@ fn prepare(args: SceneArgs) -> Result<()> {
 
 fn export_mitsuba(args: ExportArgs) -> Result<()> {
     let (scene, _) = scene_for(&args.input)?;
-    for w in radioray::peer::export_to_dir(&scene, &args.output)? {
+    let options = radioray::peer::ExportOptions { max_depth: args.mitsuba_max_depth };
+    for w in radioray::peer::export_to_dir_with(&scene, &args.output, &options)? {
         eprintln!("radioray: warning: {w}");
     }
     println!(

@@ -1348,3 +1348,50 @@ fn bench_quick_preset_runs_end_to_end() {
         assert!(rays.lines().filter(|l| l.contains(traversal)).count() >= 2, "rays.csv lacks {traversal} rows: {rays}");
     }
 }
+
+/// Mitsuba's path depth at which glass_tir's light has converged and its trapped paths
+/// have not yet leaked. Measured, our (unbounded) path tracer's means against Mitsuba's at
+/// 32 × 24, 16384 spp: max_depth 12 +2.5 %, 16 +0.8 %, 20 +0.3 %, 24 +0.0 %, 30 −0.2 %,
+/// unbounded −7.2 %: Mitsuba converges onto ours and then leaps past it.
+const GLASS_TIR_MITSUBA_DEPTH: u32 = 24;
+
+/// glass_tir, where Mitsuba's unbounded paths are wrong (README, "glass_tir: Mitsuba is
+/// wrong": its paths trapped by total internal reflection drift out by float error and
+/// Russian roulette gives the few survivors large weights): our path tracer against
+/// Mitsuba bounded at GLASS_TIR_MITSUBA_DEPTH, every channel's mean within MEAN_TOLERANCE;
+/// the same check against Mitsuba unbounded must fail (the whole −7 % is light Mitsuba
+/// finds past that depth). No FLIP bound: at this budget both are noise-limited there.
+#[test]
+fn glass_tir_agrees_with_mitsuba_bounded_where_its_trapped_paths_leak() {
+    let Some(m) = mitsuba_scripts() else { return };
+    let (s, _) = shipped_scene("scenes/stress/glass_tir.toml", WIDTH);
+    let Some(ours) = ours(&s, OURS_SPP) else { return };
+    let theirs = |max_depth: Option<u32>, name: &str| {
+        let dir = work_dir(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        radioray::peer::export_to_dir_with(&s, &dir, &radioray::peer::ExportOptions { max_depth }).expect("export");
+        let answer = m
+            .reference(&dir, MITSUBA_SPP, 0, &common::repo_path("target/peer-test/cache"), false)
+            .unwrap_or_else(|e| panic!("{name}: Mitsuba: {e}"));
+        radioray::image_io::read_rgb(&answer.exr).expect("the EXR").2
+    };
+    let deviation = |theirs: &[[f32; 3]]| {
+        let (a, b) = (mean(&ours), mean(theirs));
+        [a.x / b.x - 1.0, a.y / b.y - 1.0, a.z / b.z - 1.0]
+    };
+    let bounded = deviation(&theirs(Some(GLASS_TIR_MITSUBA_DEPTH), "glass_tir-bounded"));
+    let unbounded = deviation(&theirs(None, "glass_tir-unbounded"));
+    let pct = |d: [f64; 3]| format!("{:+.3} % {:+.3} % {:+.3} %", 100.0 * d[0], 100.0 * d[1], 100.0 * d[2]);
+    eprintln!(
+        "glass_tir, our path tracer ({OURS_SPP} spp) against Mitsuba ({MITSUBA_SPP} spp) at max_depth \
+         {GLASS_TIR_MITSUBA_DEPTH}: {}; unbounded: {}",
+        pct(bounded),
+        pct(unbounded)
+    );
+    assert!(bounded.iter().all(|d| d.abs() <= MEAN_TOLERANCE), "glass_tir against Mitsuba bounded: {}", pct(bounded));
+    assert!(
+        unbounded.iter().any(|d| d.abs() > MEAN_TOLERANCE),
+        "glass_tir against Mitsuba unbounded passed too ({}): the check sees nothing",
+        pct(unbounded)
+    );
+}

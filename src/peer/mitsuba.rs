@@ -41,7 +41,9 @@
 //!   the PLY as `u`, `v` unchanged (both take (0, 0) as the texture's top-left corner).
 //!   Only meshes with texture coordinates use the texture, as in the renderer.
 //! - **Integrator**: `path` with `max_depth = -1` and `rr_depth = 5`, as our path tracer
-//!   (unbounded depth, Russian roulette after depth 5).
+//!   (unbounded depth, Russian roulette after depth 5); [`ExportOptions::max_depth`]
+//!   (`export-mitsuba --mitsuba-max-depth N`) bounds it, for a scene whose unbounded paths Mitsuba
+//!   gets wrong (`scenes/stress/glass_tir.toml`: trapped paths leak by float drift).
 //! - A scene far from the origin is first moved to it exactly (`scene::recentre`), as the
 //!   renderer does, so Mitsuba's float precision sees what ours does.
 
@@ -461,8 +463,21 @@ fn bsdf_id(material: usize, textured: bool) -> String {
     }
 }
 
+/// What the export may change from the defaults above.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ExportOptions {
+    /// Mitsuba's `max_depth` (its path length in vertices past the camera); None: −1,
+    /// unbounded, as our path tracer.
+    pub max_depth: Option<u32>,
+}
+
 /// The Mitsuba scene of a validated scene (sized and set up as it will be rendered).
 pub fn export(scene: &Scene) -> Result<Export> {
+    export_with(scene, &ExportOptions::default())
+}
+
+/// [`export`] with options.
+pub fn export_with(scene: &Scene, options: &ExportOptions) -> Result<Export> {
     let shift = recentre::far_shift(scene);
     let moved = shift.map(|by| recentre::shifted(scene, by));
     let scene = moved.as_ref().unwrap_or(scene);
@@ -498,7 +513,7 @@ pub fn export(scene: &Scene) -> Result<Export> {
         ]),
     ]);
     let integrator = Element::new("integrator").attr("type", "path").children([
-        integer("max_depth", -1),
+        integer("max_depth", options.max_depth.map_or(-1, |d| d as i64)),
         integer("rr_depth", 5),
         boolean("hide_emitters", false),
     ]);
@@ -561,7 +576,12 @@ pub fn write(export: &Export, dir: &Path) -> Result<()> {
 
 /// Exports `scene` into `dir`; returns the warnings.
 pub fn export_to_dir(scene: &Scene, dir: &Path) -> Result<Vec<String>> {
-    let export = export(scene)?;
+    export_to_dir_with(scene, dir, &ExportOptions::default())
+}
+
+/// [`export_to_dir`] with options.
+pub fn export_to_dir_with(scene: &Scene, dir: &Path, options: &ExportOptions) -> Result<Vec<String>> {
+    let export = export_with(scene, options)?;
     write(&export, dir)?;
     Ok(export.warnings)
 }

@@ -11,5 +11,5 @@ pub mod ply;
 pub mod scripts;
 pub mod xml;
 
-pub use mitsuba::{export, export_to_dir};
+pub use mitsuba::{export, export_to_dir, export_to_dir_with, export_with, ExportOptions};
 pub use scripts::{Mitsuba, ReferenceAnswer};
