@@ -58,6 +58,17 @@ void deposit(uint word, vec3 power) {
     add_fixed(word + 4u, v.b);
 }
 
+// The second moment of the deposits (PATCH_SQUARES): each deposit's fixed-point value
+// squared, times PATCH_SQUARE_SCALE (2^-48) so a sum of 2^20 deposits of 2^32 units stays
+// far below 2^64. Pass 1's predicted error of each patch comes from it (--stats).
+void deposit_square(uint word, vec3 power) {
+    vec3 v = power * params.fixed_scale.rgb;
+    vec3 s = v * v * PATCH_SQUARE_SCALE;
+    add_fixed(word, s.r);
+    add_fixed(word + 2u, s.g);
+    add_fixed(word + 4u, s.b);
+}
+
 uint bin_word(uint face, uint side, uint cls) {
     return ((face * 2u + side) * PHOTON_CLASSES + cls) * 6u;
 }
@@ -132,6 +143,7 @@ void main() {
         uint cell = direct ? 0u : patch_at(face, x);
         if (!direct) {
             deposit(patch_word(cell, side, PATCH_INDIRECT), power);
+            deposit_square(patch_word(cell, side, PATCH_SQUARES), power);
         }
         if (flight == PHOTON_MAX_FLIGHTS) {
             deposit(bin_word(face, side, PHOTON_LAST_FLIGHT), power);

@@ -806,3 +806,38 @@ fn a_million_triangle_ball_renders_like_its_coarse_tessellation() {
     eprintln!("ball of 998 284 triangles against 7 080: {:+.2} %, relMSE {rel:.5}", 100.0 * (ratio - 1.0));
     assert!((ratio - 1.0).abs() < 0.05, "the fine ball is {:+.2} % off the coarse one", 100.0 * (ratio - 1.0));
 }
+
+/// `--stats`' predicted error of the patch term (from the deposits' second moment, one
+/// pass 1) against its measured spread over 16 pass-1 seeds of the Cornell box: the
+/// relative RMS over the scene of each patch side's standard deviation. Independent
+/// deposits would make them equal (the stratified starts make the spread smaller, a
+/// photon's repeated deposits in one patch larger). Measured: 1.01-1.03 of the prediction
+/// per channel (photons 2^14). Planted: a prediction half or twice as large falls outside.
+#[test]
+fn the_predicted_patch_error_matches_the_spread_over_seeds() {
+    let Some((_, runs)) = pass1_runs(&scene::cornell_box(), 1 << 14) else { return };
+    let sides = runs[0].patch_indirect.len();
+    let mut ratio = [0.0; 3];
+    for c in 0..3 {
+        let (mut noise, mut signal) = (0.0, 0.0);
+        for i in 0..sides {
+            let area = runs[0].patch_indirect[i].power_area[3] as f64;
+            if area <= 0.0 {
+                continue; // a cell the polygon does not reach
+            }
+            let e: Vec<f64> = runs.iter().map(|r| r.patch_indirect[i].power_area[c] as f64 / area).collect();
+            let mean = e.iter().sum::<f64>() / e.len() as f64;
+            let var = e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (e.len() - 1) as f64;
+            noise += area * var;
+            signal += area * mean * mean;
+        }
+        let measured = (noise / signal).sqrt();
+        let predicted = runs.iter().map(|r| r.report.patches.predicted_error[c]).sum::<f64>() / runs.len() as f64;
+        ratio[c] = measured / predicted;
+        eprintln!("{}: measured {:.3} %, predicted {:.3} %", CHANNELS[c], 100.0 * measured, 100.0 * predicted);
+    }
+    let within = |r: [f64; 3]| r.iter().all(|&x| (0.8..=1.25).contains(&x));
+    assert!(within(ratio), "measured over predicted error {ratio:?}");
+    assert!(!within(ratio.map(|x| 2.0 * x)), "a prediction half as large passed: {ratio:?}");
+    assert!(!within(ratio.map(|x| 0.5 * x)), "a prediction twice as large passed: {ratio:?}");
+}

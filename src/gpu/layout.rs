@@ -442,7 +442,12 @@ pub mod photon {
     /// the last flight's (the tail's basis), per patch and side, as the face bins hold them.
     pub const PATCH_INDIRECT: u32 = 0;
     pub const PATCH_LAST_FLIGHT: u32 = 1;
-    pub const PATCH_CLASSES: u32 = 2;
+    /// Σ v² · PATCH_SQUARE_SCALE over the PATCH_INDIRECT deposits v (fixed-point units):
+    /// the second moment behind each patch's predicted error.
+    pub const PATCH_SQUARES: u32 = 2;
+    pub const PATCH_CLASSES: u32 = 3;
+    /// 2^-48 (the shader's literal): a deposit of 2^32 units (one photon of 2^16) adds 2^16.
+    pub const PATCH_SQUARE_SCALE: f64 = 1.0 / 281_474_976_710_656.0;
 
     /// u32 words of the bins of `faces` faces and `patches` patches.
     pub fn all_bin_words(faces: u32, patches: u32) -> u64 {

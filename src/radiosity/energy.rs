@@ -125,6 +125,13 @@ pub struct PatchReport {
     /// The cluster cell side, scene units.
     #[serde(default)]
     pub cluster_cell: f64,
+    /// The photons' noise (patches::patch_statistics): the median lit patch side's
+    /// equivalent count of equal deposits, and the term's relative RMS standard error per
+    /// channel.
+    #[serde(default)]
+    pub photons_per_patch: f64,
+    #[serde(default)]
+    pub predicted_error: [f64; 3],
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

@@ -376,8 +376,8 @@ pub fn run(
     let sums = reduce_energy::read_result(ctx, &partials_buf, &plan)?;
     let mut indirect: Vec<GpuFaceIndirect> = prepared.buffers.indirect.read_as(ctx)?;
     indirect.truncate(faces.len());
-    let patch_indirect =
-        patches::patch_indirect(&pass.read_words(renderer)?, face_count, &patch_layout, pass.unit, tail);
+    let words = pass.read_words(renderer)?;
+    let patch_indirect = patches::patch_indirect(&words, face_count, &patch_layout, pass.unit, tail);
 
     let d3 = |v: [f32; 4]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
     let area = sums.rho_area[3] as f64;
@@ -414,7 +414,7 @@ pub fn run(
                 unshot_fraction: s.unshot_fraction,
             })
             .collect(),
-        patches: patches::report(&patch_layout, &prepared.arrays, settings.patches),
+        patches: patches::report(&patch_layout, &prepared.arrays, settings.patches, &words, face_count),
     };
     let result = Pass1Result {
         sources: pass2_sources,

@@ -35,9 +35,20 @@ pub struct PatchLayout {
     pub areas: Vec<f32>,
 }
 
-/// What `--stats` says of a layout: its patches, the faces cut, the cell side asked for.
-pub fn report(layout: &PatchLayout, arrays: &SceneArrays, budget: u32) -> super::energy::PatchReport {
+/// What `--stats` says of a layout: its patches, the faces cut, the cell side asked for,
+/// the mesh clusters, and from the photon bins `words` (`faces` faces) the photons per
+/// patch and the predicted error of the term ([`patch_statistics`]).
+pub fn report(
+    layout: &PatchLayout,
+    arrays: &SceneArrays,
+    budget: u32,
+    words: &[u32],
+    faces: u32,
+) -> super::energy::PatchReport {
+    let (photons_per_patch, predicted_error) = patch_statistics(words, faces, layout);
     super::energy::PatchReport {
+        photons_per_patch,
+        predicted_error,
         count: layout.count(),
         faces_split: layout.grids.iter().filter(|g| g.cells_u * g.cells_v > 1).count() as u32,
         cell_size: cell_size(arrays, budget),
@@ -195,6 +206,40 @@ pub fn patch_indirect(
         }
     }
     out
+}
+
+/// The photons' own measure of their noise per patch side, from the deposits' sum V and
+/// second moment S (PATCH_SQUARES) of every lit patch side: V² / S is the number of
+/// deposits of equal weight that would give the same noise (returned: its median over the
+/// lit patch sides, green), and √S the standard error of the patch's power if the
+/// deposits were independent. Returned per channel: the term's relative RMS error over the
+/// scene, ‖σ_E‖ / ‖E‖ with E = V / A and σ_E = √S / A per patch side and ‖f‖² = Σ A f²
+/// (a patch side lit by one stray photon, nearly black, weighs as little as its light).
+/// The photons' stratification makes the true error lower; a test measures by how much.
+pub fn patch_statistics(words: &[u32], faces: u32, layout: &PatchLayout) -> (f64, [f64; 3]) {
+    let value = |w: usize, c: usize| (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64;
+    let (mut counts, mut noise, mut signal) = (Vec::new(), [0.0f64; 3], [0.0f64; 3]);
+    for (patch, &area) in layout.areas.iter().enumerate() {
+        for side in 0..2 {
+            let landed = photon::patch_bin_index(faces, patch as u32, side, photon::PATCH_INDIRECT);
+            let squares = photon::patch_bin_index(faces, patch as u32, side, photon::PATCH_SQUARES);
+            if value(landed, 1) <= 0.0 {
+                continue;
+            }
+            for c in 0..3 {
+                let (v, q) = (value(landed, c), value(squares, c) / photon::PATCH_SQUARE_SCALE);
+                // Σ A (√S / A)² and Σ A (V / A)².
+                noise[c] += q / area.max(f32::MIN_POSITIVE) as f64;
+                signal[c] += v * v / area.max(f32::MIN_POSITIVE) as f64;
+            }
+            let (v, q) = (value(landed, 1), value(squares, 1) / photon::PATCH_SQUARE_SCALE);
+            counts.push(if q > 0.0 { v * v / q } else { 0.0 });
+        }
+    }
+    counts.sort_by(f64::total_cmp);
+    let median = counts.get(counts.len() / 2).copied().unwrap_or(0.0);
+    let error = std::array::from_fn(|c| if signal[c] > 0.0 { (noise[c] / signal[c]).sqrt() } else { 0.0 });
+    (median, error)
 }
 
 /// Per node and side (index 2·node + side), the irradiance pass 2 blends over a cluster's

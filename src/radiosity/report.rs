@@ -74,6 +74,16 @@ pub fn format_report(r: &EnergyReport) -> String {
         r.patches.clustered_faces,
         r.patches.cluster_cell
     );
+    let e = r.patches.predicted_error;
+    let _ = writeln!(
+        out,
+        "  photons per patch: {:.0} (median lit patch side, as equal deposits); predicted error of the patches' \
+         term: ({:.2} %, {:.2} %, {:.2} %) (the term's relative RMS standard error over the scene)",
+        r.patches.photons_per_patch,
+        100.0 * e[0],
+        100.0 * e[1],
+        100.0 * e[2]
+    );
     match &r.paper {
         Some(paper) => {
             let _ = writeln!(
