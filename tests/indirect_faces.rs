@@ -655,6 +655,20 @@ fn a_tessellated_ball_is_clustered_into_few_faces_that_keep_its_area() {
     let source = radioray::resident::arrays::scene_arrays(&marked);
     assert_eq!(source.faces.len() - cornell.faces.len(), mesh_faces, "a source mesh was clustered");
     assert_eq!(source.clusters.clusters, 0);
+    // A glass mesh is clustered too: its per-face arrays would limit the scene as well.
+    let mut glass = cornell_with_a_bumpy_ball(60, None);
+    glass.materials.push(scene::Material {
+        name: "glass".into(),
+        diffuse: Vec3::ZERO,
+        emission: Vec3::ZERO,
+        mirror: Vec3::ZERO,
+        transmission: Vec3::ONE,
+        ior: 1.5,
+        texture: None,
+    });
+    glass.objects.last_mut().expect("ball").material = glass.materials.len() - 1;
+    let glass = radioray::resident::arrays::scene_arrays(&glass);
+    assert!(glass.faces.len() - cornell.faces.len() <= prims.len() / 3, "{} glass faces", glass.faces.len());
 }
 
 #[test]
@@ -675,7 +689,7 @@ fn node_blending_keeps_a_constant_term_and_reaches_every_node() {
             ]
         })
         .collect();
-    let nodes = patches::node_irradiance(&arrays, &layout, &values);
+    let nodes = radioray::radiosity::nodes::node_irradiance(&arrays, &layout, &values);
     assert_eq!(nodes.len(), 2 * arrays.node_count as usize);
     for (k, pair) in nodes.chunks(2).enumerate() {
         let [front, back] = [pair[0], pair[1]];

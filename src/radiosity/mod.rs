@@ -4,6 +4,7 @@
 
 pub mod cache;
 pub mod energy;
+pub mod nodes;
 pub mod pass1;
 pub mod pass1_photons;
 pub mod pass1_vertex_radiosity;

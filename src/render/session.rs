@@ -284,7 +284,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             buffers.face_patches = Buffer::storage_with(ctx, "face patches", &pass1.patches.grids)?;
             buffers.patch_indirect = Buffer::storage_with(ctx, "patch indirect", &values)?;
             if self.prepared.arrays.node_count > 0 {
-                let nodes = crate::radiosity::patches::node_irradiance(&self.prepared.arrays, &pass1.patches, &values);
+                let nodes = crate::radiosity::nodes::node_irradiance(&self.prepared.arrays, &pass1.patches, &values);
                 buffers.node_indirect = Buffer::storage_with(ctx, "node indirect", &nodes)?;
             }
         }

@@ -13,9 +13,10 @@
 //! default patch budget, `--patches`): a mesh is resolved somewhat more finely than a large
 //! wall's cells, since on a curved surface the light changes with the normal too.
 //! Only faces well under a cell are clustered: a mesh of large faces (the Cornell box's
-//! walls and blocks) is left as it is. Faces of source surfaces and of non-diffuse
-//! materials are never clustered (sources are sampled face by face; a mirror's faces bin
-//! nothing).
+//! walls and blocks) is left as it is. Faces of source surfaces are never clustered
+//! (sources are sampled face by face). A mirror or glass mesh is clustered like any other:
+//! pass 2 reads no indirect term there, and its per-face arrays would otherwise limit the
+//! scene as a diffuse mesh's did.
 
 use std::collections::HashMap;
 
@@ -103,13 +104,12 @@ pub fn cluster_mesh_faces(arrays: &mut SceneArrays, candidates: &[Candidate], bu
             .for_each(|p| p.p1[3] = 0.0);
         return report;
     }
-    let diffuse = |f: &Face| arrays.materials[f.material as usize].albedo[..3].iter().any(|&a| a > 0.0);
     // Per old face, the cluster key it joins (None: it stays itself).
     let mut key_of: Vec<Option<(u32, [i32; 3], u8)>> = vec![None; arrays.faces.len()];
     let mut members: HashMap<(u32, [i32; 3], u8), Vec<Candidate>> = HashMap::new();
     for c in candidates {
         let f = &arrays.faces[c.face as usize];
-        if f.area >= SMALL_FACE * h * h || !diffuse(f) {
+        if f.area >= SMALL_FACE * h * h {
             continue;
         }
         let cell = (c.centroid / h).floor().as_ivec3().to_array();
