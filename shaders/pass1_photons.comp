@@ -17,7 +17,11 @@
 //
 // Deterministic: the bins are 64-bit fixed-point sums added with integer atomics, exact
 // whatever the order the photons arrive in. Every arrival after the direct light is also
-// binned per patch and side (common/patches.glsl), after the specials.
+// binned per patch and side (common/patches.glsl), after the specials, except a photon
+// that lands on a diffuse surface straight from a mirror or glass in the light's own
+// flight: that caustic photon is written as a point to its slot of the caustic records
+// (common/caustics.glsl; one slot per photon, so the records do not depend on the order
+// either), and the host files it in the caustic map.
 layout(local_size_x = 64) in;
 
 #include "common/features.glsl"
@@ -26,9 +30,11 @@ layout(local_size_x = 64) in;
 #include "common/sampling.glsl"
 #include "common/materials.glsl"
 #include "common/patches.glsl"
+#include "common/caustics.glsl"
 
 layout(std430, set = 0, binding = BINDING_FACES) readonly buffer FaceBuffer { Face faces[]; };
 layout(std430, set = 0, binding = BINDING_PHOTON_BINS) buffer PhotonBins { uint bins[]; };
+layout(std430, set = 0, binding = BINDING_CAUSTIC_RECORDS) buffer CausticRecords { CausticRecord caustic_records[]; };
 layout(push_constant) uniform PhotonConstants { PhotonParams params; };
 
 const vec3 LUMINANCE = vec3(0.2126, 0.7152, 0.0722);
@@ -121,6 +127,9 @@ void main() {
     uint rng = hash_combine(base, k + 0x9e3779b9u);
     uint flight = 1u;
     bool specular = false;
+    // This photon's caustic slot, until a caustic landing fills it (one per photon).
+    uint caustic_slot = params.caustic_first + k;
+    bool caustic_free = caustic_slot < params.caustic_slots;
     uint end = PHOTON_CAPPED;  // how the photon's travel ends; the cap unless it ends earlier
     for (uint segment = 0u; segment < PHOTON_MAX_SEGMENTS && !lost; ++segment) {
         Hit hit;
@@ -141,7 +150,12 @@ void main() {
         bool first_bounce = flight == 2u && !specular && (params.flags & PHOTON_FLAG_VERTEX_STEP) != 0u;
         deposit(bin_word(face, side, direct ? PHOTON_DIRECT : (first_bounce ? PHOTON_FIRST_BOUNCE : PHOTON_LATER)), power);
         uint cell = direct ? 0u : patch_at(face, x);
-        if (!direct) {
+        bool caustic = caustic_free && flight == 1u && specular && any(greaterThan(mat.diffuse.rgb, vec3(0.0)));
+        if (caustic) {
+            caustic_records[caustic_slot] = CausticRecord(vec4(x, uintBitsToFloat(pack_unit_normal(n))),
+                                                          vec4(power, uintBitsToFloat(2u * cell + side)));
+            caustic_free = false;
+        } else if (!direct) {
             deposit(patch_word(cell, side, PATCH_INDIRECT), power);
             deposit_square(patch_word(cell, side, PATCH_SQUARES), power);
         }

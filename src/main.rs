@@ -163,6 +163,10 @@ struct SceneArgs {
     /// large diffuse faces are cut into cells of equal size to make up this many.
     #[arg(long, default_value_t = RadiositySettings::default().patches)]
     patches: u32,
+    /// Keep caustic photons (those that reach a diffuse surface straight from a mirror or
+    /// glass) in the patches instead of the caustic map (--indirect patch).
+    #[arg(long)]
+    no_caustic_map: bool,
     /// Pass-1 cache file (default: pass1-KEY.rrcache in $RADIORAY_CACHE_DIR, $XDG_CACHE_HOME/radioray
     /// or ~/.cache/radioray, KEY a hash of the scene's content; none for the built-in box).
     /// An existing file that is not a radioray cache is never overwritten.
@@ -357,6 +361,7 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
             gather_rays: args.gather_rays,
             photons: args.photons,
             patches: args.patches,
+            caustic_map: !args.no_caustic_map,
             ..Default::default()
         },
         cache,

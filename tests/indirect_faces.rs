@@ -855,3 +855,58 @@ fn the_predicted_patch_error_matches_the_spread_over_seeds() {
     assert!(!within(ratio.map(|x| 2.0 * x)), "a prediction half as large passed: {ratio:?}");
     assert!(!within(ratio.map(|x| 0.5 * x)), "a prediction twice as large passed: {ratio:?}");
 }
+
+/// Pass 1 of `scene` at the default settings but `caustic_map`.
+fn pass1_of(scene: &Scene, caustic_map: bool) -> Option<radioray::radiosity::pass1::Pass1Result> {
+    let mut renderer = common::renderer()?;
+    let radiosity = RadiositySettings { caustic_map, ..Default::default() };
+    let options = FrameOptions { radiosity, ..Default::default() };
+    let mut session = Session::new(&mut *renderer, scene).expect("prepare");
+    session.solve(&scene.camera, &scene.settings, &options).expect("solve");
+    common::assert_no_validation_messages();
+    Some(session.pass1().expect("pass 1 ran").clone())
+}
+
+/// The caustic map takes the photons that reach a diffuse surface straight from glass or a
+/// mirror out of the patches and moves no watt: the patches' power with the map, plus the
+/// map's, is the patches' power without it (the same photons: the map changes no random
+/// number). The caustics scene maps most of its glass ball's photons; a scene without a
+/// mirror or glass has no map.
+#[test]
+fn the_caustic_map_takes_the_caustic_photons_and_moves_no_watt() {
+    let scene = scene::load_scene(&common::repo_path("scenes/caustics.toml")).expect("scene");
+    let (Some(with), Some(without)) = (pass1_of(&scene, true), pass1_of(&scene, false)) else { return };
+    let patch_power = |r: &radioray::radiosity::pass1::Pass1Result| -> DVec3 {
+        r.patch_indirect
+            .iter()
+            .map(|p| DVec3::new(p.power_area[0] as f64, p.power_area[1] as f64, p.power_area[2] as f64))
+            .sum()
+    };
+    let c = &with.report.caustics;
+    assert!(c.mapped >= 100 && c.mapped > c.to_patches, "the glass ball's caustic is mapped: {c:?}");
+    assert!(
+        with.caustics.grid.photons >= c.mapped,
+        "each mapped photon is filed at least once: {:?}",
+        with.caustics.grid
+    );
+    assert_eq!(without.report.caustics.slots, 0, "--no-caustic-map: no map");
+    assert_eq!(without.caustics.grid.photons, 0);
+    let mapped = DVec3::from_array(c.mapped_power);
+    let (a, b) = (patch_power(&with) + mapped, patch_power(&without));
+    for k in 0..3 {
+        assert!(
+            ((a[k] - b[k]) / b[k]).abs() < 1e-5,
+            "channel {k}: patches {} + map {} = {} W, without the map the patches hold {} W",
+            patch_power(&with)[k],
+            mapped[k],
+            a[k],
+            b[k]
+        );
+    }
+    assert!(mapped.x > 0.1 * b.x, "the map holds a real share of the term: {mapped} of {b}");
+    // The face term (face, vertex, gather read it) is the same photons binned per face: unchanged.
+    assert_eq!(with.indirect, without.indirect, "the per-face term does not depend on the map");
+
+    let cornell = pass1_of(&scene::cornell_box(), true).expect("renderer");
+    assert_eq!(cornell.report.caustics.slots, 0, "the Cornell box has no mirror or glass");
+}

@@ -175,8 +175,45 @@ fn host_structs() -> Vec<HostStruct> {
                 ("photon_count", offset_of!(GpuPhotonParams, photon_count)),
                 ("flags", offset_of!(GpuPhotonParams, flags)),
                 ("first_photon", offset_of!(GpuPhotonParams, first_photon)),
-                ("_pad1", offset_of!(GpuPhotonParams, _pad)),
-                ("_pad2", offset_of!(GpuPhotonParams, _pad) + 4),
+                ("caustic_first", offset_of!(GpuPhotonParams, caustic_first)),
+                ("caustic_slots", offset_of!(GpuPhotonParams, caustic_slots)),
+            ],
+        ),
+        (
+            "CausticRecord",
+            size_of::<GpuCausticRecord>(),
+            vec![
+                ("position_normal", offset_of!(GpuCausticRecord, position_normal)),
+                ("power_patch", offset_of!(GpuCausticRecord, power_patch)),
+            ],
+        ),
+        (
+            "CausticGrid",
+            size_of::<GpuCausticGrid>(),
+            vec![
+                ("cell", offset_of!(GpuCausticGrid, cell)),
+                ("mask", offset_of!(GpuCausticGrid, mask)),
+                ("photons", offset_of!(GpuCausticGrid, photons)),
+                ("_pad", offset_of!(GpuCausticGrid, _pad)),
+            ],
+        ),
+        (
+            "CausticCell",
+            size_of::<GpuCausticCell>(),
+            vec![
+                ("key", offset_of!(GpuCausticCell, key)),
+                ("first", offset_of!(GpuCausticCell, first)),
+                ("count", offset_of!(GpuCausticCell, count)),
+                ("_pad0", offset_of!(GpuCausticCell, _pad)),
+                ("_pad1", offset_of!(GpuCausticCell, _pad) + 4),
+            ],
+        ),
+        (
+            "CausticPhoton",
+            size_of::<GpuCausticPhoton>(),
+            vec![
+                ("position_radius", offset_of!(GpuCausticPhoton, position_radius)),
+                ("power_normal", offset_of!(GpuCausticPhoton, power_normal)),
             ],
         ),
         (

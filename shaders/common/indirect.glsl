@@ -11,7 +11,8 @@
 // patch  - what `face` holds, per patch of the face's grid (src/radiosity/patches.rs),
 //          blended bilinearly between the cells around x; on a mesh cluster's triangle
 //          (src/resident/clusters.rs), the clusters' term at its three nodes, blended
-//          barycentrically (continuous across the clusters of one mesh).
+//          barycentrically (continuous across the clusters of one mesh); plus the caustic
+//          map's photons that cover x (caustics.glsl), which the patches do not hold.
 // A face's own unshot radiosity is never added at x: it is the light the face reflects
 // directly, which pass 2 computes exactly through the form factors.
 #ifndef RADIORAY_INDIRECT_GLSL
@@ -81,6 +82,8 @@ vec3 gather_unshot(vec3 x, vec3 n, uint count, uint pattern, inout uint rays) {
 
 #ifndef INDIRECT_GATHERS_VERTICES
 #include "patches.glsl"
+#define CAUSTIC_MAP_READER
+#include "caustics.glsl"
 layout(std430, set = 0, binding = BINDING_PATCH_INDIRECT) readonly buffer PatchIndirectBuffer { PatchIndirect patch_indirect[]; };
 
 // The indirect irradiance at x on `side` of `face` from its patches: the bilinear blend of
@@ -143,7 +146,8 @@ vec3 indirect_at(Primitive prim, uint side, vec3 x, vec3 n, vec3 rho, uint patte
     }
     if (indirect_mode() == INDIRECT_PATCH) {
         uint record = node_record(prim);
-        return rho * (record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(face, side, x));
+        vec3 patches = record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(face, side, x);
+        return rho * (patches + caustic_irradiance(x, n));
     }
     if (indirect_mode() == INDIRECT_GATHER) {
         return rho * (gather_unshot(x, n, max(frame.gather_rays, 1u), pattern, rays) + face_indirect[face].beyond_first[side].rgb);

@@ -215,8 +215,34 @@ struct PhotonParams {
     uint photon_count;
     uint flags;
     uint first_photon;  // this dispatch's first photon (dispatches split to the group-count limit)
+    uint caustic_first; // the caustic-map slot of photon 0 of this shooter
+    uint caustic_slots; // slots of the caustic records (0: no caustic map)
+};
+
+// The caustic map (src/radiosity/caustics.rs; GpuCaustic* in src/gpu/layout.rs).
+struct CausticRecord {
+    vec4 position_normal;  // xyz landing point, w = bits of the packed normal (its side)
+    vec4 power_patch;      // rgb power (W), w = bits of 2 * patch + side
+};
+
+struct CausticGrid {
+    float cell;    // grid cell side (m)
+    uint mask;     // hash table size - 1
+    uint photons;  // photons in the map (0: none)
+    uint _pad;
+};
+
+struct CausticCell {
+    ivec4 key;     // the cell's integer coordinates
+    uint first;    // its photons first .. first + count
+    uint count;    // 0: an empty entry
+    uint _pad0;
     uint _pad1;
-    uint _pad2;
+};
+
+struct CausticPhoton {
+    vec4 position_radius;  // xyz landing point, w = kernel radius (m)
+    vec4 power_normal;     // rgb power (W), w = bits of the packed normal
 };
 
 struct ReduceParams {

@@ -52,6 +52,12 @@ pub mod binding {
     /// the term per node and side that pass 2 blends across the triangle.
     pub const TRIANGLE_NODES: u32 = 23;
     pub const NODE_INDIRECT: u32 = 24;
+    /// The caustic map (src/radiosity/caustics.rs): pass 1 writes one record per photon
+    /// that lands on a diffuse surface straight from a mirror or glass; pass 2 reads the
+    /// map built from them (a hash grid of cells, and the photons in cell order).
+    pub const CAUSTIC_RECORDS: u32 = 25;
+    pub const CAUSTIC_CELLS: u32 = 26;
+    pub const CAUSTIC_PHOTONS: u32 = 27;
 }
 
 /// Modes of the probe kernel (shaders/probe.comp; `PROBE_*` in the shaders). Random
@@ -146,6 +152,9 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_PATCH_INDIRECT", binding::PATCH_INDIRECT),
     ("BINDING_TRIANGLE_NODES", binding::TRIANGLE_NODES),
     ("BINDING_NODE_INDIRECT", binding::NODE_INDIRECT),
+    ("BINDING_CAUSTIC_RECORDS", binding::CAUSTIC_RECORDS),
+    ("BINDING_CAUSTIC_CELLS", binding::CAUSTIC_CELLS),
+    ("BINDING_CAUSTIC_PHOTONS", binding::CAUSTIC_PHOTONS),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
     ("SPEC_AREA_LIGHTS", spec_id::AREA_LIGHTS),
     ("SPEC_POINT_LIGHTS", spec_id::POINT_LIGHTS),

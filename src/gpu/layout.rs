@@ -326,6 +326,49 @@ pub struct GpuPatchIndirect {
     pub power_area: [f32; 4],
 }
 
+/// A photon that landed on a diffuse surface straight from a mirror or glass (pass 1
+/// writes it at its slot; a slot no such photon reached stays zero): where it landed, w =
+/// the bits of its normal on the side it landed (octahedral, `pack_unit_normal`); rgb = its
+/// power (W), w = the bits of 2·patch + side of the patch it would have been binned in.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCausticRecord {
+    pub position_normal: [f32; 4],
+    pub power_patch: [f32; 4],
+}
+
+/// The caustic map's header, at the start of the cells buffer: the side of a grid cell
+/// (m), the hash table's size − 1 (a power of two − 1), and the photons in the map (0:
+/// none, pass 2 skips the lookup).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCausticGrid {
+    pub cell: f32,
+    pub mask: u32,
+    pub photons: u32,
+    pub _pad: u32,
+}
+
+/// One hash-table entry of the caustic map: the grid cell (integer coordinates) and its
+/// photons `first .. first + count` in the photon array; count 0 marks an empty entry.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCausticCell {
+    pub key: [i32; 4],
+    pub first: u32,
+    pub count: u32,
+    pub _pad: [u32; 2],
+}
+
+/// A photon of the caustic map as pass 2 reads it: xyz where it landed, w its kernel
+/// radius (m); rgb its power (W), w the bits of its packed normal.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuCausticPhoton {
+    pub position_radius: [f32; 4],
+    pub power_normal: [f32; 4],
+}
+
 /// One partial (or the final) result of the energy reduction, per channel.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
@@ -371,7 +414,11 @@ pub struct GpuPhotonParams {
     /// The first photon of this dispatch: a shooter's photons are split into dispatches
     /// within the device's maxComputeWorkGroupCount[0].
     pub first_photon: u32,
-    pub _pad: [u32; 2],
+    /// The caustic-map slot of this shooter's photon 0 (photon k writes slot
+    /// `caustic_first + k`), and how many slots the record buffer has (0: no map; a
+    /// photon past the last slot keeps its caustic in the patches).
+    pub caustic_first: u32,
+    pub caustic_slots: u32,
 }
 
 /// The photons' bins (a u32 buffer): for every face and side `photon::CLASSES` classes of

@@ -15,16 +15,19 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use super::caustics::CausticMap;
 use super::energy::EnergyReport;
 use super::pass1::Pass1Result;
 use super::RadiositySettings;
-use crate::gpu::layout::{GpuFaceIndirect, GpuFacePatches, GpuPatchIndirect, GpuSource};
+use crate::gpu::layout::{
+    GpuCausticCell, GpuCausticGrid, GpuCausticPhoton, GpuFaceIndirect, GpuFacePatches, GpuPatchIndirect, GpuSource,
+};
 use crate::resident::arrays::SceneArrays;
 use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";
 /// Bump when the payload layout or anything pass 1 computes changes meaning.
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// 64-bit FNV-1a: a stable hash (std's hasher may change between Rust releases, which
@@ -98,7 +101,7 @@ pub fn cache_key(
     }
     // The indirect mode is pass 2's business: both modes share one pass-1 result.
     let pass1 = format!(
-        "{:?}|{}|{}|{}|{:?}|{}|{}|{}|{}|{}",
+        "{:?}|{}|{}|{}|{:?}|{}|{}|{}|{}|{}|{}",
         render.form_factor,
         render.shadow_rays,
         render.adaptive_shadow_rays,
@@ -108,6 +111,7 @@ pub fn cache_key(
         settings.photons,
         settings.max_auto_steps,
         settings.patches,
+        settings.caustic_map,
         settings.inject_photon_loss
     );
     h.write(pass1.as_bytes());
@@ -132,6 +136,9 @@ fn encode(result: &Pass1Result) -> Vec<u8> {
     push_section(&mut payload, bytemuck::cast_slice(&result.patches.grids));
     push_section(&mut payload, bytemuck::cast_slice(&result.patches.areas));
     push_section(&mut payload, bytemuck::cast_slice(&result.patch_indirect));
+    push_section(&mut payload, bytemuck::bytes_of(&result.caustics.grid));
+    push_section(&mut payload, bytemuck::cast_slice(&result.caustics.cells));
+    push_section(&mut payload, bytemuck::cast_slice(&result.caustics.photons));
     // The report is small and for people: TOML keeps it readable in a hex dump too.
     let report = toml::to_string(&result.report).unwrap_or_default();
     push_section(&mut payload, report.as_bytes());
@@ -174,6 +181,10 @@ fn decode(payload: &[u8]) -> Option<Pass1Result> {
     let grids: Vec<GpuFacePatches> = r.section()?;
     let areas: Vec<f32> = r.section()?;
     let patch_indirect: Vec<GpuPatchIndirect> = r.section()?;
+    let grid: Vec<GpuCausticGrid> = r.section()?;
+    let cells: Vec<GpuCausticCell> = r.section()?;
+    let photons: Vec<GpuCausticPhoton> = r.section()?;
+    let caustics = CausticMap { grid: *grid.first()?, cells, photons };
     let report_bytes: Vec<u8> = r.section()?;
     let report: EnergyReport = toml::from_str(std::str::from_utf8(&report_bytes).ok()?).ok()?;
     if !r.0.is_empty() {
@@ -187,6 +198,7 @@ fn decode(payload: &[u8]) -> Option<Pass1Result> {
         face_unshot,
         patches: super::patches::PatchLayout { grids, areas },
         patch_indirect,
+        caustics,
         report,
     })
 }

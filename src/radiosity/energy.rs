@@ -108,6 +108,9 @@ pub struct EnergyReport {
     pub steps: Vec<StepReport>,
     /// The patches the photons were binned on (`--indirect patch`).
     pub patches: PatchReport,
+    /// The caustic map (caustics.rs).
+    #[serde(default)]
+    pub caustics: super::caustics::CausticReport,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

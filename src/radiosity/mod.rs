@@ -3,6 +3,7 @@
 //! Camera-independent, so the result is cached and reused for other viewpoints.
 
 pub mod cache;
+pub mod caustics;
 pub mod energy;
 pub mod nodes;
 pub mod pass1;
@@ -94,6 +95,9 @@ pub struct RadiositySettings {
     pub max_auto_steps: u32,
     /// About how many patches the scene's indirect term is binned on (`--indirect patch`).
     pub patches: u32,
+    /// Keep the photons that reach a diffuse surface straight from a mirror or glass as
+    /// points (caustics.rs) rather than in the patches (`--indirect patch` reads them).
+    pub caustic_map: bool,
     /// Fault injection for the energy-balance test only: one photon per shooter vanishes.
     #[doc(hidden)]
     pub inject_photon_loss: bool,
@@ -114,6 +118,7 @@ impl Default for RadiositySettings {
             photons: 1 << 16,
             max_auto_steps: 256,
             patches: patches::DEFAULT_PATCHES,
+            caustic_map: true,
             inject_photon_loss: false,
             inject_indirect_scale: 1.0,
         }

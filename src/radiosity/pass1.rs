@@ -14,6 +14,7 @@
 
 use glam::DVec3;
 
+use super::caustics::{self, CausticMap};
 use super::energy::{EnergyReport, PaperAmbient, PhotonBalance, StepReport};
 use super::pass1_photons::{self, PhotonPass};
 use super::pass1_vertex_radiosity::{self, add_ms, lum};
@@ -58,6 +59,9 @@ pub struct Pass1Result {
     /// 2·patch + side) the indirect power that landed and the area (`--indirect patch`).
     pub patches: PatchLayout,
     pub patch_indirect: Vec<GpuPatchIndirect>,
+    /// The photons that reached a diffuse surface straight from a mirror or glass, as
+    /// points (caustics.rs; `--indirect patch` reads them beside the patches).
+    pub caustics: CausticMap,
     pub report: EnergyReport,
 }
 
@@ -258,7 +262,7 @@ pub fn run(
         let step = shots.len() as u32;
         shots.push(pass1_vertex_radiosity::Shot {
             name: format!("{} (photons only)", c.name),
-            photon: pass1_photons::PhotonShooter { shooter, step, vertex_step: false, photons: 0 },
+            photon: pass1_photons::PhotonShooter { shooter, step, vertex_step: false, photons: 0, caustic_first: 0 },
             surface,
             power,
             own_emission: power,
@@ -275,11 +279,25 @@ pub fn run(
     // The fixed-point scale only needs a bound of the order of the total.
     let bound: DVec3 = shots.iter().map(|s| s.power).sum::<DVec3>() * 2.0;
     let powers: Vec<f64> = shots.iter().map(|s| lum(s.power)).collect();
+    let mut total_photons = 0u64;
     for (shot, n) in shots.iter_mut().zip(pass1_photons::share(settings.photons, &powers)) {
         shot.photon.photons = n;
+        shot.photon.caustic_first = total_photons.min(u32::MAX as u64) as u32;
+        total_photons += n as u64;
     }
-    let mut pass =
-        PhotonPass::new(renderer, face_count, patch_layout.count(), bound, seed, settings.inject_photon_loss)?;
+    // Caustics need a mirror or glass; without the map they stay in the patches.
+    let specular = prepared.arrays.has_mirrors() || prepared.arrays.has_refraction();
+    let caustic_slots =
+        if settings.caustic_map && specular { total_photons.min(caustics::MAX_CAUSTIC_SLOTS as u64) as u32 } else { 0 };
+    let mut pass = PhotonPass::new(
+        renderer,
+        face_count,
+        patch_layout.count(),
+        caustic_slots,
+        bound,
+        seed,
+        settings.inject_photon_loss,
+    )?;
     let mut pass2_sources = Vec::new();
     let mut balances = Vec::with_capacity(shots.len());
     let mut face_unshot = Vec::new();
@@ -377,7 +395,17 @@ pub fn run(
     let mut indirect: Vec<GpuFaceIndirect> = prepared.buffers.indirect.read_as(ctx)?;
     indirect.truncate(faces.len());
     let words = pass.read_words(renderer)?;
-    let patch_indirect = patches::patch_indirect(&words, face_count, &patch_layout, pass.unit, tail);
+    let mut patch_indirect = patches::patch_indirect(&words, face_count, &patch_layout, pass.unit, tail);
+    let caustic = caustics::build(
+        &pass.read_caustic_records(renderer)?,
+        caustic_slots,
+        total_photons > caustic_slots as u64 && caustic_slots > 0,
+        patches::cell_size(&prepared.arrays, settings.patches) as f32,
+    );
+    for (patch_side, power) in &caustic.to_patches {
+        let value = &mut patch_indirect[*patch_side as usize].power_area;
+        (0..3).for_each(|c| value[c] += power[c]);
+    }
 
     let d3 = |v: [f32; 4]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
     let area = sums.rho_area[3] as f64;
@@ -415,6 +443,7 @@ pub fn run(
             })
             .collect(),
         patches: patches::report(&patch_layout, &prepared.arrays, settings.patches, &words, face_count),
+        caustics: caustic.report,
     };
     let result = Pass1Result {
         sources: pass2_sources,
@@ -424,6 +453,7 @@ pub fn run(
         face_unshot,
         patches: patch_layout,
         patch_indirect,
+        caustics: caustic.map,
         report,
     };
     let timing = Pass1Timing {

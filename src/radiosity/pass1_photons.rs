@@ -25,6 +25,8 @@ pub struct PhotonShooter {
     /// Photons it sends: a share of the pass's budget by power, so every photon carries
     /// about the same power (the bins' noise is then the least for the count).
     pub photons: u32,
+    /// The caustic slot of its photon 0: the photons of the shooters before it.
+    pub caustic_first: u32,
 }
 
 /// The least photons a shooter sends, however weak: enough to cover its directions.
@@ -51,6 +53,10 @@ pub fn share(budget: u32, powers: &[f64]) -> Vec<u32> {
 pub struct PhotonPass {
     /// The bins (see `photon` in gpu/layout.rs), resident for the reduction.
     pub bins: Buffer,
+    /// One `GpuCausticRecord` slot per photon of the pass, up to `caustic_slots` (with no
+    /// caustic map, one unused record).
+    pub caustic_records: Buffer,
+    pub caustic_slots: u32,
     /// Watts of one fixed-point unit, per channel.
     pub unit: [f64; 3],
     fixed_scale: [f32; 4],
@@ -66,7 +72,7 @@ pub struct PhotonPass {
 /// The kernel's bindings: the scene's, the faces (kill rule) and the bins.
 pub fn bindings() -> Vec<u32> {
     let mut b = binding::SCENE.to_vec();
-    b.extend([binding::FACES, binding::FACE_PATCHES, binding::PHOTON_BINS]);
+    b.extend([binding::FACES, binding::FACE_PATCHES, binding::PHOTON_BINS, binding::CAUSTIC_RECORDS]);
     b
 }
 
@@ -75,13 +81,15 @@ fn units(words: &[u32]) -> Vec<u64> {
 }
 
 impl PhotonPass {
-    /// Empty bins for `face_count` faces and `patch_count` patches. `bound` is an upper bound of the total power the
+    /// Empty bins for `face_count` faces and `patch_count` patches, and `caustic_slots`
+    /// empty caustic records. `bound` is an upper bound of the total power the
     /// shooters will shoot (W, rgb): the fixed-point scale is set from it, so no sum can
     /// overflow.
     pub fn new(
         renderer: &Renderer,
         face_count: u32,
         patch_count: u32,
+        caustic_slots: u32,
         bound: DVec3,
         seed: u32,
         drop_one: bool,
@@ -93,8 +101,12 @@ impl PhotonPass {
             std::array::from_fn(|c| if c < 3 && bound[c] > 0.0 { (photon::FIXED_ONE / bound[c]) as f32 } else { 0.0 });
         // The scale went through f32: the unit is its exact inverse.
         let unit = std::array::from_fn(|c| if fixed_scale[c] > 0.0 { 1.0 / fixed_scale[c] as f64 } else { unit[c] });
+        let record = std::mem::size_of::<crate::gpu::layout::GpuCausticRecord>() as u64;
+        let caustic_records = Buffer::storage(ctx, "caustic records", caustic_slots.max(1) as u64 * record)?;
         Ok(PhotonPass {
             bins,
+            caustic_records,
+            caustic_slots,
             unit,
             fixed_scale,
             face_count,
@@ -122,6 +134,7 @@ impl PhotonPass {
             renderer.kernels.get(ctx, "pass1_photons", shaders::PASS1_PHOTONS, &bindings(), push, specialization)?;
         let mut set = set.to_vec();
         set.push((binding::PHOTON_BINS, &self.bins));
+        set.push((binding::CAUSTIC_RECORDS, &self.caustic_records));
         kernel.bind(ctx, &set)?;
         let mut flags = if shooter.vertex_step { photon_flag::VERTEX_STEP } else { 0 };
         if self.drop_one {
@@ -135,7 +148,8 @@ impl PhotonPass {
             photon_count: shooter.photons,
             flags,
             first_photon: 0,
-            _pad: [0; 2],
+            caustic_first: shooter.caustic_first,
+            caustic_slots: self.caustic_slots,
         };
         let ranges = dispatch_ranges(shooter.photons, ctx.info.max_compute_work_group_count[0]);
         let timestamps = &self.timestamps;
@@ -188,6 +202,14 @@ impl PhotonPass {
         let offset = photon::bin_index(face, side, class) as u64 * 4;
         let u = units(&bytemuck::pod_collect_to_vec::<u8, u32>(&self.bins.read_range(&renderer.ctx, offset, 24)?));
         Ok(DVec3::new(u[0] as f64 * self.unit[0], u[1] as f64 * self.unit[1], u[2] as f64 * self.unit[2]))
+    }
+
+    /// Every caustic record (zero where no caustic photon landed).
+    pub fn read_caustic_records(&self, renderer: &Renderer) -> Result<Vec<crate::gpu::layout::GpuCausticRecord>> {
+        if self.caustic_slots == 0 {
+            return Ok(Vec::new());
+        }
+        self.caustic_records.read_as(&renderer.ctx)
     }
 
     /// Every word of the bins: the faces', the specials, the patches'.

@@ -193,7 +193,7 @@ pub fn steps(
         unshot_total = unshot_power(faces, &radiosity);
         shots.push(Shot {
             name: candidate.name.clone(),
-            photon: PhotonShooter { shooter, step, vertex_step: true, photons: 0 },
+            photon: PhotonShooter { shooter, step, vertex_step: true, photons: 0, caustic_first: 0 },
             surface,
             power,
             own_emission,

@@ -64,7 +64,7 @@ fn splittable(arrays: &SceneArrays, f: &crate::resident::arrays::Face) -> bool {
 }
 
 /// The cell side that cuts the splittable area into `budget` squares (infinite: no cut).
-fn cell_size(arrays: &SceneArrays, budget: u32) -> f64 {
+pub fn cell_size(arrays: &SceneArrays, budget: u32) -> f64 {
     let area: f64 = arrays.faces.iter().filter(|f| splittable(arrays, f)).map(|f| f.area as f64).sum();
     if area > 0.0 && budget > 0 {
         (area / budget as f64).sqrt()

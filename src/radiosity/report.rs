@@ -84,6 +84,30 @@ pub fn format_report(r: &EnergyReport) -> String {
         100.0 * e[1],
         100.0 * e[2]
     );
+    let c = &r.caustics;
+    if c.slots == 0 {
+        let _ = writeln!(out, "  caustic map: none (no mirror or glass, or --no-caustic-map)");
+    } else {
+        let _ = writeln!(
+            out,
+            "  caustic map: {} of {} caustic photons mapped, k = {} neighbours, radius {:.4} / {:.4} / {:.4} \
+             (min / median / max); {} too sparse went to the patches; power mapped {}, to patches {}{}",
+            c.mapped,
+            c.landed,
+            c.neighbours,
+            c.radius_min,
+            c.radius_median,
+            c.radius_max,
+            c.to_patches,
+            rgb(c.mapped_power),
+            rgb(c.patch_power),
+            if c.slots_full {
+                format!("; only the first {} photons had a slot, the rest keep caustics in the patches", c.slots)
+            } else {
+                String::new()
+            }
+        );
+    }
     match &r.paper {
         Some(paper) => {
             let _ = writeln!(

@@ -40,6 +40,8 @@ pub fn vertex_gather(
             binding::PATCH_INDIRECT,
             binding::TRIANGLE_NODES,
             binding::NODE_INDIRECT,
+            binding::CAUSTIC_CELLS,
+            binding::CAUSTIC_PHOTONS,
         ]
         .contains(b)
     }));

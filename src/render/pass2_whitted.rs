@@ -26,6 +26,8 @@ pub fn bindings() -> Vec<u32> {
         binding::PATCH_INDIRECT,
         binding::TRIANGLE_NODES,
         binding::NODE_INDIRECT,
+        binding::CAUSTIC_CELLS,
+        binding::CAUSTIC_PHOTONS,
         binding::OUTPUT,
     ]);
     b

@@ -287,6 +287,10 @@ impl<R: BorrowMut<Renderer>> Session<R> {
                 let nodes = crate::radiosity::nodes::node_irradiance(&self.prepared.arrays, &pass1.patches, &values);
                 buffers.node_indirect = Buffer::storage_with(ctx, "node indirect", &nodes)?;
             }
+            let mut caustics = pass1.caustics.clone();
+            caustics.photons.iter_mut().for_each(|p| p.power_normal[..3].iter_mut().for_each(|c| *c *= scale));
+            buffers.caustic_cells = Buffer::storage_with(ctx, "caustic cells", &caustics.cell_bytes())?;
+            buffers.caustic_photons = Buffer::storage_with(ctx, "caustic photons", &caustics.photon_records())?;
         }
         // Pass 2 lights the scene from the sources that shot, with the radiosity they
         // shot, and from the emitters that took no step, with their emission.

@@ -6,6 +6,7 @@ use crate::bvh::Bvh;
 use crate::error::Result;
 use crate::gpu::layout::{GpuFaceIndirect, GpuFacePatches, GpuFrame, GpuPatchIndirect};
 use crate::gpu::{AccelKind, AccelStructure, Buffer, GpuContext};
+use crate::radiosity::caustics::CausticMap;
 
 /// Binding numbers of set 0 (src/gpu/constants.rs, generated into the shaders).
 pub mod binding {
@@ -43,6 +44,10 @@ pub struct SceneBuffers {
     /// node and side (once pass 1 has run; until then none is read).
     pub triangle_nodes: Buffer,
     pub node_indirect: Buffer,
+    /// The caustic map (src/radiosity/caustics.rs): its grid header and hash table, and its
+    /// photons; empty (no photon) until pass 1 has run.
+    pub caustic_cells: Buffer,
+    pub caustic_photons: Buffer,
     /// The driver's acceleration structures of the same primitives, under `--accel rayquery`.
     pub accel: Option<AccelStructure>,
 }
@@ -82,6 +87,8 @@ impl SceneBuffers {
             patch_indirect: Buffer::storage_with(ctx, "patch indirect", &[GpuPatchIndirect::default(); 2])?,
             triangle_nodes: Buffer::storage_with(ctx, "triangle nodes", &arrays.triangle_nodes)?,
             node_indirect: Buffer::storage(ctx, "node indirect", (2 * arrays.node_count.max(1)) as u64 * 16)?,
+            caustic_cells: Buffer::storage_with(ctx, "caustic cells", &CausticMap::default().cell_bytes())?,
+            caustic_photons: Buffer::storage_with(ctx, "caustic photons", &CausticMap::default().photon_records())?,
         })
     }
 
@@ -96,6 +103,8 @@ impl SceneBuffers {
             (binding::PATCH_INDIRECT, &self.patch_indirect),
             (binding::TRIANGLE_NODES, &self.triangle_nodes),
             (binding::NODE_INDIRECT, &self.node_indirect),
+            (binding::CAUSTIC_CELLS, &self.caustic_cells),
+            (binding::CAUSTIC_PHOTONS, &self.caustic_photons),
         ]
     }
 
