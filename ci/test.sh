@@ -74,15 +74,18 @@ if [ $# -eq 0 ]; then
   # Synchronization validation (hazards between commands; Debian 12's layers take the
   # feature from VK_LAYER_ENABLES, ':'-separated) over the tests that run every pass, the
   # viewer's windows (view_present), and every kernel once at 8x8 with both traversals
-  # (tests/validation_guard.rs), and GPU-assisted validation (bounds of every buffer access
-  # in the shaders) over one binary that runs pass 1, the reduction and pass 2 with a
-  # texture, the viewer's present kernel, and the probe in its canary (instrumented shaders
-  # run ~50x slower on lavapipe: the texture test 96 s here; the every-kernel test took
-  # 409 s and tests/bvh_gpu.rs did not finish in 15 minutes, so they run under it by hand,
-  # not in CI). Each run starts with its
-  # canary: a deliberate hazard, a deliberate out-of-bounds access, which the layer feature
-  # must report (else it is not on and the run would prove nothing). Any other message
-  # fails the test that caused it, as in the run above.
+  # (tests/validation_guard.rs, kernels_*), and GPU-assisted validation (bounds of every
+  # buffer access in the shaders) over every kernel too: the kernels_* tests but `face` and
+  # `gather` (pass-2 variants of the same kernel: `patch` and `vertex` hold the face term's
+  # reads and the interpolation of the sample points, the vertex gather kernel the gather's
+  # rays; the two cost 260 of 750 s under it), the ray-query probe
+  # (tests/rayquery.rs), pass 1, the reduction and pass 2 with a texture, and the viewer's
+  # present kernel. Instrumented pipelines take 20-90 s each to compile on lavapipe (the
+  # first dispatch compiles; Mesa's shader cache keeps them for the next process), so the
+  # kernels are one test each, run side by side. Each run starts with its canary: a
+  # deliberate hazard, a deliberate out-of-bounds access, which the layer feature must
+  # report (else it is not on and the run would prove nothing). Any other message fails
+  # the test that caused it, as in the run above.
   sync=VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT
   gpu_av=VK_VALIDATION_FEATURE_ENABLE_GPU_ASSISTED_EXT
   VK_LAYER_ENABLES=$sync cargo test --locked --test validation_guard -- --ignored --exact \
@@ -92,6 +95,9 @@ if [ $# -eq 0 ]; then
     --test validation_guard || status=$?
   VK_LAYER_ENABLES=$gpu_av cargo test --locked --test validation_guard -- --ignored --exact \
     canary_gpu_assisted_validation_reports_an_out_of_bounds_access || status=$?
+  VK_LAYER_ENABLES=$gpu_av cargo test --locked --no-fail-fast --test validation_guard kernels_ -- \
+    --skip _face --skip _gather || status=$?
+  VK_LAYER_ENABLES=$gpu_av cargo test --locked --test rayquery ray_query_coplanar_emitter_wins || status=$?
   VK_LAYER_ENABLES=$gpu_av cargo test --locked --no-fail-fast --test texture || status=$?
   # The viewer's present kernel (view_present) in one window: 8 s under it (the whole of
   # tests/view.rs, 123 s).

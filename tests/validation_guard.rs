@@ -177,30 +177,47 @@ fn canary_gpu_assisted_validation_reports_an_out_of_bounds_access() {
     assert!(reported > 0, "GPU-assisted validation did not report reads and writes past a buffer's end: it is not on");
 }
 
-/// Every kernel once, tiny, through the CLI (each render fails on any validation message
-/// under RADIORAY_VALIDATION=1): pass 1's vertex radiosity and photons, the reduction, the
-/// vertex gather, pass 2 with each indirect mode, the path tracer, each with both traversals,
-/// and the rays bench. ci/test.sh runs it again under synchronization and GPU-assisted
-/// validation, so every kernel (the probe in the canary above, the viewer's present kernel
-/// in tests/view.rs under synchronization validation) runs under both.
-#[test]
-fn every_kernel_runs_once_with_no_validation_message() {
+/// One tiny render through the CLI with this traversal, method and indirect mode (the
+/// render fails on any validation message under RADIORAY_VALIDATION=1).
+fn render_tiny(accel: &str, method: &str, indirect: &str) {
     if common::gpu_tests_skipped() {
         return;
     }
-    let out = common::temp("tiny.exr");
-    let tiny = ["--width", "8", "--height", "8", "--spp", "1", "--shadow-rays", "1", "--photons", "1024", "--no-cache"];
-    for accel in ["bvh", "rayquery"] {
-        for (method, indirect) in
-            [("radioray", "face"), ("radioray", "vertex"), ("radioray", "gather"), ("path", "face")]
-        {
-            let args = [&["render", "-q", "-o", out.to_str().unwrap()][..], &tiny[..]].concat();
-            let args =
-                [&args[..], &["--accel", accel, "--method", method, "--indirect", indirect, "--gather-rays", "2"]]
-                    .concat();
-            let stdout = common::ok(&args);
-            assert!(out.exists(), "{args:?} wrote no image: {stdout}");
-        }
+    let out = common::temp(&format!("tiny-{accel}-{method}-{indirect}.exr"));
+    let _ = std::fs::remove_file(&out);
+    let args = [
+        "render",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+        "--width",
+        "8",
+        "--height",
+        "8",
+        "--spp",
+        "1",
+        "--shadow-rays",
+        "1",
+        "--photons",
+        "1024",
+        "--no-cache",
+        "--gather-rays",
+        "2",
+        "--accel",
+        accel,
+        "--method",
+        method,
+        "--indirect",
+        indirect,
+    ];
+    let stdout = common::ok(&args);
+    assert!(out.exists(), "{args:?} wrote no image: {stdout}");
+}
+
+/// The rays bench's kernel with both traversals (it casts its rays with each the device has).
+fn bench_tiny() {
+    if common::gpu_tests_skipped() {
+        return;
     }
     let bench = common::temp("bench");
     common::ok(&[
@@ -217,8 +234,47 @@ fn every_kernel_runs_once_with_no_validation_message() {
         bench.to_str().unwrap(),
     ]);
     let csv = std::fs::read_to_string(bench.join("rays.csv")).expect("rays.csv");
-    assert!(csv.lines().count() >= 3, "the rays bench cast closest-hit and any-hit rays: {csv}");
-    // The probe kernel (the sampling tests' window on the shaders), in this process.
+    assert!(csv.lines().count() >= 5, "the rays bench cast closest-hit and any-hit rays with both traversals: {csv}");
+}
+
+// Every kernel once, tiny, one test per traversal and pass-2 variant so the test threads
+// run them side by side: pass 1's vertex radiosity and photons, the reduction, the vertex
+// gather (`vertex`), pass 2 with each indirect mode, the path tracer, the rays bench, each
+// with both traversals, and the probe (below; its ray-query variant in tests/rayquery.rs).
+// ci/test.sh runs them again under synchronization validation and under GPU-assisted
+// validation (all but `face` and `gather`, pass-2 variants whose code the others hold:
+// instrumented pipelines take 20-90 s each to compile on lavapipe), so every kernel runs
+// under both (the viewer's present kernel in tests/view.rs).
+macro_rules! every_kernel {
+    ($($name:ident: $accel:literal, $method:literal, $indirect:literal;)*) => {$(
+        #[test]
+        fn $name() {
+            render_tiny($accel, $method, $indirect);
+        }
+    )*};
+}
+
+every_kernel! {
+    kernels_bvh_patch: "bvh", "radioray", "patch";
+    kernels_bvh_face: "bvh", "radioray", "face";
+    kernels_bvh_vertex: "bvh", "radioray", "vertex";
+    kernels_bvh_gather: "bvh", "radioray", "gather";
+    kernels_bvh_path: "bvh", "path", "patch";
+    kernels_rayquery_patch: "rayquery", "radioray", "patch";
+    kernels_rayquery_face: "rayquery", "radioray", "face";
+    kernels_rayquery_vertex: "rayquery", "radioray", "vertex";
+    kernels_rayquery_gather: "rayquery", "radioray", "gather";
+    kernels_rayquery_path: "rayquery", "path", "patch";
+}
+
+#[test]
+fn kernels_bench_rays() {
+    bench_tiny();
+}
+
+/// The probe kernel (the sampling tests' window on the shaders), in this process.
+#[test]
+fn kernels_bvh_probe() {
     let Some(mut renderer) = common::renderer() else { return };
     let arrays = radioray::resident::arrays::scene_arrays(&radioray::scene::cornell_box());
     let query = GpuProbeQuery { a: [0.0, 0.3, 0.0, 1e30], b: [0.0, 1.0, 0.0, 0.0] };
