@@ -11,7 +11,13 @@
 # `face` with 2^22 photons (the best a constant per face and side can do: the photons'
 # exact face means); and the path tracer at 16 and 256 spp. Writes DIR/accuracy.csv
 # (scene, config, relMSE = mean (x − y)²/(y² + 0.01), SMAPE, FLIP, mean r/g/b as
-# test/reference − 1, ms) and DIR/accuracy.md. Not a test: nothing is judged here.
+# test/reference − 1, ms, reference) and DIR/accuracy.md. Not a test: nothing is judged here.
+#
+# The reference: Mitsuba's `path` integrator, except for a scene with a point light and a
+# mirror or glass, whose caustics no path tracer finds: there the particle-tracer composite
+# (render_reference.py --light: `ptracer` where the camera first sees a diffuse surface,
+# `path` elsewhere), every metric taken over the pixels it holds every path of (its mask:
+# where the camera sees a diffuse surface; compare --mask). The `reference` column says which.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 width=96 spp=16384 out=target/accuracy stress=0 scenes=()
@@ -29,12 +35,12 @@ if [ ${#scenes[@]} -eq 0 ]; then
 fi
 ci/mitsuba_setup.sh >/dev/null
 python=${RADIORAY_MITSUBA_PYTHON:-target/mitsuba-venv/bin/python}
-cargo build --release --locked --quiet --example compare
+cargo build --release --locked --quiet --bin radioray --example compare
 bin=target/release/radioray
 compare=target/release/examples/compare
 mkdir -p "$out"
 csv="$out/accuracy.csv"
-echo "scene,config,relmse,smape,flip,mean_r,mean_g,mean_b,ms" > "$csv"
+echo "scene,config,relmse,smape,flip,mean_r,mean_g,mean_b,ms,reference" > "$csv"
 for scene in "${scenes[@]}"; do
   [ "$scene" = scenes/cornell.toml ] && continue  # it is the built-in box
   name=$(basename "$scene" .toml)
@@ -45,14 +51,21 @@ for scene in "${scenes[@]}"; do
   w=$width
   h=$(( (width * ch + cw / 2) / cw ))
   "$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" --width "$w" --height "$h" >/dev/null
-  ref=$("$python" ci/mitsuba/render_reference.py "$out/$name.mitsuba" --spp "$spp" | python3 -c 'import json,sys; print(json.load(sys.stdin)["exr"])')
+  light=() kind=path
+  if [ "$scene" != builtin ] && grep -q '^\[\[point_lights\]\]' "$scene" && grep -Eq '^(mirror|transmission) *=' "$scene"; then
+    light=(--light) kind=light
+  fi
+  answer=$("$python" ci/mitsuba/render_reference.py "$out/$name.mitsuba" --spp "$spp" "${light[@]}")
+  ref=$(echo "$answer" | python3 -c 'import json,sys; print(json.load(sys.stdin)["exr"])')
+  mask=()
+  [ $kind = light ] && mask=(--mask "$(echo "$answer" | python3 -c 'import json,sys; print(json.load(sys.stdin)["mask"])')")
   run() {
     local label=$1; shift
     local started ended
     started=$(date +%s%N)
     "$bin" render "${arg[@]}" --width "$w" --height "$h" --no-cache -q -o "$out/$name.$label.exr" "$@" >/dev/null
     ended=$(date +%s%N)
-    echo "$name,$label,$("$compare" "$ref" "$out/$name.$label.exr" | tr ' ' ','),$(( (ended - started) / 1000000 ))" >> "$csv"
+    echo "$name,$label,$("$compare" "$ref" "$out/$name.$label.exr" "${mask[@]}" | tr ' ' ','),$(( (ended - started) / 1000000 )),$kind" >> "$csv"
   }
   for mode in face patch paper vertex gather none; do
     run "$mode" --spp 4 --shadow-rays 16 --indirect "$mode"
@@ -70,11 +83,12 @@ by = {}
 for r in rows:
     by.setdefault(r["scene"], {})[r["config"]] = r
 with open(sys.argv[2], "w") as f:
-    f.write("| scene | " + " | ".join(configs) + " | face mean (g) | patch mean (g) |\n")
-    f.write("|---|" + "---:|" * (len(configs) + 2) + "\n")
+    f.write("| scene | reference | " + " | ".join(configs) + " | face mean (g) | patch mean (g) |\n")
+    f.write("|---|---|" + "---:|" * (len(configs) + 2) + "\n")
     for scene, c in by.items():
         cells = [f"{float(c[k]['relmse']):.4f} / {float(c[k]['flip']):.3f}" if k in c else "-" for k in configs]
         means = [f"{float(c[k]['mean_g']) * 100:+.1f} %" if k in c else "-" for k in ("face", "patch")]
-        f.write(f"| {scene} | " + " | ".join(cells + means) + " |\n")
+        kind = next(iter(c.values()))["reference"]
+        f.write(f"| {scene} | {'ptracer (floor)' if kind == 'light' else 'path'} | " + " | ".join(cells + means) + " |\n")
 print(open(sys.argv[2]).read())
 PY

@@ -57,6 +57,11 @@ if [ -n "$free_kb" ] && [ "$free_kb" -lt $((4 * 1024 * 1024)) ]; then
 fi
 
 before=$(tree_state)
+# The Mitsuba references the tests ask for (tests/peer_mitsuba.rs reads those the repository
+# ships, ci/mitsuba/references): checked after the run, so no stale one stays shipped.
+export RADIORAY_MITSUBA_KEY_LOG="$PWD/target/tmp/mitsuba-keys.txt"
+mkdir -p target/tmp
+rm -f "$RADIORAY_MITSUBA_KEY_LOG"
 # Every skipped test is a line here (tests/common/mod.rs, `skipped`): counted in the summary.
 skipped_log=target/tmp/skipped-tests.txt
 rm -f "$skipped_log"
@@ -102,6 +107,10 @@ if [ $# -eq 0 ]; then
   # The viewer's present kernel (view_present) in one window: 8 s under it (the whole of
   # tests/view.rs, 123 s).
   VK_LAYER_ENABLES=$gpu_av cargo test --locked --test view accumulated_frames || status=$?
+fi
+
+if [ $# -eq 0 ] && [ "${RADIORAY_SKIP_MITSUBA_TESTS:-0}" != 1 ]; then
+  ci/mitsuba/ship_references.sh --check "$RADIORAY_MITSUBA_KEY_LOG" || status=1
 fi
 
 after=$(tree_state)

@@ -678,7 +678,10 @@ fn mitsuba_scripts() -> Option<radioray::peer::Mitsuba> {
     if common::skipped(common::Skip::Mitsuba) {
         return None;
     }
-    let m = radioray::peer::Mitsuba::locate();
+    let mut m = radioray::peer::Mitsuba::locate();
+    // The references the repository ships (ci/mitsuba/ship_references.sh): a clean clone
+    // reads them instead of rendering each again; any other is rendered here.
+    m.shipped = Some(common::repo_path("ci/mitsuba/references"));
     let probe = std::process::Command::new(&m.python)
         .args([
             "-c",
@@ -1269,9 +1272,10 @@ fn radioray_agrees_with_mitsuba_as_measured_in_every_indirect_mode() {
 // The commands a user runs with the peer
 // ---------------------------------------------------------------------------------------
 
-/// `radioray export-mitsuba` from the command line, rendered by Mitsuba: the same image, bit
-/// for bit, as Mitsuba's render of the library's export of the same scene (which the path
-/// tracer's check above holds against ours), and not black.
+/// `radioray export-mitsuba` from the command line, rendered by Mitsuba here (never from a
+/// shipped reference): the same files as the library's export of the same scene (the same
+/// reference key), and the same image as that reference, which the repository ships
+/// (ci/mitsuba/references): so a shipped reference is what Mitsuba renders. Not black.
 #[test]
 fn export_mitsuba_from_the_command_line_renders_in_mitsuba() {
     let Some(m) = mitsuba_scripts() else { return };
@@ -1289,15 +1293,34 @@ fn export_mitsuba_from_the_command_line_renders_in_mitsuba() {
         h,
     ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let answer = m
-        .reference(&dir, spp, 0, &common::repo_path("target/peer-test/cache"), false)
+    let live_cache = work_dir("cli-export-live-cache");
+    let _ = std::fs::remove_dir_all(&live_cache);
+    let live = radioray::peer::Mitsuba { shipped: None, ..m.clone() };
+    let answer = live
+        .reference(&dir, spp, 0, &live_cache, false)
         .unwrap_or_else(|e| panic!("Mitsuba on the command line's export: {e}"));
+    assert!(answer.rendered, "rendered here, not read from a cache: {answer:?}");
     let (_, _, theirs) = radioray::image_io::read_rgb(&answer.exr).expect("the EXR");
     let mut s = scene::load_scene(&common::repo_path("scenes/soft_shadow.toml")).expect("scene");
     (s.camera.width, s.camera.height) = (48, 36);
-    let library = mitsuba_image(&m, &s, "library-export-soft_shadow", spp);
+    let library_dir = work_dir("library-export-soft_shadow");
+    let _ = std::fs::remove_dir_all(&library_dir);
+    radioray::peer::export_to_dir(&s, &library_dir).expect("export");
+    let library = m
+        .reference(&library_dir, spp, 0, &common::repo_path("target/peer-test/cache"), false)
+        .unwrap_or_else(|e| panic!("Mitsuba on the library's export: {e}"));
+    assert_eq!(answer.key, library.key, "the command line's export differs from the library's");
+    let (_, _, library_image) = radioray::image_io::read_rgb(&library.exr).expect("the EXR");
     assert!(mean(&theirs).min_element() > 0.01, "Mitsuba's render of the export is black: {}", mean(&theirs));
-    assert!(theirs == library, "the command line's export renders otherwise than the library's");
+    // Bit for bit on the machine that rendered the shipped one; another CPU's vector width
+    // may round otherwise, so: the same image to within rounding.
+    let (a, b) = (mean(&theirs), mean(&library_image));
+    let flip = radioray::bench::metrics::flip_mean(&theirs, &library_image, 48, 36);
+    assert!(
+        ((a - b) / b).abs().max_element() < 1e-4 && flip < 0.005,
+        "Mitsuba renders the export otherwise than the reference for its key ({}): means {a} and {b}, FLIP {flip}",
+        library.exr.display()
+    );
 }
 
 /// `radioray bench --preset quick` end to end on a small image of the built-in box: the
@@ -1397,4 +1420,87 @@ fn glass_tir_agrees_with_mitsuba_bounded_where_its_trapped_paths_leak() {
         "glass_tir against Mitsuba unbounded passed too ({}): the check sees nothing",
         pct(unbounded)
     );
+}
+
+// ---------------------------------------------------------------------------------------
+// Caustics against Mitsuba's particle tracer
+// ---------------------------------------------------------------------------------------
+
+const CAUSTIC_WIDTH: u32 = 80;
+const CAUSTIC_MITSUBA_SPP: u32 = 4096;
+/// relMSE over the pixels the particle-tracer reference holds every path of (where the
+/// camera sees the floor): measured 0.0080 at the default seed, 0.0074-0.0083 over seeds
+/// 0-3; without the caustic map (the caustic binned on the patches under it) 0.0109-0.0141.
+const CAUSTIC_RELMSE: f64 = 0.0095;
+/// Mean FLIP there: measured 0.0646 (0.0617-0.0652 over seeds), without the map 0.0681.
+const CAUSTIC_FLIP: f64 = 0.0675;
+/// Each channel's mean there: measured within ±0.5 % over seeds.
+const CAUSTIC_MEAN: f64 = 0.01;
+
+/// (relMSE, FLIP, worst channel mean deviation) of `ours` against the reference inside
+/// its mask.
+fn caustic_metrics(ours: &[[f32; 3]], reference: &[[f32; 3]], mask: &[[f32; 3]], width: u32) -> (f64, f64, f64) {
+    use radioray::bench::metrics::{flip_mean, inside_mask, masked, relmse};
+    let (judged, share) = masked(ours, reference, mask);
+    let height = ours.len() as u32 / width;
+    let inside = |img: &[[f32; 3]], c: usize| -> f64 {
+        img.iter().zip(mask).filter(|(_, m)| inside_mask(m)).map(|(p, _)| p[c] as f64).sum()
+    };
+    let mean = (0..3).map(|c| (inside(ours, c) / inside(reference, c) - 1.0).abs()).fold(0.0, f64::max);
+    (relmse(&judged, reference) / share, flip_mean(&judged, reference, width, height) / share, mean)
+}
+
+/// A point light's caustic through a glass ball (scenes/caustics.toml) against Mitsuba's
+/// particle tracer, which, unlike a path tracer, finds it: on the floor the camera sees,
+/// the default render (patches and the caustic map) is within what was measured. Planted
+/// defect: with the caustic spread over the patches it landed in (`--no-caustic-map`, the
+/// term before the map) the same check fails.
+#[test]
+fn a_point_lights_caustic_agrees_with_mitsubas_particle_tracer() {
+    let Some(m) = mitsuba_scripts() else { return };
+    let Some(mut renderer) = common::renderer() else { return };
+    let (s, name) = shipped_scene("scenes/caustics.toml", CAUSTIC_WIDTH);
+    let dir = work_dir(&format!("light-{name}"));
+    let _ = std::fs::remove_dir_all(&dir);
+    radioray::peer::export_to_dir(&s, &dir).expect("export");
+    let answer = m
+        .light_reference(&dir, CAUSTIC_MITSUBA_SPP, 0, &common::repo_path("target/peer-test/cache"))
+        .unwrap_or_else(|e| panic!("{name}: Mitsuba: {e}"));
+    assert_eq!(answer.reference, "light");
+    let (_, _, theirs) = radioray::image_io::read_rgb(&answer.exr).expect("the EXR");
+    let mask_path = answer.mask.expect("a light reference names its mask");
+    let (_, _, mask) = radioray::image_io::read_rgb(&mask_path).expect("the mask");
+    let floor = mask.iter().filter(|p| radioray::bench::metrics::inside_mask(p)).count();
+    assert!(floor > mask.len() / 2, "{name}: the camera sees the floor in most pixels: {floor} of {}", mask.len());
+
+    let mut session = Session::new(&mut *renderer, &s).expect("prepare");
+    let mut render = |caustic_map: bool| {
+        let radiosity = RadiositySettings { caustic_map, ..Default::default() };
+        let options = FrameOptions { radiosity, ..Default::default() };
+        session.render(&s.camera, &s.settings, &options).unwrap_or_else(|e| panic!("{name}: {e}")).pixels
+    };
+    let (with, without) = (render(true), render(false));
+    drop(session);
+    common::assert_no_validation_messages();
+    let verdict = |(relmse, flip, mean): (f64, f64, f64)| {
+        let mut failures = Vec::new();
+        if relmse > CAUSTIC_RELMSE {
+            failures.push(format!("relMSE {relmse:.5} > {CAUSTIC_RELMSE}"));
+        }
+        if flip > CAUSTIC_FLIP {
+            failures.push(format!("FLIP {flip:.4} > {CAUSTIC_FLIP}"));
+        }
+        if mean > CAUSTIC_MEAN {
+            failures.push(format!("a channel's mean {:.2} % off", 100.0 * mean));
+        }
+        failures
+    };
+    let (ours, planted) = (
+        caustic_metrics(&with, &theirs, &mask, CAUSTIC_WIDTH),
+        caustic_metrics(&without, &theirs, &mask, CAUSTIC_WIDTH),
+    );
+    eprintln!("{name} against Mitsuba's particle tracer ({CAUSTIC_MITSUBA_SPP} spp), on the floor: caustic map {ours:?}, without {planted:?}");
+    let failures = verdict(ours);
+    assert!(failures.is_empty(), "{name}: the caustic moved from what was measured: {}", failures.join("; "));
+    assert!(!verdict(planted).is_empty(), "{name}: the caustic binned on patches passed the check: {planted:?}");
 }

@@ -171,10 +171,11 @@ def referenced_files(scene_dir):
     return [e.get("value") for e in root.iter("string") if e.get("name") == "filename"]
 
 
-def cache_key(scene_dir, width, height, spp, seed, version, variant):
+def cache_key(scene_dir, width, height, spp, seed, version, variant, reference="path"):
     """The reference's cache key: SHA-256 (first 16 hex digits) over scene.xml's bytes,
     the bytes of every file it references (with their names), the image size, spp, seed,
-    Mitsuba's version, the variant and KEY_VERSION. This is the only place the key is
+    Mitsuba's version, the variant, the kind of reference (`path`, or `light` for the
+    particle-tracer composite) and KEY_VERSION. This is the only place the key is
     computed; radioray's bench asks render_reference.py for it (--lookup)."""
     h = hashlib.sha256()
 
@@ -188,5 +189,42 @@ def cache_key(scene_dir, width, height, spp, seed, version, variant):
         with open(os.path.join(scene_dir, name), "rb") as f:
             put(f"file {name}", f.read())
     settings = {"width": width, "height": height, "spp": spp, "seed": seed, "version": version, "variant": variant}
+    if reference != "path":
+        # Only another kind of reference adds to the key: the path references keep theirs.
+        settings["reference"] = reference
     put("settings", json.dumps(settings, sort_keys=True).encode())
     return h.hexdigest()[:16]
+
+
+def scene_integrator(scene_dir):
+    """The exported integrator's integer properties (max_depth, rr_depth), as a dict."""
+    root = ET.parse(os.path.join(scene_dir, "scene.xml")).getroot()
+    integrator = root.find("integrator")
+    props = {}
+    if integrator is not None:
+        for e in integrator.findall("integer"):
+            props[e.get("name")] = int(e.get("value"))
+    return props
+
+
+def diffuse_first_fraction(mi, scene, width, height, n=8):
+    """Per pixel (rows from the top), the fraction of n x n stratified camera rays whose
+    first hit is a surface with a non-delta lobe: where Mitsuba's particle tracer can
+    connect the path to the camera."""
+    import drjit as dr
+    import numpy as np
+    sensor = scene.sensors()[0]
+    count = width * height * n * n
+    idx = dr.arange(mi.UInt32, count)
+    pixel, sub = idx // (n * n), idx % (n * n)
+    px, py = pixel % width, pixel // width
+    sx, sy = sub % n, sub // n
+    pos = mi.Point2f((mi.Float(px) + (mi.Float(sx) + 0.5) / n) / width,
+                     (mi.Float(py) + (mi.Float(sy) + 0.5) / n) / height)
+    ray, _ = sensor.sample_ray(0.0, 0.0, pos, mi.Point2f(0.5, 0.5))
+    si = scene.ray_intersect(ray)
+    bsdf = si.bsdf(ray)
+    smooth = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+    hit = si.is_valid() & smooth
+    values = np.array(mi.Float(dr.select(hit, 1.0, 0.0)), dtype=np.float64)
+    return values.reshape(height, width, n * n).mean(axis=2)

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Renders a scene exported by `radioray export-mitsuba` with Mitsuba 3 into a cache.
 
-    render_reference.py SCENE_DIR --spp N [--seed S] [--cache DIR] [--lookup] [--runs K]
+    render_reference.py SCENE_DIR --spp N [--seed S] [--cache DIR] [--lookup] [--runs K] [--light]
+                        [--shipped DIR]
 
 SCENE_DIR holds scene.xml and the files it names. The image is rendered with the scene's
 own integrator (the exporter writes Mitsuba's `path` with max_depth -1, rr_depth 5, as
@@ -17,6 +18,22 @@ seed, variant, Mitsuba version, the number of passes, `warmup_s` (a first render
 pass, which includes the JIT compile, discarded) and `wall_s` (the render after it; with
 --runs K the median of K renders, all listed in `wall_runs_s`). A reference already in
 the cache is not rendered again.
+
+--light renders the particle-tracer composite instead (for point lights seen through
+mirrors or glass, whose caustics no path tracer finds): Mitsuba's `ptracer` where the
+camera's ray first meets a surface with a non-delta lobe, plus the scene's `path` times
+the fraction of each pixel's rays (8 x 8) that first meet a delta surface (mirror, glass).
+Exact for pure materials away from silhouettes; a silhouette pixel mixing both errs by at
+most a quarter of the difference of its parts; a mixed material's mirror lobe is missed.
+
+Beside it, DIR/<key>.diffuse.exr: per pixel that fraction's complement (1 where every
+ray first meets a diffuse surface), the mask of the pixels it holds every path of
+(`compare --mask`); its JSON answer names it as "mask".
+
+--shipped DIR answers from DIR/<key>.exr (and .json, .diffuse.exr) where the repository
+ships the reference (ci/mitsuba/references: the tests' references, so CI does not render
+them again on every clean clone; the bench's timed renders never use it). With
+RADIORAY_MITSUBA_KEY_LOG set, each such lookup appends its key to that file.
 
 --lookup renders nothing: it prints where the reference would be and whether it exists.
 
@@ -49,6 +66,13 @@ def main():
     parser.add_argument("--lookup", action="store_true", help="only say where the reference is and whether it exists")
     parser.add_argument("--runs", type=int, default=1, help="timed renders after the warm-up (median in wall_s)")
     parser.add_argument("--force", action="store_true", help="render even when the cache has the reference")
+    parser.add_argument("--shipped", metavar="DIR",
+                        help="look in DIR (ci/mitsuba/references) first: a reference shipped with the "
+                             "repository for this key is answered from there, not rendered")
+    parser.add_argument("--light", action="store_true",
+                        help="the particle-tracer composite: Mitsuba's ptracer where the camera first sees a "
+                             "non-delta surface, the scene's path tracer elsewhere (point lights through mirrors "
+                             "or glass, which a path tracer never finds)")
     args = parser.parse_args()
     if args.spp < 1 or args.runs < 1:
         parser.error("--spp and --runs must be at least 1")
@@ -63,12 +87,30 @@ def main():
     scene = rm.load_scene(mi, args.scene_dir)
     film = scene.sensors()[0].film()
     width, height = (int(v) for v in film.crop_size())
-    key = rm.cache_key(args.scene_dir, width, height, args.spp, args.seed, mi.__version__, variant)
+    reference = "light" if args.light else "path"
+    key = rm.cache_key(args.scene_dir, width, height, args.spp, args.seed, mi.__version__, variant, reference)
     exr = os.path.abspath(os.path.join(args.cache, f"{key}.exr"))
     meta = exr[: -len(".exr")] + ".json"
-    cached = os.path.isfile(exr) and os.path.isfile(meta)
-    answer = {"key": key, "exr": exr, "json": meta, "exists": cached, "rendered": False, "variant": variant,
+    mask = exr[: -len(".exr")] + ".diffuse.exr"
+    cached = os.path.isfile(exr) and os.path.isfile(meta) and (not args.light or os.path.isfile(mask))
+    answer = {"key": key, "exr": exr, "json": meta, "exists": cached, "rendered": False, "reference": reference,
+              "mask": mask if args.light else None, "variant": variant,
               "version": mi.__version__, "spp": args.spp, "seed": args.seed, "width": width, "height": height}
+    if args.shipped:
+        # Every key a shipped-eligible lookup asks for, so ci/test.sh can find shipped
+        # references no test reads any more (ci/mitsuba/ship_references.sh).
+        log_path = os.environ.get("RADIORAY_MITSUBA_KEY_LOG")
+        if log_path:
+            with open(log_path, "a") as f:
+                f.write(f"{key}\n")
+        base = os.path.abspath(os.path.join(args.shipped, key))
+        files = [base + ".exr", base + ".json"] + ([base + ".diffuse.exr"] if args.light else [])
+        if not args.force and all(os.path.isfile(f) for f in files):
+            answer.update(exr=files[0], json=files[1], exists=True, shipped=True)
+            if args.light:
+                answer.update(mask=files[2])
+            print(json.dumps(answer))
+            return
     if args.lookup or (cached and not args.force):
         print(json.dumps(answer))
         return
@@ -79,15 +121,35 @@ def main():
         passes += 1
     pass_spp = args.spp // passes
 
+    integrators = [None]
+    if args.light:
+        props = rm.scene_integrator(args.scene_dir)
+        integrators.append(mi.load_dict({"type": "ptracer", "max_depth": props.get("max_depth", -1),
+                                         "rr_depth": props.get("rr_depth", 5)}))
+        # The path tracer counts only where the camera first sees a delta surface (the
+        # fraction of each pixel's rays that do); the particle tracer holds the rest.
+        path_share = 1.0 - rm.diffuse_first_fraction(mi, scene, width, height)[:, :, None]
+
+    def render_with(integrator, seed):
+        image = mi.render(scene, spp=pass_spp, seed=seed) if integrator is None else \
+            mi.render(scene, integrator=integrator, spp=pass_spp, seed=seed)
+        return np.array(image, dtype=np.float64)[:, :, :3]
+
     def render_once():
         total = np.zeros((height, width, 3), dtype=np.float64)
         for k in range(passes):
-            image = mi.render(scene, spp=pass_spp, seed=args.seed * passes + k)
-            total += np.array(image, dtype=np.float64)[:, :, :3]
-        return total / passes
+            total += render_with(integrators[0], args.seed * passes + k)
+        total /= passes
+        if args.light:
+            light = np.zeros((height, width, 3), dtype=np.float64)
+            for k in range(passes):
+                light += render_with(integrators[1], args.seed * passes + k)
+            total = light / passes + path_share * total
+        return total
 
     started = time.perf_counter()
-    mi.render(scene, spp=pass_spp, seed=0xFFFFFF)  # warm-up: compiles the kernels
+    for integrator in integrators:  # warm-up: compiles the kernels
+        render_with(integrator, 0xFFFFFF)
     import drjit as dr
     dr.sync_thread()
     warmup = time.perf_counter() - started
@@ -102,6 +164,12 @@ def main():
     partial = exr[: -len(".exr")] + ".partial.exr"
     mi.Bitmap(image.astype(np.float32), mi.Bitmap.PixelFormat.RGB).write(partial)
     os.replace(partial, exr)
+    if args.light:
+        # The pixels this reference holds every path of (compare --mask): 1 where all of a
+        # pixel's rays first meet a diffuse surface.
+        diffuse = np.repeat(1.0 - path_share, 3, axis=2).astype(np.float32)
+        mi.Bitmap(diffuse, mi.Bitmap.PixelFormat.RGB).write(partial)
+        os.replace(partial, mask)
     answer.update(exists=True, rendered=True)
     info = dict(answer, passes=passes, warmup_s=warmup, wall_s=statistics.median(walls),
                 wall_runs_s=walls, scene_dir=os.path.abspath(args.scene_dir))

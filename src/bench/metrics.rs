@@ -51,6 +51,23 @@ pub fn flip_mean(test: &[[f32; 3]], reference: &[[f32; 3]], width: u32, height: 
     nv_flip::FlipPool::from_image(&map).mean() as f64
 }
 
+/// Whether a mask pixel (a particle-tracer reference's `.diffuse.exr`) is inside: 1 where
+/// every camera ray of the pixel first meets a diffuse surface.
+pub fn inside_mask(p: &[f32; 3]) -> bool {
+    p.iter().sum::<f32>() / 3.0 > 0.999
+}
+
+/// `test` judged only inside `mask`: outside it the test takes the reference's value (no
+/// error there), and the share of the pixels inside. A metric of the result divided by
+/// the share is its mean over the mask's pixels (FLIP's map is spatial, so a pixel at the
+/// mask's edge sees the reference's neighbours there).
+pub fn masked(test: &[[f32; 3]], reference: &[[f32; 3]], mask: &[[f32; 3]]) -> (Vec<[f32; 3]>, f64) {
+    assert!(test.len() == reference.len() && mask.len() == test.len(), "images of different sizes");
+    let kept = mask.iter().filter(|p| inside_mask(p)).count();
+    let out = test.iter().zip(reference).zip(mask).map(|((t, r), m)| if inside_mask(m) { *t } else { *r }).collect();
+    (out, kept as f64 / mask.len().max(1) as f64)
+}
+
 /// The median (the mean of the two middle values for an even count); NaN for none.
 pub fn median(values: &[f64]) -> f64 {
     let mut v: Vec<f64> = values.to_vec();

@@ -15,6 +15,10 @@ use crate::error::{Error, Result};
 pub struct Mitsuba {
     pub python: PathBuf,
     pub scripts: PathBuf,
+    /// A folder of references shipped with the repository (ci/mitsuba/references) that
+    /// lookups answer from first (`render_reference.py --shipped`); None: render what the
+    /// cache lacks. The tests set it; the bench, which times Mitsuba, does not.
+    pub shipped: Option<PathBuf>,
 }
 
 /// The folder that holds `ci/mitsuba/`: the current folder if it has one, else the source
@@ -46,6 +50,14 @@ pub struct ReferenceAnswer {
     pub spp: u32,
     pub width: u32,
     pub height: u32,
+    /// `path` (the scene's path tracer), or `light`: the particle-tracer composite
+    /// ([`Mitsuba::light_reference`]).
+    #[serde(default)]
+    pub reference: String,
+    /// With `light`: the mask of the pixels it holds every path of (1 where all of a
+    /// pixel's rays first meet a diffuse surface).
+    #[serde(default)]
+    pub mask: Option<PathBuf>,
 }
 
 impl ReferenceAnswer {
@@ -71,7 +83,7 @@ impl Mitsuba {
             None if root.join(VENV_PYTHON).is_file() => root.join(VENV_PYTHON),
             None => PathBuf::from("python3"),
         };
-        Mitsuba { python, scripts: root.join("ci/mitsuba") }
+        Mitsuba { python, scripts: root.join("ci/mitsuba"), shipped: None }
     }
 
     fn run(&self, script: &str, args: &[&std::ffi::OsStr]) -> Result<String> {
@@ -109,6 +121,13 @@ impl Mitsuba {
         self.ask(scene_dir, spp, seed, cache, if lookup { &["--lookup"] } else { &[] })
     }
 
+    /// The particle-tracer composite (`render_reference.py --light`), rendered where missing:
+    /// Mitsuba's `ptracer` where the camera first sees a diffuse surface, `path` elsewhere,
+    /// for point lights seen through mirrors or glass (their caustics), and its mask.
+    pub fn light_reference(&self, scene_dir: &Path, spp: u32, seed: u32, cache: &Path) -> Result<ReferenceAnswer> {
+        self.ask(scene_dir, spp, seed, cache, &["--light"])
+    }
+
     /// As [`Mitsuba::reference`] (rendering where missing), with `runs` timed renders after
     /// the warm-up: the JSON's `wall_s` is their median.
     pub fn timed(&self, scene_dir: &Path, spp: u32, seed: u32, cache: &Path, runs: u32) -> Result<ReferenceAnswer> {
@@ -128,6 +147,9 @@ impl Mitsuba {
             cache.as_os_str(),
         ];
         args.extend(extra.iter().map(|a| std::ffi::OsStr::new(*a)));
+        if let Some(dir) = &self.shipped {
+            args.extend(["--shipped".as_ref(), dir.as_os_str()]);
+        }
         let stdout = self.run("render_reference.py", &args)?;
         let line = stdout.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("");
         serde_json::from_str(line)
