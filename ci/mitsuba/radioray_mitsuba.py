@@ -12,6 +12,7 @@ when libLLVM can be loaded, else ``scalar_rgb``. Dr.Jit finds libLLVM through
 import hashlib
 import json
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
 
@@ -172,7 +173,8 @@ def referenced_files(scene_dir):
 
 
 def cache_key(scene_dir, width, height, spp, seed, version, variant, reference="path"):
-    """The reference's cache key: SHA-256 (first 16 hex digits) over scene.xml's bytes,
+    """The reference's cache key: SHA-256 (first 16 hex digits) over scene.xml's bytes
+    but its comments,
     the bytes of every file it references (with their names), the image size, spp, seed,
     Mitsuba's version, the variant, the kind of reference (`path`, or `light` for the
     particle-tracer composite) and KEY_VERSION. This is the only place the key is
@@ -184,7 +186,9 @@ def cache_key(scene_dir, width, height, spp, seed, version, variant, reference="
 
     put("key_version", str(KEY_VERSION).encode())
     with open(os.path.join(scene_dir, "scene.xml"), "rb") as f:
-        put("scene.xml", f.read())
+        # Without its comments: they name the source scene's path, which differs between
+        # checkouts (a shipped reference must keep its key in any clone) and renders nothing.
+        put("scene.xml", re.sub(rb"<!--.*?-->", b"", f.read(), flags=re.S))
     for name in referenced_files(scene_dir):
         with open(os.path.join(scene_dir, name), "rb") as f:
             put(f"file {name}", f.read())
