@@ -240,10 +240,10 @@ pub fn build(records: &[GpuCausticRecord], slots: u32, slots_full: bool, max_rad
     let mut photons = Vec::with_capacity(filed.len());
     let mut ranges: Vec<([i32; 3], u32, u32)> = Vec::new();
     for (key, i) in &filed {
-        if ranges.last().is_none_or(|r| r.0 != *key) {
-            ranges.push((*key, photons.len() as u32, 0));
+        match ranges.last_mut() {
+            Some(r) if r.0 == *key => r.2 += 1,
+            _ => ranges.push((*key, photons.len() as u32, 1)),
         }
-        ranges.last_mut().expect("pushed").2 += 1;
         let (x, r, p) = &mapped[*i as usize];
         photons.push(GpuCausticPhoton {
             position_radius: [x.x, x.y, x.z, *r],

@@ -32,19 +32,10 @@ pub fn vertex_gather(
         0,
         specialization,
     )?;
+    // Of pass 1's results, the ones this kernel declares (its OUTPUT is `sample_gathered`).
+    let declared = bindings();
     let mut set = prepared.buffers.bindings();
-    set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| {
-        ![
-            binding::SAMPLE_GATHERED,
-            binding::FACE_PATCHES,
-            binding::PATCH_INDIRECT,
-            binding::TRIANGLE_NODES,
-            binding::NODE_INDIRECT,
-            binding::CAUSTIC_CELLS,
-            binding::CAUSTIC_PHOTONS,
-        ]
-        .contains(b)
-    }));
+    set.extend(prepared.buffers.pass1_result_bindings().into_iter().filter(|(b, _)| declared.contains(b)));
     set.push((binding::OUTPUT, &prepared.buffers.sample_gathered));
     kernel.bind(ctx, &set)?;
     let groups = (prepared.arrays.samples.len() as u32).div_ceil(64);
