@@ -684,8 +684,8 @@ fn node_blending_keeps_a_constant_term_and_reaches_every_node() {
         .iter()
         .flat_map(|&a| {
             [
-                GpuPatchIndirect { power_area: [2.5 * a, 1.5 * a, 0.5 * a, a] },
-                GpuPatchIndirect { power_area: [0.0, 0.0, 0.0, a] },
+                GpuPatchIndirect { power_area: [2.5 * a, 1.5 * a, 0.5 * a, a], ..Default::default() },
+                GpuPatchIndirect { power_area: [0.0, 0.0, 0.0, a], ..Default::default() },
             ]
         })
         .collect();

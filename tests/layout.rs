@@ -239,7 +239,11 @@ fn host_structs() -> Vec<HostStruct> {
         (
             "PatchIndirect",
             size_of::<GpuPatchIndirect>(),
-            vec![("power_area", offset_of!(GpuPatchIndirect, power_area))],
+            vec![
+                ("power_area", offset_of!(GpuPatchIndirect, power_area)),
+                ("centre", offset_of!(GpuPatchIndirect, centre)),
+                ("links", offset_of!(GpuPatchIndirect, links)),
+            ],
         ),
         (
             "ReduceParams",

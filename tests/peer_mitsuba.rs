@@ -1137,7 +1137,7 @@ struct Measured {
 
 const MEASURED: &[Measured] = &[
     Measured { scene: "builtin", mode: IndirectMode::Face, mean: [-0.00822, -0.00792, -0.01703], flip: 0.1575 },
-    Measured { scene: "builtin", mode: IndirectMode::Patch, mean: [-0.02293, -0.02473, -0.02895], flip: 0.0562 },
+    Measured { scene: "builtin", mode: IndirectMode::Patch, mean: [-0.02260, -0.02447, -0.02878], flip: 0.0560 },
     Measured { scene: "builtin", mode: IndirectMode::Vertex, mean: [-0.00780, -0.00987, -0.01787], flip: 0.1330 },
     Measured { scene: "builtin", mode: IndirectMode::Gather, mean: [-0.01352, -0.01608, -0.02427], flip: 0.1120 },
     Measured { scene: "builtin", mode: IndirectMode::Paper, mean: [0.07934, 0.05453, 0.03189], flip: 0.2432 },
@@ -1171,14 +1171,14 @@ const MEASURED: &[Measured] = &[
     Measured { scene: "fig3_spheres", mode: IndirectMode::Face, mean: [-0.01624, -0.01425, -0.01310], flip: 0.1498 },
     // Re-measured for the caustic map (the glass sphere's caustic kept where it lands, no
     // longer spread over the table's cells): +3.4 % -> +2.3 %, FLIP 0.0750 -> 0.0677.
-    Measured { scene: "fig3_spheres", mode: IndirectMode::Patch, mean: [0.02222, 0.02338, 0.02419], flip: 0.0677 },
+    Measured { scene: "fig3_spheres", mode: IndirectMode::Patch, mean: [0.02646, 0.02830, 0.02962], flip: 0.0613 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Vertex, mean: [-0.01040, -0.00789, -0.00651], flip: 0.1396 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Gather, mean: [-0.01216, -0.00947, -0.00696], flip: 0.1418 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Paper, mean: [-0.14831, -0.13987, -0.13100], flip: 0.2363 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::None, mean: [-0.42221, -0.42376, -0.41922], flip: 0.5063 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Face, mean: [-0.14285, -0.14340, -0.14034], flip: 0.2529 },
     // Re-measured for the caustic map (was -7.587 %, -8.409 %, -9.364 %, FLIP 0.1082).
-    Measured { scene: "fig4_mirrors", mode: IndirectMode::Patch, mean: [-0.07589, -0.08411, -0.09367], flip: 0.1079 },
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::Patch, mean: [-0.07412, -0.08265, -0.09258], flip: 0.1019 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Vertex, mean: [-0.12282, -0.12542, -0.12622], flip: 0.2162 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Gather, mean: [-0.12306, -0.12486, -0.12524], flip: 0.1798 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Paper, mean: [-0.19829, -0.18755, -0.17173], flip: 0.2978 },

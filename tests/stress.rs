@@ -1339,3 +1339,96 @@ fn a_tiny_move_makes_a_tiny_change_and_runs_repeat_bit_for_bit() {
         assert!(mean < 0.01, "moving the {what} by {step} changed the image by FLIP mean {mean}");
     }
 }
+
+#[test]
+fn tessellated_divider_lets_no_light_into_the_dark_half() {
+    let mut scene = small(load("tessellated_divider"));
+    // Closer than the scene's own view and finer than the suite's size, so that a patch
+    // cell beside the slab is several pixels wide.
+    scene.camera.eye = Vec3::new(0.7, 2.2, -1.4);
+    scene.camera.target = Vec3::new(0.06, 0.0, 0.0);
+    (scene.camera.width, scene.camera.height) = (96, 72);
+    let slab = object_index(&scene, "divider/0");
+    assert!(matches!(&scene.objects[slab].shape, Shape::Mesh { triangles, .. } if triangles.len() == 8576));
+    // The oracle sees the slab as the box it is (8 576 triangles would make it slow).
+    let mut proxy = scene.clone();
+    proxy.objects[slab].shape =
+        Shape::Box { min: Vec3::new(0.05, 0.0, -1.0), max: Vec3::new(0.07, 1.0, 1.0), rotate_y_deg: 0.0 };
+    let floor = object_index(&scene, "floor");
+    // Per pixel: the objects and points its 3 × 3 footprint sees (None: some point sees nothing).
+    let footprint = |oracle: &Oracle, col: u32, row: u32| -> Option<Vec<(usize, DVec3)>> {
+        let mut points = Vec::new();
+        for i in 0..3 {
+            for j in 0..3 {
+                let (object, x, _) = oracle.see(col as f64 + i as f64 * 0.5, row as f64 + j as f64 * 0.5)?;
+                points.push((object, x));
+            }
+        }
+        Some(points)
+    };
+    // The scene's camera, right of the slab, sees its dark side and the dark floor beside it.
+    let oracle = Oracle::new(&proxy);
+    let Some(out) = run("tessellated_divider", &scene, IndirectMode::Patch) else { return };
+    let (mut dark, mut dark_near, mut dark_slab, mut leaks) = (0, 0, 0, Vec::new());
+    for row in 0..out.height {
+        for col in 0..out.width {
+            let Some(points) = footprint(&oracle, col, row) else { continue };
+            let i = (row * out.width + col) as usize;
+            // Right of the slab's +x face (x = 0.07, the face included): no light at all.
+            if points.iter().all(|(_, x)| x.x >= 0.07 - 1e-9) {
+                dark += 1;
+                dark_near += points.iter().all(|(o, x)| *o == floor && x.x < 0.07 + 0.15) as usize;
+                dark_slab += points.iter().all(|(o, _)| *o == slab) as usize;
+                if lum(out.pixels[i]) != 0.0 {
+                    leaks.push((col, row, points[4].1, lum(out.pixels[i])));
+                }
+            }
+        }
+    }
+    // From as far left of the slab, the lit floor beside it: its indirect term (the render
+    // less the direct light alone) next to the slab and away from it.
+    let mut left = scene.clone();
+    left.camera.eye.x = -left.camera.eye.x;
+    let mut left_proxy = proxy.clone();
+    left_proxy.camera = left.camera.clone();
+    let oracle = Oracle::new(&left_proxy);
+    let Some(lit) = run("tessellated_divider (from the left)", &left, IndirectMode::Patch) else { return };
+    let Some(direct) = run("tessellated_divider (from the left, direct only)", &left, IndirectMode::None) else {
+        return;
+    };
+    let (mut near_lit, mut far_lit) = (Vec::new(), Vec::new());
+    for row in 0..lit.height {
+        for col in 0..lit.width {
+            let Some(points) = footprint(&oracle, col, row) else { continue };
+            let i = (row * lit.width + col) as usize;
+            if points.iter().all(|(o, _)| *o == floor) {
+                let indirect = lum(lit.pixels[i]) - lum(direct.pixels[i]);
+                if points.iter().all(|(_, x)| x.x < 0.05 && x.x > 0.05 - 0.15) {
+                    near_lit.push(indirect);
+                } else if points.iter().all(|(_, x)| x.x < -0.3 && x.x > -0.6) {
+                    far_lit.push(indirect);
+                }
+            }
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    eprintln!(
+        "tessellated_divider: {dark} pixels in the dark half ({dark_near} of its floor within a patch cell of the \
+         slab, {dark_slab} on the slab's dark side), {} lit; indirect on the lit floor {:.4} next to the slab \
+         ({} pixels), {:.4} away from it ({} pixels)",
+        leaks.len(),
+        mean(&near_lit),
+        near_lit.len(),
+        mean(&far_lit),
+        far_lit.len()
+    );
+    for (col, row, x, v) in leaks.iter().take(12) {
+        eprintln!("  pixel ({col}, {row}) at {x:.3}: {v:.5}");
+    }
+    assert!(dark >= 1000 && dark_near >= 40 && dark_slab >= 40, "the oracle decided too few pixels where it matters");
+    assert!(leaks.is_empty(), "{} pixels of the dark half show light through the slab", leaks.len());
+    // The links must not cost the lit side its term: next to the slab (lit by the lamp
+    // and by the slab's own lit face) it is no weaker than away from it.
+    assert!(near_lit.len() >= 20 && far_lit.len() >= 20, "too few lit floor pixels");
+    assert!(mean(&near_lit) >= mean(&far_lit), "the indirect term next to the slab is lost");
+}

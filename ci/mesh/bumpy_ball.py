@@ -33,7 +33,7 @@ def ball(n):
     return vertices, triangles
 
 
-def glb(vertices, triangles):
+def glb(vertices, triangles, name="ball", colour=(0.7, 0.7, 0.7)):
     vb = b"".join(struct.pack("<3f", *v) for v in vertices)
     ib = b"".join(struct.pack("<3I", *t) for t in triangles)
     lo = [min(v[k] for v in vertices) for k in range(3)]
@@ -42,9 +42,9 @@ def glb(vertices, triangles):
         "asset": {"version": "2.0"},
         "scene": 0,
         "scenes": [{"nodes": [0]}],
-        "nodes": [{"mesh": 0, "name": "ball"}],
-        "materials": [{"name": "ball", "pbrMetallicRoughness": {"baseColorFactor": [0.7, 0.7, 0.7, 1], "metallicFactor": 0, "roughnessFactor": 1}}],
-        "meshes": [{"name": "ball", "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+        "nodes": [{"mesh": 0, "name": name}],
+        "materials": [{"name": name, "pbrMetallicRoughness": {"baseColorFactor": [*colour, 1], "metallicFactor": 0, "roughnessFactor": 1}}],
+        "meshes": [{"name": name, "primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
         "buffers": [{"byteLength": len(vb) + len(ib)}],
         "bufferViews": [
             {"buffer": 0, "byteOffset": 0, "byteLength": len(vb)},

@@ -88,21 +88,39 @@ layout(std430, set = 0, binding = BINDING_PATCH_INDIRECT) readonly buffer PatchI
 
 // The indirect irradiance at x on `side` of `face` from its patches: the bilinear blend of
 // the 2 x 2 cells whose centres surround x, powers over areas (a cell the face only
-// grazes weighs by the little area it has; at the border the edge cells carry on).
-vec3 patch_irradiance(uint face, uint side, vec3 x) {
+// grazes weighs by the little area it has; at the border the edge cells carry on). In a
+// cell with a cut link (something stands on the face in it or beside it), only the cells
+// whose lifted centroid x sees from as high above the surface: no light through a wall.
+vec3 patch_irradiance(uint face, uint side, vec3 x, inout uint rays) {
     FacePatches g = face_patches[face];
     vec2 c = patch_coordinates(g, x) - 0.5;
     vec2 base = floor(c);
     vec2 f = clamp(c - base, 0.0, 1.0);
     ivec2 top = ivec2(int(g.cells_u), int(g.cells_v)) - 1;
     ivec2 b = clamp(ivec2(base), ivec2(-1), top);
+    ivec2 own = clamp(ivec2(floor(c + 0.5)), ivec2(0), top);
+    PatchIndirect home = patch_indirect[2u * (g.first_patch + uint(own.y) * g.cells_u + uint(own.x)) + side];
+    bool cut = (home.links & PATCH_ALL_LINKS) != PATCH_ALL_LINKS;
+    vec3 lifted = x;
+    if (cut) {
+        // As high as the host lifted the centroids: their distance from the face's plane.
+        vec3 n = normalize(cross(g.axis_u, g.axis_v));
+        lifted = x + n * dot(home.centre - g.origin, n);
+    }
     vec4 sum = vec4(0.0);
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < 2; ++i) {
             ivec2 cell = clamp(b + ivec2(i, j), ivec2(0), top);
-            float w = (i == 0 ? 1.0 - f.x : f.x) * (j == 0 ? 1.0 - f.y : f.y);
             uint index = g.first_patch + uint(cell.y) * g.cells_u + uint(cell.x);
-            sum += w * patch_indirect[2u * index + side].power_area;
+            PatchIndirect p = patch_indirect[2u * index + side];
+            float w = (i == 0 ? 1.0 - f.x : f.x) * (j == 0 ? 1.0 - f.y : f.y);
+            if (cut && w > 0.0 && (p.links & PATCH_NO_CENTROID) == 0u) {
+                rays++;
+                if (trace_any(lifted, p.centre)) {
+                    w = 0.0;
+                }
+            }
+            sum += w * p.power_area;
         }
     }
     return sum.w > 0.0 ? sum.rgb / sum.w : vec3(0.0);
@@ -146,7 +164,7 @@ vec3 indirect_at(Primitive prim, uint side, vec3 x, vec3 n, vec3 rho, uint patte
     }
     if (indirect_mode() == INDIRECT_PATCH) {
         uint record = node_record(prim);
-        vec3 patches = record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(face, side, x);
+        vec3 patches = record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(face, side, x, rays);
         return rho * (patches + caustic_irradiance(x, n));
     }
     if (indirect_mode() == INDIRECT_GATHER) {

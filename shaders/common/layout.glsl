@@ -189,9 +189,13 @@ struct FacePatches {
     uint cells_v;
 };
 
-// Per patch and side: rgb = indirect power landed (W), w = area (m^2).
+// Per patch and side: rgb = indirect power landed (W), w = area (m^2); centre: the
+// centroid of the face's part in the cell, lifted off the surface to this side; links:
+// bit (dj + 1) * 3 + (di + 1) set where nothing stands between it and cell (i + di, j + dj).
 struct PatchIndirect {
     vec4 power_area;
+    vec3 centre;
+    uint links;
 };
 
 struct EnergySums {

@@ -120,6 +120,13 @@ pub mod spec_id {
 /// Vertices of one source polygon (the GPU record holds this many).
 pub const MAX_SOURCE_VERTICES: u32 = 8;
 
+/// GpuPatchIndirect.links (radiosity::patches::patch_links): bits 0-8, the 3 × 3 cells
+/// around a patch in sight of it; a flag where the patch has no centroid to aim at.
+pub mod patch_link {
+    pub const ALL: u32 = 0x1ff;
+    pub const NO_CENTROID: u32 = 0x200;
+}
+
 /// Every constant by its shader name, as build.rs writes them.
 pub const GLSL: &[(&str, u32)] = &[
     ("PRIM_TRIANGLE", kind::TRIANGLE),
@@ -156,6 +163,8 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_CAUSTIC_CELLS", binding::CAUSTIC_CELLS),
     ("BINDING_CAUSTIC_PHOTONS", binding::CAUSTIC_PHOTONS),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
+    ("PATCH_ALL_LINKS", patch_link::ALL),
+    ("PATCH_NO_CENTROID", patch_link::NO_CENTROID),
     ("SPEC_AREA_LIGHTS", spec_id::AREA_LIGHTS),
     ("SPEC_POINT_LIGHTS", spec_id::POINT_LIGHTS),
     ("SPEC_REFRACTION", spec_id::REFRACTION),

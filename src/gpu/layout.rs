@@ -320,10 +320,16 @@ pub struct GpuFacePatches {
 /// One patch side as pass 2 reads it (index 2·patch + side): rgb = the indirect power
 /// that lands on it (W, every bounce after the direct light, tail included), w = its area
 /// (m²). Pass 2 divides the bilinear blend of the powers by that of the areas.
+/// `centre`: the centroid of the face's part in the cell, lifted off the surface to this
+/// side (radiosity::patches::patch_links); `links`: bit (dj + 1)·3 + (di + 1) set where
+/// nothing stands between it and the cell (i + di, j + dj) on this side. Where a cell's
+/// links are not all set, pass 2 blends only the cells whose centroid the point sees.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct GpuPatchIndirect {
     pub power_area: [f32; 4],
+    pub centre: [f32; 3],
+    pub links: u32,
 }
 
 /// A photon that landed on a diffuse surface straight from a mirror or glass (pass 1

@@ -27,7 +27,7 @@ use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";
 /// Bump when the payload layout or anything pass 1 computes changes meaning.
-pub const FORMAT_VERSION: u32 = 6;
+pub const FORMAT_VERSION: u32 = 7;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// 64-bit FNV-1a: a stable hash (std's hasher may change between Rust releases, which

@@ -395,7 +395,8 @@ pub fn run(
     let mut indirect: Vec<GpuFaceIndirect> = prepared.buffers.indirect.read_as(ctx)?;
     indirect.truncate(faces.len());
     let words = pass.read_words(renderer)?;
-    let mut patch_indirect = patches::patch_indirect(&words, face_count, &patch_layout, pass.unit, tail);
+    let links = patches::patch_links(&prepared.arrays, &patch_layout, &prepared.bvh);
+    let mut patch_indirect = patches::patch_indirect(&words, face_count, &patch_layout, pass.unit, tail, &links);
     let caustic = caustics::build(
         &pass.read_caustic_records(renderer)?,
         caustic_slots,

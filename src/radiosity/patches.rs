@@ -13,8 +13,16 @@
 //! it is the bilinear interpolation of the cells' irradiance (no visible cell edges); a
 //! cell with little area weighs little; the two sides are never mixed, and faces are never
 //! blended with each other (a wall's term does not reach through to the next room).
+//!
+//! Nor does it reach through what stands on the face: a partition on a continuous floor
+//! would otherwise pass half of the lit cell's light to the dark cell beside it. So the
+//! host tests once, camera-independent, which neighbouring cells of each cell a point can
+//! see just above the surface on each side ([`patch_links`]), and pass 2 blends only those.
 
 use glam::{DVec2, DVec3, Vec3};
+
+use crate::bvh::Bvh;
+use crate::gpu::constants::patch_link;
 
 use crate::gpu::layout::{photon, GpuFacePatches, GpuPatchIndirect};
 use crate::resident::arrays::SceneArrays;
@@ -178,6 +186,21 @@ fn clip_to_rect(polygon: &[DVec2], a: DVec2, b: DVec2) -> Vec<DVec2> {
     out
 }
 
+/// The centroid of a simple polygon (None when it has no area).
+fn polygon_centroid(p: &[DVec2]) -> Option<DVec2> {
+    if p.len() < 3 {
+        return None;
+    }
+    let (mut sum, mut twice_area) = (DVec2::ZERO, 0.0);
+    for i in 0..p.len() {
+        let (a, b) = (p[i], p[(i + 1) % p.len()]);
+        let cross = a.perp_dot(b);
+        sum += (a + b) * cross;
+        twice_area += cross;
+    }
+    (twice_area.abs() > 0.0).then(|| sum / (3.0 * twice_area))
+}
+
 fn polygon_area(p: &[DVec2]) -> f64 {
     if p.len() < 3 {
         return 0.0;
@@ -185,15 +208,110 @@ fn polygon_area(p: &[DVec2]) -> f64 {
     0.5 * (0..p.len()).map(|i| p[i].perp_dot(p[(i + 1) % p.len()])).sum::<f64>().abs()
 }
 
+/// How far above the surface the link segments run, in cell sides: low enough that a wall
+/// standing on the face cuts them, high enough to clear the face itself.
+const LINK_LIFT: f64 = 0.05;
+
+/// What pass 2 needs of a patch side to blend only what x can see (GpuPatchIndirect's
+/// `centroid` and `links`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchLink {
+    /// The centroid of the face's part in the cell, lifted LINK_LIFT cells to the side.
+    pub centroid: [f32; 3],
+    pub links: u32,
+}
+
+/// Per patch side (index 2·patch + side), which of the 3 × 3 cells around it are in
+/// sight: bit (dj + 1)·3 + (di + 1) for the cell (i + di, j + dj). A neighbour is linked
+/// where the segment between the two cells' lifted centroids meets nothing in the scene:
+/// a partition, a block or a leg standing on a floor cuts the links across it. Pass 2
+/// blends a fully linked cell's neighbours as they are, and in a cell with a cut link
+/// (something stands in it or beside it) only those whose lifted centroid x sees, so the
+/// lit side's light does not spread to the dark side. A face of one cell, and a cell the
+/// face hardly covers, link everything and have no centroid (they blend as before).
+pub fn patch_links(arrays: &SceneArrays, layout: &PatchLayout, bvh: &Bvh) -> Vec<PatchLink> {
+    let mut out = vec![
+        PatchLink { centroid: [0.0; 3], links: patch_link::ALL | patch_link::NO_CENTROID };
+        2 * layout.areas.len()
+    ];
+    for (face, g) in layout.grids.iter().enumerate() {
+        let (nu, nv) = (g.cells_u as i32, g.cells_v as i32);
+        if nu * nv <= 1 {
+            continue;
+        }
+        let (au, av) = (Vec3::from(g.axis_u).as_dvec3(), Vec3::from(g.axis_v).as_dvec3());
+        // Grid coordinates (u, v in [0, 1]) back to space: x = origin + u·U + v·V.
+        let (u_vec, v_vec) = (au / au.length_squared(), av / av.length_squared());
+        let normal = u_vec.cross(v_vec).normalize_or_zero();
+        let origin = Vec3::from(g.origin).as_dvec3();
+        let side_len = (u_vec.length() / nu as f64).min(v_vec.length() / nv as f64);
+        // One height for the whole face (each link's two ends alike), above the rounding
+        // of the ray offsets at the face's coordinates.
+        let step = |x: DVec3| crate::bvh::reference::offset_ray_step(x.as_vec3()) as f64;
+        let lift = (LINK_LIFT * side_len).max(64.0 * step(origin).max(step(origin + u_vec + v_vec)));
+        let index = |i: i32, j: i32| (g.first_patch + (j * nu + i) as u32) as usize;
+        // The face in grid coordinates, and each cell's centroid of the part it holds.
+        let flat: Vec<DVec2> = arrays.faces[face]
+            .polygon
+            .iter()
+            .map(|x| {
+                let d = x.as_dvec3() - origin;
+                DVec2::new(d.dot(au), d.dot(av))
+            })
+            .collect();
+        let centres: Vec<Option<DVec3>> = (0..nv)
+            .flat_map(|j| (0..nu).map(move |i| (i, j)))
+            .map(|(i, j)| {
+                let lo = DVec2::new(i as f64 / nu as f64, j as f64 / nv as f64);
+                let hi = DVec2::new((i + 1) as f64 / nu as f64, (j + 1) as f64 / nv as f64);
+                let part = clip_to_rect(&flat, lo, hi);
+                let c = polygon_centroid(&part)?;
+                // A cell the face only grazes blends as before.
+                (polygon_area(&part) > 1e-3 * (hi - lo).x * (hi - lo).y).then(|| origin + c.x * u_vec + c.y * v_vec)
+            })
+            .collect();
+        for j in 0..nv {
+            for i in 0..nu {
+                let Some(a) = centres[(j * nu + i) as usize] else { continue };
+                for side in 0..2 {
+                    let up = if side == 0 { normal } else { -normal } * lift;
+                    let mut links = 1 << 4;
+                    let centroid = (a + up).as_vec3().to_array();
+                    for dj in -1..=1 {
+                        for di in -1..=1 {
+                            let (ni, nj) = (i + di, j + dj);
+                            // Off the grid there is nothing to block (pass 2 never reads it).
+                            let inside = (di, dj) != (0, 0) && ni >= 0 && nj >= 0 && ni < nu && nj < nv;
+                            let linked = match inside.then(|| centres[(nj * nu + ni) as usize]).flatten() {
+                                Some(b) => {
+                                    !crate::bvh::reference::any_hit_bvh(bvh, (a + up).as_vec3(), (b + up).as_vec3())
+                                }
+                                None => true,
+                            };
+                            if linked {
+                                links |= 1 << ((dj + 1) * 3 + (di + 1));
+                            }
+                        }
+                    }
+                    out[2 * index(i, j) + side] = PatchLink { centroid, links };
+                }
+            }
+        }
+    }
+    out
+}
+
 /// Per patch and side (index 2·patch + side), what pass 2 reads: the power that landed
 /// after the direct light plus the tail's `tail[c]` times the last flight's, and the area.
-/// `words` are the photon bins (faces first, then the patches), `unit` W per fixed-point unit.
+/// `words` are the photon bins (faces first, then the patches), `unit` W per fixed-point unit,
+/// `links` per patch side from [`patch_links`].
 pub fn patch_indirect(
     words: &[u32],
     faces: u32,
     layout: &PatchLayout,
     unit: [f64; 3],
     tail: [f64; 3],
+    links: &[PatchLink],
 ) -> Vec<GpuPatchIndirect> {
     let watts = |w: usize, c: usize| (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64 * unit[c];
     let mut out = Vec::with_capacity(2 * layout.areas.len());
@@ -202,7 +320,11 @@ pub fn patch_indirect(
             let landed = photon::patch_bin_index(faces, patch as u32, side, photon::PATCH_INDIRECT);
             let last = photon::patch_bin_index(faces, patch as u32, side, photon::PATCH_LAST_FLIGHT);
             let power: [f64; 3] = std::array::from_fn(|c| watts(landed, c) + tail[c] * watts(last, c));
-            out.push(GpuPatchIndirect { power_area: [power[0] as f32, power[1] as f32, power[2] as f32, area] });
+            out.push(GpuPatchIndirect {
+                power_area: [power[0] as f32, power[1] as f32, power[2] as f32, area],
+                centre: links[2 * patch + side as usize].centroid,
+                links: links[2 * patch + side as usize].links,
+            });
         }
     }
     out
@@ -330,5 +452,62 @@ mod tests {
         for x in [Vec3::new(-1e-6, 0.0, -1e-6), Vec3::new(2.0 + 1e-6, 0.0, 1.0 + 1e-6)] {
             assert!(layout.patch_at(0, x) < 32);
         }
+    }
+
+    #[test]
+    fn a_wall_standing_on_a_floor_cuts_the_links_across_it_on_its_side_only() {
+        // A 2 × 2 floor facing up, a slab 0.1 thick across it at x = 0.3 (not on a cell
+        // boundary), from the floor up: the cells either side of the slab see each other
+        // only underneath, where nothing stands; cells away from it link everything.
+        let floor = vec![
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(-1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+        ];
+        let mut arrays_scene = crate::scene::cornell_box();
+        arrays_scene.objects.clear();
+        arrays_scene.objects.push(crate::scene::Object {
+            name: "floor".into(),
+            material: 0,
+            shape: crate::scene::Shape::Polygon { vertices: floor },
+            source: None,
+        });
+        arrays_scene.objects.push(crate::scene::Object {
+            name: "slab".into(),
+            material: 0,
+            shape: crate::scene::Shape::Box {
+                min: Vec3::new(0.25, 0.0, -1.0),
+                max: Vec3::new(0.35, 0.5, 1.0),
+                rotate_y_deg: 0.0,
+            },
+            source: None,
+        });
+        let arrays = crate::resident::arrays::scene_arrays(&arrays_scene);
+        let bvh = crate::bvh::build(arrays.primitives.clone());
+        let layout = layout(&arrays, 64);
+        let links = patch_links(&arrays, &layout, &bvh);
+        let g = layout.grids[0];
+        assert!(g.cells_u * g.cells_v >= 16, "{g:?}");
+        let (mut cut, mut whole) = (0, 0);
+        for j in 0..g.cells_v {
+            for i in 0..g.cells_u {
+                let p = (g.first_patch + j * g.cells_u + i) as usize;
+                let x = Vec3::from(links[2 * p].centroid).x;
+                assert_eq!(links[2 * p + 1].links, patch_link::ALL, "under the floor nothing stands");
+                assert_eq!(links[2 * p].links & patch_link::NO_CENTROID, 0);
+                // A cell whose centroid is more than a cell and a half from the slab.
+                let side = 2.0 / g.cells_u.max(g.cells_v) as f32;
+                if (x - 0.3).abs() > 0.05 + 1.5 * side {
+                    assert_eq!(links[2 * p].links, patch_link::ALL, "cell ({i}, {j}) at x = {x}");
+                    whole += 1;
+                } else if links[2 * p].links != patch_link::ALL {
+                    cut += 1;
+                }
+            }
+        }
+        // Every cell along the slab has a cut link (the slab spans the floor's depth).
+        assert!(cut >= 2 * g.cells_v.min(g.cells_u), "{cut} cut cells");
+        assert!(whole > 0);
     }
 }
