@@ -66,6 +66,8 @@ rm -f "$RADIORAY_MITSUBA_KEY_LOG"
 skipped_log=target/tmp/skipped-tests.txt
 rm -f "$skipped_log"
 
+# The committed meshes of the shipped scenes are what their script writes.
+python3 ci/mesh/shipped.py --check
 cargo build --locked --all-targets
 # Formatting (rustfmt.toml) and lints: every warning fails (the allowed ones are listed, with their reasons, in Cargo.toml).
 cargo fmt --version >/dev/null 2>&1 || { echo "ci/test.sh: rustfmt is missing: rustup component add rustfmt" >&2; exit 1; }

@@ -225,5 +225,6 @@ fn full_preset_benches_the_shipped_scenes_once() {
         })
         .collect();
     assert!(files.contains(&"soft_shadow.toml".to_string()), "{files:?}");
+    assert!(files.contains(&"bumpy_ball.toml".to_string()), "a tessellated mesh is benched too: {files:?}");
     assert!(!files.contains(&"cornell.toml".to_string()), "scenes/cornell.toml is the built-in box: {files:?}");
 }

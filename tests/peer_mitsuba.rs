@@ -895,6 +895,7 @@ fn mitsuba_renders_the_exported_conventions() {
 /// below, which judges by the noise both sides show, and all four pass it.
 const CHECKED: &[&str] = &[
     "builtin",
+    "scenes/bumpy_ball.toml",
     "scenes/mirror_glass.toml",
     "scenes/primitives.toml",
     "scenes/soft_shadow.toml",
@@ -907,6 +908,7 @@ const CHECKED: &[&str] = &[
     "scenes/stress/many_sources.toml",
     "scenes/stress/near_small_source.toml",
     "scenes/stress/slivers.toml",
+    "scenes/stress/tessellated_divider.toml",
     "scenes/whitted.toml",
 ];
 /// The thresholds (not to be widened).
