@@ -16,6 +16,9 @@ layout(local_size_x = 8, local_size_y = 8) in;
 
 // rgb = radiance (W sr^-1 m^-2), w = the pixel's traced rays as uint bits.
 layout(std430, set = 0, binding = BINDING_OUTPUT) buffer OutputBuffer { vec4 radiance[]; };
+// Per pixel, the weight of the mirror and glass branches frame.max_depth left untraced
+// (mean of rgb over the samples): the share of the pixel's paths whose light is missing.
+layout(std430, set = 0, binding = BINDING_DEPTH_CUT) buffer DepthCutBuffer { float depth_cut[]; };
 layout(push_constant) uniform TileConstants { Tile tile; };
 
 // Each node pushes at most two children (reflection, refraction) and pops itself, so a
@@ -35,7 +38,7 @@ vec3 camera_ray(uvec2 pixel, vec2 jitter) {
     return normalize(frame.forward.xyz + ndc.x * frame.right.xyz - ndc.y * frame.up.xyz);
 }
 
-vec3 trace_sample(vec3 eye, vec3 direction, uint sample_key, inout uint rays) {
+vec3 trace_sample(vec3 eye, vec3 direction, uint sample_key, inout uint rays, inout vec3 cut) {
     Branch stack[MAX_STACK];
     uint top = 0u;
     stack[top++] = Branch(eye, direction, vec3(1.0), 0u);
@@ -68,6 +71,11 @@ vec3 trace_sample(vec3 eye, vec3 direction, uint sample_key, inout uint rays) {
             radiance += b.weight * (rho * irradiance + indirect) / PI;
         }
         if (b.depth >= frame.max_depth) {
+            // What the branches from here would have carried on (mirror, and glass's
+            // reflection and refraction together), were they traced.
+            vec3 specular = (has_mirrors() ? mat.mirror.rgb : vec3(0.0))
+                          + (has_refraction() ? mat.transmission.rgb : vec3(0.0));
+            cut += b.weight * specular;
             continue;
         }
         vec3 reflect_weight = has_mirrors() ? mat.mirror.rgb : vec3(0.0);
@@ -104,9 +112,11 @@ void main() {
     uint jitter_pattern = hash_combine(pixel_key, 0x6a09e667u);
     uint rays = 0u;
     vec3 sum = vec3(0.0);
+    vec3 cut = vec3(0.0);
     for (uint s = 0u; s < frame.spp; ++s) {
         vec2 jitter = cmj_sample(s, frame.pixel_grid_m, frame.pixel_grid_n, jitter_pattern);
-        sum += trace_sample(frame.eye.xyz, camera_ray(pixel, jitter), hash_combine(pixel_key, s + 1u), rays);
+        sum += trace_sample(frame.eye.xyz, camera_ray(pixel, jitter), hash_combine(pixel_key, s + 1u), rays, cut);
     }
     radiance[index] = vec4(sum / float(frame.spp), uintBitsToFloat(rays));
+    depth_cut[index] = dot(cut, vec3(1.0 / 3.0)) / float(frame.spp);
 }

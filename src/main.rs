@@ -428,6 +428,22 @@ fn render(args: RenderArgs) -> Result<()> {
         if let Some(report) = &s.energy {
             print!("{}", radioray::radiosity::report::format_report(report));
         }
+        if args.scene.method == Method::Radioray {
+            println!("{}", depth_cut_line(scene.settings.max_depth, s.depth_cut, s.depth_cut_pixels));
+        }
+    }
+    // A cut that shows in the image is said even without --stats.
+    if args.scene.method == Method::Radioray && s.depth_cut >= DEPTH_CUT_NOTE && !args.scene.quiet {
+        let limit = radioray::scene::limits::MAX_DEPTH;
+        let advice = if scene.settings.max_depth < limit {
+            format!("--max-depth {} traces them further", (scene.settings.max_depth * 2).clamp(1, limit))
+        } else {
+            format!("{limit} is the deepest pass 2 traces")
+        };
+        eprintln!(
+            "radioray: note: {} ({advice})",
+            depth_cut_line(scene.settings.max_depth, s.depth_cut, s.depth_cut_pixels).trim_start()
+        );
     }
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
@@ -462,6 +478,22 @@ fn render(args: RenderArgs) -> Result<()> {
         s.total_ms
     );
     Ok(())
+}
+
+/// Past this mean weight cut by max_depth (1 % of the camera paths), `radioray render`
+/// says so without --stats.
+const DEPTH_CUT_NOTE: f64 = 0.01;
+
+/// What pass 2's max_depth left untraced, for --stats and the note.
+fn depth_cut_line(max_depth: u32, weight: f64, pixels: u64) -> String {
+    if pixels == 0 {
+        format!("  pass 2: max_depth {max_depth} cut no mirror or glass path")
+    } else {
+        format!(
+            "  pass 2: max_depth {max_depth} left {:.3} % of the camera paths' weight untraced at mirrors and glass, in {pixels} pixels",
+            100.0 * weight
+        )
+    }
 }
 
 fn view(args: ViewArgs) -> Result<()> {

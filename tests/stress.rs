@@ -659,6 +659,7 @@ fn box_on_floor() {
     // Pass 2 against the oracle: the floor next to the box on the lit side and the lit
     // faces down to their lower edge.
     let Some(out) = run("box_on_floor", &scene, IndirectMode::None) else { return };
+    assert_eq!((out.stats.depth_cut, out.stats.depth_cut_pixels), (0.0, 0), "no mirror or glass, nothing to cut");
     let checked = assert_oracle("box_on_floor", &scene, &out, 6, 1, 0.02, 1e-6);
     let near_lit_floor = count(&checked, |c| {
         c.object == floor
@@ -1008,6 +1009,16 @@ fn facing_mirrors_at_max_depth_16() {
     assert!(grew > 0 && deep.stats.rays > d15.stats.rays, "the 16th level was never traced: the corridor stops early");
     // A bound on the work: at most 17 nodes per sample, each with 4 shadow rays.
     assert!(deep.stats.rays <= (WIDTH * HEIGHT) as u64 * 17 * 5, "more rays than a depth-16 tree of mirrors can trace");
+    // What max_depth cut is said, not lost: a chain cut at depth 16 was cut at 15 with
+    // one mirror's 0.9 more weight, so the cut weight falls at least as 0.9 per level.
+    let cuts = [&d1, &d15, &deep].map(|o| (o.stats.depth_cut, o.stats.depth_cut_pixels));
+    eprintln!("facing_mirrors: weight cut by max_depth (mean per pixel, pixels) at depths 1, 15, 16: {cuts:?}");
+    assert!(cuts.iter().all(|&(w, n)| w > 0.0 && n > 0), "the corridor's cut chains are not counted: {cuts:?}");
+    assert!(
+        cuts[2].0 <= 0.9 * cuts[1].0 * (1.0 + 1e-4) && cuts[1].0 < cuts[0].0,
+        "the cut does not fall with depth: {cuts:?}"
+    );
+    assert!(cuts[2].1 <= cuts[1].1 && cuts[1].1 <= cuts[0].1, "more pixels cut at a greater depth: {cuts:?}");
 }
 
 #[test]

@@ -58,6 +58,8 @@ pub mod binding {
     pub const CAUSTIC_RECORDS: u32 = 25;
     pub const CAUSTIC_CELLS: u32 = 26;
     pub const CAUSTIC_PHOTONS: u32 = 27;
+    /// Pass 2 per pixel: the camera paths' weight its max_depth cut (shaders/pass2_whitted.comp).
+    pub const DEPTH_CUT: u32 = 28;
 }
 
 /// Modes of the probe kernel (shaders/probe.comp; `PROBE_*` in the shaders). Random
@@ -162,6 +164,7 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_CAUSTIC_RECORDS", binding::CAUSTIC_RECORDS),
     ("BINDING_CAUSTIC_CELLS", binding::CAUSTIC_CELLS),
     ("BINDING_CAUSTIC_PHOTONS", binding::CAUSTIC_PHOTONS),
+    ("BINDING_DEPTH_CUT", binding::DEPTH_CUT),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
     ("PATCH_ALL_LINKS", patch_link::ALL),
     ("PATCH_NO_CENTROID", patch_link::NO_CENTROID),

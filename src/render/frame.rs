@@ -47,6 +47,11 @@ pub struct RenderStats {
     pub pipeline_ms: f64,
     pub total_ms: f64,
     pub rays: u64,
+    /// Pass 2's max_depth: the camera paths' weight it left untraced at mirrors and glass,
+    /// mean over the pixels (0.01: 1 % of the image's paths end there unlit), and the
+    /// pixels that lost any.
+    pub depth_cut: f64,
+    pub depth_cut_pixels: u64,
 }
 
 impl RenderStats {
@@ -281,6 +286,27 @@ pub fn render(renderer: &mut Renderer, scene: &Scene, options: &FrameOptions) ->
     let mut out = session.render(&scene.camera, &scene.settings, options)?;
     out.stats.total_ms = started.elapsed().as_secs_f64() * 1e3;
     Ok(out)
+}
+
+/// The weight pass 2 cut at max_depth over rows `rows` (mean per pixel, summed in pixel
+/// order so the figure repeats bit for bit) and the pixels that lost any.
+pub(crate) fn depth_cut(
+    renderer: &Renderer,
+    cut: &Buffer,
+    frame: &GpuFrame,
+    rows: std::ops::Range<u32>,
+) -> Result<(f64, u64)> {
+    if rows.is_empty() {
+        return Ok((0.0, 0));
+    }
+    let row_bytes = frame.width as u64 * 4;
+    let values: Vec<f32> = bytemuck::pod_collect_to_vec(&cut.read_range(
+        &renderer.ctx,
+        rows.start as u64 * row_bytes,
+        rows.len() as u64 * row_bytes,
+    )?);
+    let sum: f64 = values.iter().map(|&v| v as f64).sum();
+    Ok((sum / values.len() as f64, values.iter().filter(|&&v| v > 0.0).count() as u64))
 }
 
 /// Reads the rendered rows back (scaled), counts the rays, refuses non-finite pixels.

@@ -29,6 +29,7 @@ pub fn bindings() -> Vec<u32> {
         binding::CAUSTIC_CELLS,
         binding::CAUSTIC_PHOTONS,
         binding::OUTPUT,
+        binding::DEPTH_CUT,
     ]);
     b
 }
@@ -43,11 +44,14 @@ pub fn tile_side(frame: &GpuFrame) -> u32 {
     ((pixels as f64).sqrt() as u32 / 8 * 8).clamp(8, 1024)
 }
 
-/// Runs pass 2 over rows `rows` of the image into `output` (one vec4 per pixel).
+/// Runs pass 2 over rows `rows` of the image into `output` (one vec4 per pixel) and
+/// `depth_cut` (one f32 per pixel).
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     renderer: &mut Renderer,
     buffers: &SceneBuffers,
     output: &Buffer,
+    depth_cut: &Buffer,
     frame: &GpuFrame,
     rows: std::ops::Range<u32>,
     specialization: &[(u32, u32)],
@@ -60,6 +64,7 @@ pub fn run(
     let mut set = buffers.bindings();
     set.extend(buffers.pass1_result_bindings());
     set.push((binding::OUTPUT, output));
+    set.push((binding::DEPTH_CUT, depth_cut));
     kernel.bind(ctx, &set)?;
 
     progress.set_length(frame.width as u64 * rows.len() as u64);

@@ -87,6 +87,9 @@ pub struct Session<R: BorrowMut<Renderer> = Renderer> {
     frame_on_device: GpuFrame,
     /// The output of [`Session::render`], kept while the image size stays.
     output: Option<Buffer>,
+    /// Pass 2's weight cut at max_depth per pixel of the last RadioRay frame (sized as
+    /// its camera's image).
+    depth_cut: Option<Buffer>,
     pass1_runs: u32,
 }
 
@@ -109,6 +112,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             earlier: Vec::new(),
             bound: Bound::Scene,
             output: None,
+            depth_cut: None,
             pass1_runs: 0,
         })
     }
@@ -386,10 +390,17 @@ impl<R: BorrowMut<Renderer>> Session<R> {
                 let features = self.radioray_features(settings, options);
                 let rows = options.rows_of(&frame);
                 let r: &mut Renderer = self.renderer.borrow_mut();
+                let bytes = (camera.width as u64 * camera.height as u64 * 4).max(16);
+                let depth_cut = match self.depth_cut.take() {
+                    Some(b) if b.size == bytes => b,
+                    _ => Buffer::storage(&r.ctx, "pass2 depth cut", bytes)?,
+                };
+                let depth_cut = self.depth_cut.insert(depth_cut);
                 let timing = pass2_whitted::run(
                     r,
                     &self.prepared.buffers,
                     output,
+                    depth_cut,
                     &frame,
                     rows,
                     &features.specialization(),
@@ -468,6 +479,12 @@ impl<R: BorrowMut<Renderer>> Session<R> {
         let r: &mut Renderer = self.renderer.borrow_mut();
         stats.pipeline_ms = r.kernels.take_pipeline_seconds() * 1e3;
         let rows = options.rows_of(&traced.frame);
+        if options.method == Method::Radioray {
+            if let Some(cut) = &self.depth_cut {
+                let (weight, pixels) = frame::depth_cut(r, cut, &traced.frame, rows.clone())?;
+                (stats.depth_cut, stats.depth_cut_pixels) = (weight, pixels);
+            }
+        }
         let out = frame::finish(r, &output, traced.frame, rows, traced.scale, stats, started);
         self.output = Some(output);
         out
