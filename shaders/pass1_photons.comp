@@ -149,7 +149,7 @@ void main() {
         bool direct = flight == 1u && !specular;
         bool first_bounce = flight == 2u && !specular && (params.flags & PHOTON_FLAG_VERTEX_STEP) != 0u;
         deposit(bin_word(face, side, direct ? PHOTON_DIRECT : (first_bounce ? PHOTON_FIRST_BOUNCE : PHOTON_LATER)), power);
-        uint cell = direct ? 0u : patch_at(face, x);
+        uint cell = direct ? 0u : patch_at(prim, x);
         bool caustic = caustic_free && flight == 1u && specular && any(greaterThan(mat.diffuse.rgb, vec3(0.0)));
         if (caustic) {
             caustic_records[caustic_slot] = CausticRecord(vec4(x, uintBitsToFloat(pack_unit_normal(n))),

@@ -521,7 +521,7 @@ fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
 }
 
 /// Every patch side in each channel by Welch's t, as `faces_verdict` judges the faces.
-fn patches_verdict(sides: &[PatchSide]) -> Result<String, String> {
+fn patches_verdict(sides: &[PatchSide], min_lit: usize) -> Result<String, String> {
     let alpha = ALPHA / (sides.len() * 3) as f64;
     let (mut measured, mut failures, mut lit) = (Vec::new(), Vec::new(), 0);
     for s in sides {
@@ -559,7 +559,7 @@ fn patches_verdict(sides: &[PatchSide]) -> Result<String, String> {
             }
         }
     }
-    if lit < 20 {
+    if lit < min_lit {
         failures.push(format!("{lit} lit patch sides checked"));
     }
     if failures.is_empty() {
@@ -572,14 +572,94 @@ fn patches_verdict(sides: &[PatchSide]) -> Result<String, String> {
 #[test]
 fn the_cornell_box_patches_agree_with_the_gatherer_and_hold_their_faces_power() {
     let Some((sides, mirrored)) = patch_sides(4_000) else { return };
-    match patches_verdict(&sides) {
+    match patches_verdict(&sides, 20) {
         Ok(measured) => eprintln!("{measured}"),
         Err(failure) => panic!("{failure}"),
     }
     // Planted: each figure read from the cell mirrored along u (the floor's corner by the
     // red wall against the one by the green wall).
-    let verdict = patches_verdict(&mirrored);
+    let verdict = patches_verdict(&mirrored, 20);
     assert!(verdict.is_err(), "patches read mirrored passed:\n{}", verdict.unwrap());
+}
+
+#[test]
+fn a_spheres_patches_follow_its_map_and_agree_with_the_gatherer() {
+    // A white ball floating in the Cornell box: its face is cut on the sphere's equal-area
+    // map (patches.glsl, curved_coordinates: u the longitude about y from +x, v the height).
+    // Cells at its bottom, equator and top, each on both sides of it, by the photons over
+    // SEEDS seeds against the gatherer at points of that cell found by the same map.
+    let mut scene = scene::cornell_box();
+    let white = scene.objects[0].material;
+    let (centre, radius) = (Vec3::new(278.0, 330.0, 279.0), 90.0f32);
+    scene.objects.push(scene::Object {
+        name: "ball".into(),
+        material: white,
+        shape: scene::Shape::Sphere { center: centre, radius },
+        source: None,
+    });
+    let Some((arrays, runs)) = pass1_runs(&scene, RadiositySettings::default().photons) else { return };
+    let layout = &runs[0].patches;
+    let face = arrays.primitives.iter().find(|p| p.kind == radioray::gpu::layout::kind::SPHERE).expect("ball").face;
+    let g = layout.grids[face as usize];
+    let (nu, nv) = (g.cells_u, g.cells_v);
+    assert!(nu >= 8 && nv >= 3, "the ball is cut into {nu} x {nv} cells");
+    let area = arrays.faces[face as usize].area as f64;
+    let cells = &layout.areas[g.first_patch as usize..(g.first_patch + nu * nv) as usize];
+    assert!(cells.iter().all(|&a| (a as f64 - area / (nu * nv) as f64).abs() < 1e-6 * area), "equal areas");
+    let gatherer = Gatherer::new(&arrays);
+    let mut rng = SmallRng::seed_from_u64(5);
+    let r = SEEDS as f64;
+    let photons = |patch: u32| {
+        let values: Vec<DVec3> = runs
+            .iter()
+            .map(|run| {
+                let v = run.patch_indirect[2 * patch as usize].power_area;
+                d(v) / v[3] as f64
+            })
+            .collect();
+        let mean = values.iter().sum::<DVec3>() / r;
+        let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / (r - 1.0);
+        (mean, (var / r).powf(0.5))
+    };
+    let points = 3_000;
+    let (mut sides, mut mirrored) = (Vec::new(), Vec::new());
+    for j in [0, nv / 2, nv - 1] {
+        for i in [0, nu / 4, nu / 2, 3 * nu / 4] {
+            let (mut sum, mut sum2) = (DVec3::ZERO, DVec3::ZERO);
+            for _ in 0..points {
+                // Uniform on the cell: uniform in (u, v) on an equal-area map.
+                let u = (i as f64 + rng.gen::<f64>()) / nu as f64;
+                let v = (j as f64 + rng.gen::<f64>()) / nv as f64;
+                let (y, phi) = (2.0 * v - 1.0, std::f64::consts::TAU * (u - 0.5));
+                let s = (1.0 - y * y).max(0.0).sqrt();
+                let n = DVec3::new(s * phi.cos(), y, s * phi.sin());
+                let x = centre.as_dvec3() + radius as f64 * n;
+                let e = gatherer.indirect_sample(x, n, &mut rng);
+                sum += e;
+                sum2 += e * e;
+            }
+            let count = points as f64;
+            let mean = sum / count;
+            let var = (sum2 / count - mean * mean).max(DVec3::ZERO) * count / (count - 1.0);
+            let gathered = (mean, (var / count).powf(0.5));
+            let what = format!("ball cell ({i}, {j}) of {nu} x {nv}");
+            sides.push(PatchSide {
+                what: what.clone(),
+                photons: photons(g.first_patch + j * nu + i),
+                gatherer: gathered,
+                points,
+            });
+            // Planted: read upside down (the bottom, lit by the floor, against the top).
+            let flipped = g.first_patch + (nv - 1 - j) * nu + i;
+            mirrored.push(PatchSide { what, photons: photons(flipped), gatherer: gathered, points });
+        }
+    }
+    match patches_verdict(&sides, 12) {
+        Ok(measured) => eprintln!("{measured}"),
+        Err(failure) => panic!("{failure}"),
+    }
+    let verdict = patches_verdict(&mirrored, 12);
+    assert!(verdict.is_err(), "the ball's patches read upside down passed:\n{}", verdict.unwrap());
 }
 
 /// The built-in Cornell box with a bumpy ball of 2·(n − 1)·n triangles (an n × n latitude–

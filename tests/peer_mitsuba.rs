@@ -1148,8 +1148,8 @@ const MEASURED: &[Measured] = &[
     Measured {
         scene: "lamp_shade_room",
         mode: IndirectMode::Patch,
-        mean: [-0.00135, -0.00357, -0.00314],
-        flip: 0.1043,
+        mean: [-0.00127, -0.00365, -0.00321],
+        flip: 0.1037,
     },
     Measured {
         scene: "lamp_shade_room",
@@ -1172,15 +1172,18 @@ const MEASURED: &[Measured] = &[
     Measured { scene: "lamp_shade_room", mode: IndirectMode::None, mean: [-0.60226, -0.58063, -0.55451], flip: 0.7362 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Face, mean: [-0.01624, -0.01425, -0.01310], flip: 0.1498 },
     // Re-measured for the caustic map (the glass sphere's caustic kept where it lands, no
-    // longer spread over the table's cells): +3.4 % -> +2.3 %, FLIP 0.0750 -> 0.0677.
-    Measured { scene: "fig3_spheres", mode: IndirectMode::Patch, mean: [0.02646, 0.02830, 0.02962], flip: 0.0613 },
+    // longer spread over the table's cells): +3.4 % -> +2.3 %, FLIP 0.0750 -> 0.0677; and
+    // for the patch links (the table beside the spheres' feet) and the spheres' own cells:
+    // +2.2 % -> +2.6 %, FLIP 0.0677 -> 0.0604.
+    Measured { scene: "fig3_spheres", mode: IndirectMode::Patch, mean: [0.02568, 0.02757, 0.02876], flip: 0.0604 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Vertex, mean: [-0.01040, -0.00789, -0.00651], flip: 0.1396 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Gather, mean: [-0.01216, -0.00947, -0.00696], flip: 0.1418 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::Paper, mean: [-0.14831, -0.13987, -0.13100], flip: 0.2363 },
     Measured { scene: "fig3_spheres", mode: IndirectMode::None, mean: [-0.42221, -0.42376, -0.41922], flip: 0.5063 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Face, mean: [-0.14285, -0.14340, -0.14034], flip: 0.2529 },
-    // Re-measured for the caustic map (was -7.587 %, -8.409 %, -9.364 %, FLIP 0.1082).
-    Measured { scene: "fig4_mirrors", mode: IndirectMode::Patch, mean: [-0.07412, -0.08265, -0.09258], flip: 0.1019 },
+    // Re-measured for the caustic map (was -7.587 %, -8.409 %, -9.364 %, FLIP 0.1082), and
+    // for the patch links and the curved faces' cells (-7.589 %, ..., FLIP 0.1079 -> 0.1007).
+    Measured { scene: "fig4_mirrors", mode: IndirectMode::Patch, mean: [-0.07440, -0.08288, -0.09276], flip: 0.1007 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Vertex, mean: [-0.12282, -0.12542, -0.12622], flip: 0.2162 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Gather, mean: [-0.12306, -0.12486, -0.12524], flip: 0.1798 },
     Measured { scene: "fig4_mirrors", mode: IndirectMode::Paper, mean: [-0.19829, -0.18755, -0.17173], flip: 0.2978 },

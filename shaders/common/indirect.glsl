@@ -86,14 +86,17 @@ vec3 gather_unshot(vec3 x, vec3 n, uint count, uint pattern, inout uint rays) {
 #include "caustics.glsl"
 layout(std430, set = 0, binding = BINDING_PATCH_INDIRECT) readonly buffer PatchIndirectBuffer { PatchIndirect patch_indirect[]; };
 
-// The indirect irradiance at x on `side` of `face` from its patches: the bilinear blend of
-// the 2 x 2 cells whose centres surround x, powers over areas (a cell the face only
-// grazes weighs by the little area it has; at the border the edge cells carry on). In a
-// cell with a cut link (something stands on the face in it or beside it), only the cells
-// whose lifted centroid x sees from as high above the surface: no light through a wall.
-vec3 patch_irradiance(uint face, uint side, vec3 x, inout uint rays) {
-    FacePatches g = face_patches[face];
-    vec2 c = patch_coordinates(g, x) - 0.5;
+// The indirect irradiance at x on `side` of the face of `prim` from its patches: the
+// bilinear blend of the 2 x 2 cells whose centres surround x, powers over areas (a cell
+// the face only grazes weighs by the little area it has; at the border the edge cells
+// carry on). In a cell with a cut link (something stands on the face in it or beside it),
+// only the cells whose lifted centroid x sees from as high above the surface: no light
+// through a wall. On a sphere, cylinder or disc the grid is its equal-area map
+// (patches.glsl), closed around the axis.
+vec3 patch_irradiance(Primitive prim, uint side, vec3 x, inout uint rays) {
+    FacePatches g = face_patches[prim.face];
+    bool curved = curved_grid(g, prim);
+    vec2 c = grid_coordinates(g, prim, x) - 0.5;
     vec2 base = floor(c);
     vec2 f = clamp(c - base, 0.0, 1.0);
     ivec2 top = ivec2(int(g.cells_u), int(g.cells_v)) - 1;
@@ -111,6 +114,11 @@ vec3 patch_irradiance(uint face, uint side, vec3 x, inout uint rays) {
     for (int j = 0; j < 2; ++j) {
         for (int i = 0; i < 2; ++i) {
             ivec2 cell = clamp(b + ivec2(i, j), ivec2(0), top);
+            if (curved) {
+                // Around the axis the map closes on itself: column -1 is the last.
+                int nu = int(g.cells_u);
+                cell.x = ((b.x + i) % nu + nu) % nu;
+            }
             uint index = g.first_patch + uint(cell.y) * g.cells_u + uint(cell.x);
             PatchIndirect p = patch_indirect[2u * index + side];
             float w = (i == 0 ? 1.0 - f.x : f.x) * (j == 0 ? 1.0 - f.y : f.y);
@@ -164,7 +172,7 @@ vec3 indirect_at(Primitive prim, uint side, vec3 x, vec3 n, vec3 rho, uint patte
     }
     if (indirect_mode() == INDIRECT_PATCH) {
         uint record = node_record(prim);
-        vec3 patches = record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(face, side, x, rays);
+        vec3 patches = record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(prim, side, x, rays);
         return rho * (patches + caustic_irradiance(x, n));
     }
     if (indirect_mode() == INDIRECT_GATHER) {

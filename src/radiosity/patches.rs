@@ -4,9 +4,12 @@
 //!
 //! Every diffuse planar face is cut into a grid of cells about `h` on a side in its own
 //! plane, `h` chosen so the scene holds about the budget's number of patches (`--patches`);
-//! a face smaller than a cell, a curved face or one that reflects nothing diffusely is one
+//! a face smaller than a cell, a mesh cluster or one that reflects nothing diffusely is one
 //! patch. A cell's area is the exact area of the face polygon inside it, so a cell the
-//! polygon only grazes has the area it really has.
+//! polygon only grazes has the area it really has. A sphere, a cylinder's side and a disc
+//! are cut on their own equal-area maps (longitude × height on the sphere's y axis or the
+//! cylinder's, angle × squared radius on the disc; shaders/common/patches.glsl), so their
+//! cells all have one area and the term follows the light around a ball too.
 //!
 //! Pass 2 (shaders/common/indirect.glsl) reads the bilinear blend of the 2 × 2 cells
 //! around the shaded point, powers over areas: E(x) = Σ w_i Φ_i / Σ w_i A_i. Inside a face
@@ -24,7 +27,7 @@ use glam::{DVec2, DVec3, Vec3};
 use crate::bvh::Bvh;
 use crate::gpu::constants::patch_link;
 
-use crate::gpu::layout::{photon, GpuFacePatches, GpuPatchIndirect};
+use crate::gpu::layout::{kind, photon, GpuFacePatches, GpuPatchIndirect, GpuPrimitive};
 use crate::resident::arrays::SceneArrays;
 
 /// Patches of the whole scene `--patches` asks for by default: as many as the cells mesh
@@ -66,14 +69,35 @@ pub fn report(
     }
 }
 
-/// The faces a grid may cut: planar, with a diffuse reflectance, of some area.
-fn splittable(arrays: &SceneArrays, f: &crate::resident::arrays::Face) -> bool {
-    f.polygon.len() >= 3 && f.area > 0.0 && arrays.materials[f.material as usize].albedo[..3].iter().any(|&a| a > 0.0)
+/// The faces a grid may cut: planar or one analytic primitive a map covers (`analytic`,
+/// from [`analytic_faces`]), with a diffuse reflectance, of some area.
+fn splittable(arrays: &SceneArrays, f: &crate::resident::arrays::Face, analytic: Option<&GpuPrimitive>) -> bool {
+    (f.polygon.len() >= 3 || analytic.is_some())
+        && f.area > 0.0
+        && arrays.materials[f.material as usize].albedo[..3].iter().any(|&a| a > 0.0)
+}
+
+/// Per face, the sphere, cylinder side or disc it is (a face of one such primitive), if any.
+fn analytic_faces(arrays: &SceneArrays) -> Vec<Option<GpuPrimitive>> {
+    let mut out = vec![None; arrays.faces.len()];
+    for p in &arrays.primitives {
+        if matches!(p.kind, kind::SPHERE | kind::CYLINDER | kind::DISC) {
+            out[p.face as usize] = Some(*p);
+        }
+    }
+    out
 }
 
 /// The cell side that cuts the splittable area into `budget` squares (infinite: no cut).
 pub fn cell_size(arrays: &SceneArrays, budget: u32) -> f64 {
-    let area: f64 = arrays.faces.iter().filter(|f| splittable(arrays, f)).map(|f| f.area as f64).sum();
+    let analytic = analytic_faces(arrays);
+    let area: f64 = arrays
+        .faces
+        .iter()
+        .zip(&analytic)
+        .filter(|(f, a)| splittable(arrays, f, a.as_ref()))
+        .map(|(f, _)| f.area as f64)
+        .sum();
     if area > 0.0 && budget > 0 {
         (area / budget as f64).sqrt()
     } else {
@@ -86,7 +110,7 @@ impl PatchLayout {
         self.areas.len() as u32
     }
 
-    /// The cell of face `face` that holds point x, as the photons' shader computes it.
+    /// The cell of planar face `face` that holds point x, as the photons' shader computes it.
     pub fn patch_at(&self, face: usize, x: Vec3) -> u32 {
         let g = &self.grids[face];
         let o = Vec3::from(g.origin);
@@ -101,10 +125,15 @@ impl PatchLayout {
 /// The patch grids of a scene for a budget of about `budget` patches.
 pub fn layout(arrays: &SceneArrays, budget: u32) -> PatchLayout {
     let h = cell_size(arrays, budget);
+    let analytic = analytic_faces(arrays);
     let mut out = PatchLayout::default();
-    for f in &arrays.faces {
+    for (f, a) in arrays.faces.iter().zip(&analytic) {
         let first_patch = out.areas.len() as u32;
-        let grid = if splittable(arrays, f) { planar_grid(&f.polygon, h) } else { None };
+        let grid = match a {
+            _ if !splittable(arrays, f, a.as_ref()) => None,
+            Some(p) => curved_grid(p, f.area, h),
+            None => planar_grid(&f.polygon, h),
+        };
         match grid {
             Some((g, areas)) => {
                 out.grids.push(GpuFacePatches { first_patch, ..g });
@@ -117,6 +146,29 @@ pub fn layout(arrays: &SceneArrays, budget: u32) -> PatchLayout {
         }
     }
     out
+}
+
+/// A sphere's, cylinder side's or disc's grid of cells about `h` on a side on its
+/// equal-area map (u around the axis, v along it or over the squared radius), every cell
+/// area / cells; None where one cell holds it all. Its axes stay zero: the shader maps the
+/// point through the primitive (patches.glsl, `curved_coordinates`).
+fn curved_grid(p: &GpuPrimitive, area: f32, h: f64) -> Option<(GpuFacePatches, Vec<f32>)> {
+    let cells = |l: f64| ((l / h).round().max(1.0) as u32).min(MAX_CELLS_PER_AXIS);
+    let r = p.p0[3] as f64;
+    let (nu, nv) = match p.kind {
+        // Rows of equal height in y have equal area; at the equator a cell is square when
+        // the rows are 2r / nv and the columns 2πr / nu apart.
+        kind::SPHERE => (cells(2.0 * std::f64::consts::PI * r), cells(2.0 * r)),
+        kind::CYLINDER => (cells(2.0 * std::f64::consts::PI * r), cells(Vec3::from_slice(&p.p1[..3]).length() as f64)),
+        // Rings of equal area: the outermost is about r / (2 nv) wide.
+        kind::DISC => (cells(2.0 * std::f64::consts::PI * r), cells(0.5 * r)),
+        _ => return None,
+    };
+    if nu * nv <= 1 {
+        return None;
+    }
+    let grid = GpuFacePatches { cells_u: nu, cells_v: nv, ..Default::default() };
+    Some((grid, vec![area / (nu * nv) as f32; (nu * nv) as usize]))
 }
 
 /// A planar polygon's grid of cells about `h` on a side (its frame along its longest
@@ -236,7 +288,8 @@ pub fn patch_links(arrays: &SceneArrays, layout: &PatchLayout, bvh: &Bvh) -> Vec
     ];
     for (face, g) in layout.grids.iter().enumerate() {
         let (nu, nv) = (g.cells_u as i32, g.cells_v as i32);
-        if nu * nv <= 1 {
+        // One cell, or a curved face's map (zero axes): nothing to cut there.
+        if nu * nv <= 1 || g.axis_u == [0.0; 3] {
             continue;
         }
         let (au, av) = (Vec3::from(g.axis_u).as_dvec3(), Vec3::from(g.axis_v).as_dvec3());
@@ -509,5 +562,49 @@ mod tests {
         // Every cell along the slab has a cut link (the slab spans the floor's depth).
         assert!(cut >= 2 * g.cells_v.min(g.cells_u), "{cut} cut cells");
         assert!(whole > 0);
+    }
+
+    #[test]
+    fn spheres_cylinders_and_discs_are_cut_into_cells_of_one_area() {
+        let mut scene = crate::scene::cornell_box();
+        scene.objects.clear();
+        for (k, shape) in [
+            crate::scene::Shape::Sphere { center: Vec3::ZERO, radius: 1.0 },
+            crate::scene::Shape::Cylinder {
+                base: Vec3::new(3.0, 0.0, 0.0),
+                top: Vec3::new(3.5, 2.0, 0.2),
+                radius: 0.5,
+                caps: true,
+            },
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            scene.objects.push(crate::scene::Object { name: format!("shape {k}"), material: 0, shape, source: None });
+        }
+        let arrays = crate::resident::arrays::scene_arrays(&scene);
+        let analytic = analytic_faces(&arrays);
+        let budget = 400;
+        let layout = layout(&arrays, budget);
+        let h = cell_size(&arrays, budget);
+        let mut kinds = Vec::new();
+        for (face, f) in arrays.faces.iter().enumerate() {
+            let g = layout.grids[face];
+            let cells = (g.cells_u * g.cells_v) as usize;
+            let areas = &layout.areas[g.first_patch as usize..g.first_patch as usize + cells];
+            let sum: f64 = areas.iter().map(|&a| a as f64).sum();
+            assert!((sum / f.area as f64 - 1.0).abs() < 1e-5, "face {face}: cells {sum}, face {}", f.area);
+            assert!(areas.iter().all(|&a| (a - areas[0]).abs() <= 1e-6 * a), "face {face}: unequal cells");
+            // About one cell per h², each map a grid of its own.
+            let want = f.area as f64 / (h * h);
+            assert!(
+                (cells as f64) > 0.6 * want && (cells as f64) < 1.6 * want + 2.0,
+                "face {face}: {cells} cells for {want:.1}"
+            );
+            assert_eq!(g.axis_u, [0.0; 3], "a curved grid keeps zero axes (patches.glsl tells it so)");
+            kinds.push(analytic[face].expect("every face here is one analytic primitive").kind);
+        }
+        kinds.sort();
+        assert_eq!(kinds, vec![kind::SPHERE, kind::CYLINDER, kind::DISC, kind::DISC]);
     }
 }
