@@ -26,7 +26,6 @@ use glam::{DVec2, DVec3, Vec3};
 
 use crate::bvh::Bvh;
 use crate::gpu::constants::patch_link;
-
 use crate::gpu::layout::{kind, photon, GpuFacePatches, GpuPatchIndirect, GpuPrimitive};
 use crate::resident::arrays::SceneArrays;
 
@@ -265,7 +264,7 @@ fn polygon_area(p: &[DVec2]) -> f64 {
 const LINK_LIFT: f64 = 0.05;
 
 /// What pass 2 needs of a patch side to blend only what x can see (GpuPatchIndirect's
-/// `centroid` and `links`).
+/// `centre` and `links`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PatchLink {
     /// The centroid of the face's part in the cell, lifted LINK_LIFT cells to the side.
