@@ -29,6 +29,8 @@ LLVM_CANDIDATES = [
 # Bumped whenever what goes into a reference changes without the inputs of the key
 # changing (the lobe-sum BSDF below, how render_reference.py splits and averages passes).
 KEY_VERSION = 1
+# The particle-tracer reference's mask rule (cache_key, render_reference.py --light).
+LIGHT_MASK_VERSION = 2
 
 
 def log(message):
@@ -196,6 +198,10 @@ def cache_key(scene_dir, width, height, spp, seed, version, variant, reference="
     if reference != "path":
         # Only another kind of reference adds to the key: the path references keep theirs.
         settings["reference"] = reference
+    if reference == "light":
+        # The mask's rule: 2 leaves out surfaces with a mirror or glass lobe beside their
+        # diffuse one (render_reference.py), which 1 counted as held.
+        settings["mask"] = LIGHT_MASK_VERSION
     put("settings", json.dumps(settings, sort_keys=True).encode())
     return h.hexdigest()[:16]
 
@@ -211,10 +217,13 @@ def scene_integrator(scene_dir):
     return props
 
 
-def diffuse_first_fraction(mi, scene, width, height, n=8):
+def diffuse_first_fraction(mi, scene, width, height, n=8, without_delta=False):
     """Per pixel (rows from the top), the fraction of n x n stratified camera rays whose
     first hit is a surface with a non-delta lobe: where Mitsuba's particle tracer can
-    connect the path to the camera."""
+    connect the path to the camera. With `without_delta`, only those whose first hit has
+    no delta lobe besides (a diffuse surface that is also part mirror is left out: the
+    particle tracer cannot connect its mirror lobe to the camera, nor does the path
+    tracer count there)."""
     import drjit as dr
     import numpy as np
     sensor = scene.sensors()[0]
@@ -230,5 +239,7 @@ def diffuse_first_fraction(mi, scene, width, height, n=8):
     bsdf = si.bsdf(ray)
     smooth = mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
     hit = si.is_valid() & smooth
+    if without_delta:
+        hit &= ~mi.has_flag(bsdf.flags(), mi.BSDFFlags.Delta)
     values = np.array(mi.Float(dr.select(hit, 1.0, 0.0)), dtype=np.float64)
     return values.reshape(height, width, n * n).mean(axis=2)

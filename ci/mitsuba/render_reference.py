@@ -26,9 +26,10 @@ the fraction of each pixel's rays (8 x 8) that first meet a delta surface (mirro
 Exact for pure materials away from silhouettes; a silhouette pixel mixing both errs by at
 most a quarter of the difference of its parts; a mixed material's mirror lobe is missed.
 
-Beside it, DIR/<key>.diffuse.exr: per pixel that fraction's complement (1 where every
-ray first meets a diffuse surface), the mask of the pixels it holds every path of
-(`compare --mask`); its JSON answer names it as "mask".
+Beside it, DIR/<key>.diffuse.exr: per pixel the fraction of its rays that first meet a
+purely diffuse surface (1 where every ray does; a surface that is also part mirror or glass
+is left out, its mirror lobe being what the composite misses), the mask of the pixels it
+holds every path of (`compare --mask`); its JSON answer names it as "mask".
 
 --shipped DIR answers from DIR/<key>.exr (and .json, .diffuse.exr) where the repository
 ships the reference (ci/mitsuba/references: the tests' references, so CI does not render
@@ -166,8 +167,12 @@ def main():
     os.replace(partial, exr)
     if args.light:
         # The pixels this reference holds every path of (compare --mask): 1 where all of a
-        # pixel's rays first meet a diffuse surface.
-        diffuse = np.repeat(1.0 - path_share, 3, axis=2).astype(np.float32)
+        # pixel's rays first meet a purely diffuse surface. Where the first surface is also
+        # part mirror (or glass), neither integrator holds the paths of that lobe: the
+        # particle tracer cannot end on it, and the path tracer counts only where the first
+        # surface is delta alone.
+        held = rm.diffuse_first_fraction(mi, scene, width, height, without_delta=True)[:, :, None]
+        diffuse = np.repeat(held, 3, axis=2).astype(np.float32)
         mi.Bitmap(diffuse, mi.Bitmap.PixelFormat.RGB).write(partial)
         os.replace(partial, mask)
     answer.update(exists=True, rendered=True)
