@@ -165,17 +165,37 @@ impl<'a> Gatherer<'a> {
         let front = (polygon[1] - polygon[0]).cross(polygon[2] - polygon[0]).normalize();
         let n = if side == 0 { front } else { -front };
         let (mut sum, mut sum2) = (DVec3::ZERO, DVec3::ZERO);
-        let count = points as f64;
         for _ in 0..points {
             let x = sample_fan(&triangles, rng);
             let s = self.indirect_sample(x, n, rng);
             sum += s;
             sum2 += s * s;
         }
-        let mean = sum / count;
-        let var = (sum2 / count - mean * mean).max(DVec3::ZERO) * count / (count - 1.0);
-        (mean, (var / count).powf(0.5))
+        mean_and_error(sum, sum2, points)
     }
+}
+
+/// A patch's front-side irradiance over the runs' seeds: (mean, its standard error).
+fn front_over_seeds(runs: &[radioray::radiosity::pass1::Pass1Result], patch: u32) -> (DVec3, DVec3) {
+    let r = runs.len() as f64;
+    let values: Vec<DVec3> = runs
+        .iter()
+        .map(|run| {
+            let v = run.patch_indirect[2 * patch as usize].power_area;
+            d(v) / v[3] as f64
+        })
+        .collect();
+    let mean = values.iter().sum::<DVec3>() / r;
+    let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / (r - 1.0);
+    (mean, (var / r).powf(0.5))
+}
+
+/// (mean, standard error) of `count` samples from their sum and sum of squares.
+fn mean_and_error(sum: DVec3, sum2: DVec3, count: usize) -> (DVec3, DVec3) {
+    let n = count as f64;
+    let mean = sum / n;
+    let var = (sum2 / n - mean * mean).max(DVec3::ZERO) * n / (n - 1.0);
+    (mean, (var / n).powf(0.5))
 }
 
 /// Pass-1 seeds per scene: the photons' standard error comes from their spread over these,
@@ -461,7 +481,6 @@ fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
     }
     let gatherer = Gatherer::new(&arrays);
     let mut rng = SmallRng::seed_from_u64(11);
-    let r = SEEDS as f64;
     let (mut out, mut mirrored) = (Vec::new(), Vec::new());
     for (face, f) in arrays.faces.iter().enumerate() {
         let g = layout.grids[face];
@@ -483,18 +502,7 @@ fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
             {
                 continue;
             }
-            let photons = |read: u32| {
-                let values: Vec<DVec3> = runs
-                    .iter()
-                    .map(|run| {
-                        let v = run.patch_indirect[2 * read as usize].power_area;
-                        d(v) / v[3] as f64
-                    })
-                    .collect();
-                let mean = values.iter().sum::<DVec3>() / r;
-                let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / (r - 1.0);
-                (mean, (var / r).powf(0.5))
-            };
+            let photons = |read: u32| front_over_seeds(&runs, read);
             let (mut sum, mut sum2) = (DVec3::ZERO, DVec3::ZERO);
             for _ in 0..points {
                 let x = loop {
@@ -507,11 +515,8 @@ fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
                 sum += s;
                 sum2 += s * s;
             }
-            let count = points as f64;
-            let g_mean = sum / count;
-            let g_var = (sum2 / count - g_mean * g_mean).max(DVec3::ZERO) * count / (count - 1.0);
             let what = format!("face {face} ({object}) cell ({i}, {j}) of {nu} x {nv}");
-            let gathered = (g_mean, (g_var / count).powf(0.5));
+            let gathered = mean_and_error(sum, sum2, points);
             out.push(PatchSide { what: what.clone(), photons: photons(patch), gatherer: gathered, points });
             let mirror = g.first_patch + j * nu + (nu - 1 - i);
             mirrored.push(PatchSide { what, photons: photons(mirror), gatherer: gathered, points });
@@ -608,19 +613,7 @@ fn a_spheres_patches_follow_its_map_and_agree_with_the_gatherer() {
     assert!(cells.iter().all(|&a| (a as f64 - area / (nu * nv) as f64).abs() < 1e-6 * area), "equal areas");
     let gatherer = Gatherer::new(&arrays);
     let mut rng = SmallRng::seed_from_u64(5);
-    let r = SEEDS as f64;
-    let photons = |patch: u32| {
-        let values: Vec<DVec3> = runs
-            .iter()
-            .map(|run| {
-                let v = run.patch_indirect[2 * patch as usize].power_area;
-                d(v) / v[3] as f64
-            })
-            .collect();
-        let mean = values.iter().sum::<DVec3>() / r;
-        let var = values.iter().map(|v| (*v - mean) * (*v - mean)).sum::<DVec3>() / (r - 1.0);
-        (mean, (var / r).powf(0.5))
-    };
+    let photons = |patch: u32| front_over_seeds(&runs, patch);
     let points = 3_000;
     let (mut sides, mut mirrored) = (Vec::new(), Vec::new());
     for j in [0, nv / 2, nv - 1] {
@@ -638,10 +631,7 @@ fn a_spheres_patches_follow_its_map_and_agree_with_the_gatherer() {
                 sum += e;
                 sum2 += e * e;
             }
-            let count = points as f64;
-            let mean = sum / count;
-            let var = (sum2 / count - mean * mean).max(DVec3::ZERO) * count / (count - 1.0);
-            let gathered = (mean, (var / count).powf(0.5));
+            let gathered = mean_and_error(sum, sum2, points);
             let what = format!("ball cell ({i}, {j}) of {nu} x {nv}");
             sides.push(PatchSide {
                 what: what.clone(),
