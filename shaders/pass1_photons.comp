@@ -21,7 +21,8 @@
 // that lands on a diffuse surface straight from a mirror or glass in the light's own
 // flight: that caustic photon is written as a point to its slot of the caustic records
 // (common/caustics.glsl; one slot per photon, so the records do not depend on the order
-// either), and the host files it in the caustic map.
+// either), and the host files it in the caustic map. The direct light is binned per patch
+// as well, apart (PATCH_DIRECT), for the model `--indirect adaptive` corrects.
 layout(local_size_x = 64) in;
 
 #include "common/features.glsl"
@@ -149,7 +150,7 @@ void main() {
         bool direct = flight == 1u && !specular;
         bool first_bounce = flight == 2u && !specular && (params.flags & PHOTON_FLAG_VERTEX_STEP) != 0u;
         deposit(bin_word(face, side, direct ? PHOTON_DIRECT : (first_bounce ? PHOTON_FIRST_BOUNCE : PHOTON_LATER)), power);
-        uint cell = direct ? 0u : patch_at(prim, x);
+        uint cell = patch_at(prim, x);
         bool caustic = caustic_free && flight == 1u && specular && any(greaterThan(mat.diffuse.rgb, vec3(0.0)));
         if (caustic) {
             caustic_records[caustic_slot] = CausticRecord(vec4(x, uintBitsToFloat(pack_unit_normal(n))),
@@ -158,6 +159,10 @@ void main() {
         } else if (!direct) {
             deposit(patch_word(cell, side, PATCH_INDIRECT), power);
             deposit_square(patch_word(cell, side, PATCH_SQUARES), power);
+        } else {
+            // The direct light per patch: only `--indirect adaptive`'s model reads it.
+            deposit(patch_word(cell, side, PATCH_DIRECT), power);
+            deposit_square(patch_word(cell, side, PATCH_DIRECT_SQUARES), power);
         }
         if (flight == PHOTON_MAX_FLIGHTS) {
             deposit(bin_word(face, side, PHOTON_LAST_FLIGHT), power);

@@ -1,4 +1,4 @@
-//! The indirect variants (`face`, `paper`, `vertex`, `gather`): all give the closed
+//! The indirect variants (`face`, `paper`, `vertex`, `gather`, `adaptive`): all give the closed
 //! sphere's analytic radiosity (inside a sphere every point sees every area alike, so the
 //! traced first bounce and the photons' per-face mean agree), and each is deterministic.
 
@@ -67,7 +67,9 @@ fn every_variant_gives_the_closed_sphere_and_is_deterministic() {
     let (rho, a_e, a_total) = (0.5f64, 0.01f64, 4.0 * std::f64::consts::PI);
     let e = std::f64::consts::PI * 100.0;
     let want = rho * e * a_e / (a_total * (1.0 - rho)) / std::f64::consts::PI;
-    for mode in [IndirectMode::Face, IndirectMode::Paper, IndirectMode::Vertex, IndirectMode::Gather] {
+    for mode in
+        [IndirectMode::Face, IndirectMode::Paper, IndirectMode::Vertex, IndirectMode::Gather, IndirectMode::Adaptive]
+    {
         let a = render(&mut renderer, &scene, &options(mode)).expect("render");
         let b = render(&mut renderer, &scene, &options(mode)).expect("render");
         let bits = |p: &[[f32; 3]]| p.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
@@ -75,9 +77,10 @@ fn every_variant_gives_the_closed_sphere_and_is_deterministic() {
         let mean = a.pixels.iter().map(|p| p[1] as f64).sum::<f64>() / a.pixels.len() as f64;
         let rel = (mean - want).abs() / want;
         // As in tests/radiosity.rs: A_e/A_total for the method, π·A_e/A_total for the flat
-        // emitter's sagitta; gather adds the noise of 64 rays a pixel (measured ~1e-3).
-        let tolerance =
-            (1.0 + std::f64::consts::PI) * a_e / a_total + if mode == IndirectMode::Gather { 3e-3 } else { 0.0 };
+        // emitter's sagitta; gather and adaptive add the noise of 64 rays a pixel (measured
+        // ~1e-3).
+        let noisy = matches!(mode, IndirectMode::Gather | IndirectMode::Adaptive);
+        let tolerance = (1.0 + std::f64::consts::PI) * a_e / a_total + if noisy { 3e-3 } else { 0.0 };
         eprintln!("{mode:?}: mean radiance {mean:.6}, closed form {want:.6}, relative {rel:.2e}");
         assert!(rel < tolerance, "{mode:?}: {rel:.3e} from the closed form (tolerance {tolerance:.2e})");
     }

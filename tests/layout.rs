@@ -246,6 +246,11 @@ fn host_structs() -> Vec<HostStruct> {
             ],
         ),
         (
+            "PatchModel",
+            size_of::<GpuPatchModel>(),
+            vec![("irradiance", offset_of!(GpuPatchModel, irradiance)), ("shot", offset_of!(GpuPatchModel, shot))],
+        ),
+        (
             "ReduceParams",
             size_of::<GpuReduceParams>(),
             vec![

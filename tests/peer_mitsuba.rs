@@ -1273,6 +1273,85 @@ fn radioray_agrees_with_mitsuba_as_measured_in_every_indirect_mode() {
     assert!(unseen.is_empty(), "a 3 % error in the indirect term passed the check: {unseen:?}");
 }
 
+/// `--indirect adaptive` converges: on ADAPTIVE_SCENES, at ADAPTIVE_SPP and 4× that, the
+/// relMSE against Mitsuba falls to at most ADAPTIVE_RATIO of itself (an unbiased estimate's
+/// falls to 1/4; a method with an error floor, `patch`'s, stays near 1: on fig3_spheres it
+/// fails so, which the test asserts too), and the image mean at 4× is within MEAN_TOLERANCE
+/// of Mitsuba's in every channel; with the model it corrects made wrong (pass 1's photons
+/// halved), still. The Cornell box, and glass spheres under area lights (their caustics
+/// found by the paths). The lamp-shade scenes converge too but slowly (a bright shade seen
+/// through its opening: rare paths of large weight, as for any path tracer), past what a
+/// test can wait for; the closing note of the change gives their numbers.
+const ADAPTIVE_SCENES: &[&str] = &["builtin", "scenes/paper/fig3_spheres.toml"];
+const ADAPTIVE_SPP: u32 = 8;
+/// The issue's targets (not to be widened).
+const ADAPTIVE_RATIO: f64 = 0.4;
+
+#[test]
+fn adaptive_converges_to_mitsuba_whatever_its_model() {
+    let Some(m) = mitsuba_scripts() else { return };
+    let Some(mut renderer) = common::renderer() else { return };
+    let (mut failures, mut lines, mut floors) = (Vec::new(), Vec::new(), Vec::new());
+    for spec in ADAPTIVE_SCENES {
+        let (s, name) = shipped_scene(spec, METHOD_WIDTH);
+        let theirs = mitsuba_image(&m, &s, &format!("method-{name}"), METHOD_MITSUBA_SPP);
+        let mut session = Session::new(&mut *renderer, &s).expect("prepare");
+        let mut render = |indirect: IndirectMode, scale: f32, spp: u32| {
+            let radiosity = RadiositySettings { indirect, inject_indirect_scale: scale, ..Default::default() };
+            let options = FrameOptions { radiosity, ..Default::default() };
+            let settings = RenderSettings { spp, ..s.settings.clone() };
+            session.render(&s.camera, &settings, &options).unwrap_or_else(|e| panic!("{name}: {e}")).pixels
+        };
+        let relmse = |ours: &[[f32; 3]]| radioray::bench::metrics::relmse(ours, &theirs);
+        for (mode, scale) in
+            [(IndirectMode::Adaptive, 1.0f32), (IndirectMode::Adaptive, 0.5), (IndirectMode::Patch, 1.0)]
+        {
+            let (low, high) = (render(mode, scale, ADAPTIVE_SPP), render(mode, scale, 4 * ADAPTIVE_SPP));
+            let ratio = relmse(&high) / relmse(&low);
+            let (a, b) = (mean(&high), mean(&theirs));
+            let deviation: [f64; 3] = std::array::from_fn(|c| if b[c] < BLACK { 0.0 } else { a[c] / b[c] - 1.0 });
+            lines.push(format!(
+                "{name:<16} {mode:?} model x{scale}: relMSE {:.3e} at {ADAPTIVE_SPP} spp, {:.3e} at {} (ratio {ratio:.3}); \
+                 mean {:+.3} % {:+.3} % {:+.3} %",
+                relmse(&low),
+                relmse(&high),
+                4 * ADAPTIVE_SPP,
+                100.0 * deviation[0],
+                100.0 * deviation[1],
+                100.0 * deviation[2]
+            ));
+            if mode == IndirectMode::Patch {
+                // The planted defect: a method that does not converge must fail the ratio.
+                floors.push((name.clone(), ratio));
+                continue;
+            }
+            if ratio > ADAPTIVE_RATIO {
+                failures.push(format!(
+                    "{name} (model x{scale}): relMSE ratio {ratio:.3} at 4x spp (limit {ADAPTIVE_RATIO})"
+                ));
+            }
+            for c in 0..3 {
+                if deviation[c].abs() > MEAN_TOLERANCE {
+                    failures.push(format!(
+                        "{name} (model x{scale}): channel {c}: mean {:+.3} % from Mitsuba's (limit {} %)",
+                        100.0 * deviation[c],
+                        100.0 * MEAN_TOLERANCE
+                    ));
+                }
+            }
+        }
+        drop(session);
+        common::assert_no_validation_messages();
+    }
+    eprintln!(
+        "--indirect adaptive against Mitsuba ({METHOD_MITSUBA_SPP} spp), {METHOD_WIDTH} pixels wide:\n{}",
+        lines.join("\n")
+    );
+    assert!(failures.is_empty(), "--indirect adaptive does not converge to Mitsuba's image:\n{}", failures.join("\n"));
+    let fig3 = floors.iter().find(|(name, _)| name == "fig3_spheres").expect("fig3_spheres was rendered");
+    assert!(fig3.1 > ADAPTIVE_RATIO, "`patch`, which has an error floor, passed the convergence check: {fig3:?}");
+}
+
 // ---------------------------------------------------------------------------------------
 // The commands a user runs with the peer
 // ---------------------------------------------------------------------------------------

@@ -11,7 +11,8 @@ layout(constant_id = SPEC_REFRACTION) const bool HAS_REFRACTION = true;
 layout(constant_id = SPEC_MIRRORS) const bool HAS_MIRRORS = true;
 // 0 = area sampling, 1 = Wallace 89 disc, 2 = analytic (Lambert) x visibility
 layout(constant_id = SPEC_FORM_FACTOR) const uint FORM_FACTOR = 0u;
-// 0 = per face (the paper's; also `none`, with the buffer zeroed), 1 = vertex, 2 = gather
+// 0 = per face (the paper's; also `none`, with the buffer zeroed), 1 = vertex, 2 = gather,
+// 3 = patch, 4 = adaptive
 layout(constant_id = SPEC_INDIRECT_MODE) const uint INDIRECT_MODE = 0u;
 // --shadow-rays auto: 4 rays first, the full count only in a penumbra
 layout(constant_id = SPEC_ADAPTIVE_SHADOW_RAYS) const bool ADAPTIVE_SHADOW_RAYS = false;
@@ -40,6 +41,7 @@ bool has_textures() { bool v = HAS_TEXTURES; return v; }
 #define INDIRECT_VERTEX 1u
 #define INDIRECT_GATHER 2u
 #define INDIRECT_PATCH 3u
+#define INDIRECT_ADAPTIVE 4u
 
 #define FORM_FACTOR_AREA 0u
 #define FORM_FACTOR_DISC 1u

@@ -12,7 +12,9 @@
 //          blended bilinearly between the cells around x; on a mesh cluster's triangle
 //          (src/resident/clusters.rs), the clusters' term at its three nodes, blended
 //          barycentrically (continuous across the clusters of one mesh); plus the caustic
-//          map's photons that cover x (caustics.glsl), which the patches do not hold.
+//          map's photons that cover x (caustics.glsl), which the patches do not hold;
+// adaptive - gather paths that add `patch`'s model (direct light too) at every hit and
+//          correct it there with the patch's probability (adaptive.glsl): unbiased.
 // A face's own unshot radiosity is never added at x: it is the light the face reflects
 // directly, which pass 2 computes exactly through the form factors.
 #ifndef RADIORAY_INDIRECT_GLSL
@@ -84,6 +86,7 @@ vec3 gather_unshot(vec3 x, vec3 n, uint count, uint pattern, inout uint rays) {
 #include "patches.glsl"
 #define CAUSTIC_MAP_READER
 #include "caustics.glsl"
+#include "adaptive.glsl"
 layout(std430, set = 0, binding = BINDING_PATCH_INDIRECT) readonly buffer PatchIndirectBuffer { PatchIndirect patch_indirect[]; };
 
 // The indirect irradiance at x on `side` of the face of `prim` from its patches: the
@@ -174,6 +177,9 @@ vec3 indirect_at(Primitive prim, uint side, vec3 x, vec3 n, vec3 rho, uint patte
         uint record = node_record(prim);
         vec3 patches = record != 0u ? node_irradiance(prim, record, side, x) : patch_irradiance(prim, side, x, rays);
         return rho * (patches + caustic_irradiance(x, n));
+    }
+    if (indirect_mode() == INDIRECT_ADAPTIVE) {
+        return rho * adaptive_irradiance(x, n, max(frame.gather_rays, 1u), pattern, rays);
     }
     if (indirect_mode() == INDIRECT_GATHER) {
         return rho * (gather_unshot(x, n, max(frame.gather_rays, 1u), pattern, rays) + face_indirect[face].beyond_first[side].rgb);

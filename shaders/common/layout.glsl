@@ -198,6 +198,15 @@ struct PatchIndirect {
     uint links;
 };
 
+// Per patch and side, what `--indirect adaptive` reads (src/radiosity/model.rs):
+// irradiance.rgb = the model's irradiance there (direct + indirect photons, caustic map
+// apart, W/m^2), irradiance.w = the probability of correcting it; shot.rgb = the radiosity
+// pass 2's form factors count for this side of a source face (zero elsewhere).
+struct PatchModel {
+    vec4 irradiance;
+    vec4 shot;
+};
+
 struct EnergySums {
     vec4 rho_area;        // rgb = sum rho_i A_i, w = sum A_i
     vec4 value_area;      // rgb = sum U_i A_i
@@ -284,7 +293,9 @@ struct ReduceParams {
 #define PATCH_INDIRECT 0u
 #define PATCH_LAST_FLIGHT 1u
 #define PATCH_SQUARES 2u
-#define PATCH_CLASSES 3u
+#define PATCH_DIRECT 3u
+#define PATCH_DIRECT_SQUARES 4u
+#define PATCH_CLASSES 5u
 #define PATCH_SQUARE_SCALE 3.552713678800501e-15
 #define PHOTON_FLAG_VERTEX_STEP 1u
 #define PHOTON_FLAG_DROP_ONE 2u

@@ -60,6 +60,10 @@ pub mod binding {
     pub const CAUSTIC_PHOTONS: u32 = 27;
     /// Pass 2 per pixel: the camera paths' weight its max_depth cut (shaders/pass2_whitted.comp).
     pub const DEPTH_CUT: u32 = 28;
+    /// `--indirect adaptive` (shaders/common/adaptive.glsl): per patch and side, the
+    /// model's irradiance, the probability of correcting it, and the source radiosity the
+    /// form factors already count there (src/radiosity/model.rs).
+    pub const PATCH_MODEL: u32 = 29;
 }
 
 /// Modes of the probe kernel (shaders/probe.comp; `PROBE_*` in the shaders). Random
@@ -165,6 +169,7 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_CAUSTIC_CELLS", binding::CAUSTIC_CELLS),
     ("BINDING_CAUSTIC_PHOTONS", binding::CAUSTIC_PHOTONS),
     ("BINDING_DEPTH_CUT", binding::DEPTH_CUT),
+    ("BINDING_PATCH_MODEL", binding::PATCH_MODEL),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
     ("PATCH_ALL_LINKS", patch_link::ALL),
     ("PATCH_NO_CENTROID", patch_link::NO_CENTROID),

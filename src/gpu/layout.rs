@@ -332,6 +332,18 @@ pub struct GpuPatchIndirect {
     pub links: u32,
 }
 
+/// Per patch and side, what `--indirect adaptive` reads (src/radiosity/model.rs):
+/// `irradiance` rgb = the model's irradiance (the photons' direct and indirect arrivals over
+/// the area, the caustic map apart; W/m²), w = the probability p of correcting it at a
+/// gather hit; `shot` rgb = the radiosity B_s pass 2's form factors count from this side of
+/// a source face (zero elsewhere), w unused.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuPatchModel {
+    pub irradiance: [f32; 4],
+    pub shot: [f32; 4],
+}
+
 /// A photon that landed on a diffuse surface straight from a mirror or glass (pass 1
 /// writes it at its slot; a slot no such photon reached stays zero): where it landed, w =
 /// the bits of its normal on the side it landed (octahedral, `pack_unit_normal`); rgb = its
@@ -498,7 +510,11 @@ pub mod photon {
     /// Σ v² · PATCH_SQUARE_SCALE over the PATCH_INDIRECT deposits v (fixed-point units):
     /// the second moment behind each patch's predicted error.
     pub const PATCH_SQUARES: u32 = 2;
-    pub const PATCH_CLASSES: u32 = 3;
+    /// The direct light's arrivals per patch, and their second moment (the model of
+    /// `--indirect adaptive`, src/radiosity/model.rs).
+    pub const PATCH_DIRECT: u32 = 3;
+    pub const PATCH_DIRECT_SQUARES: u32 = 4;
+    pub const PATCH_CLASSES: u32 = 5;
     /// 2^-48 (the shader's literal): a deposit of 2^32 units (one photon of 2^16) adds 2^16.
     pub const PATCH_SQUARE_SCALE: f64 = 1.0 / 281_474_976_710_656.0;
 

@@ -20,14 +20,15 @@ use super::energy::EnergyReport;
 use super::pass1::Pass1Result;
 use super::RadiositySettings;
 use crate::gpu::layout::{
-    GpuCausticCell, GpuCausticGrid, GpuCausticPhoton, GpuFaceIndirect, GpuFacePatches, GpuPatchIndirect, GpuSource,
+    GpuCausticCell, GpuCausticGrid, GpuCausticPhoton, GpuFaceIndirect, GpuFacePatches, GpuPatchIndirect, GpuPatchModel,
+    GpuSource,
 };
 use crate::resident::arrays::SceneArrays;
 use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";
 /// Bump when the payload layout or anything pass 1 computes changes meaning.
-pub const FORMAT_VERSION: u32 = 7;
+pub const FORMAT_VERSION: u32 = 8;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// 64-bit FNV-1a: a stable hash (std's hasher may change between Rust releases, which
@@ -136,6 +137,7 @@ fn encode(result: &Pass1Result) -> Vec<u8> {
     push_section(&mut payload, bytemuck::cast_slice(&result.patches.grids));
     push_section(&mut payload, bytemuck::cast_slice(&result.patches.areas));
     push_section(&mut payload, bytemuck::cast_slice(&result.patch_indirect));
+    push_section(&mut payload, bytemuck::cast_slice(&result.patch_model));
     push_section(&mut payload, bytemuck::bytes_of(&result.caustics.grid));
     push_section(&mut payload, bytemuck::cast_slice(&result.caustics.cells));
     push_section(&mut payload, bytemuck::cast_slice(&result.caustics.photons));
@@ -181,6 +183,7 @@ fn decode(payload: &[u8]) -> Option<Pass1Result> {
     let grids: Vec<GpuFacePatches> = r.section()?;
     let areas: Vec<f32> = r.section()?;
     let patch_indirect: Vec<GpuPatchIndirect> = r.section()?;
+    let patch_model: Vec<GpuPatchModel> = r.section()?;
     let grid: Vec<GpuCausticGrid> = r.section()?;
     let cells: Vec<GpuCausticCell> = r.section()?;
     let photons: Vec<GpuCausticPhoton> = r.section()?;
@@ -198,6 +201,7 @@ fn decode(payload: &[u8]) -> Option<Pass1Result> {
         face_unshot,
         patches: super::patches::PatchLayout { grids, areas },
         patch_indirect,
+        patch_model,
         caustics,
         report,
     })

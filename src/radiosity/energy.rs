@@ -135,6 +135,10 @@ pub struct PatchReport {
     pub photons_per_patch: f64,
     #[serde(default)]
     pub predicted_error: [f64; 3],
+    /// `--indirect adaptive`'s probability of correcting the model at a gather hit
+    /// (model.rs), over the patch sides that have area: min, median, max.
+    #[serde(default)]
+    pub correction: [f64; 3],
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

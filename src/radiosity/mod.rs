@@ -5,6 +5,7 @@
 pub mod cache;
 pub mod caustics;
 pub mod energy;
+pub mod model;
 pub mod nodes;
 pub mod pass1;
 pub mod pass1_photons;
@@ -64,6 +65,11 @@ pub enum IndirectMode {
     /// (the default: FLIP against Mitsuba 1.5-3 times lower than `face`'s on the shipped scenes).
     #[default]
     Patch,
+    /// `patch`'s photons (direct light too) as a model, corrected where it is wrong:
+    /// `--gather-rays` paths per visible point, each hit adding the model's radiosity and,
+    /// with a probability pass 1 sets per patch, the unbiased estimate's difference from it.
+    /// Converges to the true image as --spp grows (the caustic map apart).
+    Adaptive,
 }
 
 impl IndirectMode {
@@ -75,6 +81,7 @@ impl IndirectMode {
             IndirectMode::Vertex => 1,
             IndirectMode::Gather => 2,
             IndirectMode::Patch => 3,
+            IndirectMode::Adaptive => 4,
         }
     }
 }

@@ -24,7 +24,8 @@ use super::sources::{source_set, Shooter};
 use super::{RadiositySettings, SourceLimit};
 use crate::error::{Error, Result};
 use crate::gpu::layout::{
-    pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuPatchIndirect, GpuSource,
+    pass1_mode, photon, GpuEnergySums, GpuFace, GpuFaceIndirect, GpuPass1Params, GpuPatchIndirect, GpuPatchModel,
+    GpuSource,
 };
 use crate::gpu::{shaders, Buffer, Timestamps};
 use crate::resident::arrays::SceneArrays;
@@ -59,6 +60,8 @@ pub struct Pass1Result {
     /// 2·patch + side) the indirect power that landed and the area (`--indirect patch`).
     pub patches: PatchLayout,
     pub patch_indirect: Vec<GpuPatchIndirect>,
+    /// Per patch and side, the model `--indirect adaptive` corrects (model.rs).
+    pub patch_model: Vec<GpuPatchModel>,
     /// The photons that reached a diffuse surface straight from a mirror or glass, as
     /// points (caustics.rs; `--indirect patch` reads them beside the patches).
     pub caustics: CausticMap,
@@ -407,6 +410,15 @@ pub fn run(
         let value = &mut patch_indirect[*patch_side as usize].power_area;
         (0..3).for_each(|c| value[c] += power[c]);
     }
+    let patch_model = super::model::patch_model(
+        &prepared.arrays,
+        &patch_layout,
+        &words,
+        pass.unit,
+        &patch_indirect,
+        &pass2_sources,
+        prepared.arrays.point_lights.len(),
+    );
 
     let d3 = |v: [f32; 4]| DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
     let area = sums.rho_area[3] as f64;
@@ -446,6 +458,8 @@ pub fn run(
         patches: patches::report(&patch_layout, &prepared.arrays, settings.patches, &words, face_count),
         caustics: caustic.report,
     };
+    let mut report = report;
+    report.patches.correction = super::model::correction_summary(&patch_layout, &patch_model);
     let result = Pass1Result {
         sources: pass2_sources,
         indirect,
@@ -454,6 +468,7 @@ pub fn run(
         face_unshot,
         patches: patch_layout,
         patch_indirect,
+        patch_model,
         caustics: caustic.map,
         report,
     };

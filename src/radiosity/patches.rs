@@ -65,6 +65,7 @@ pub fn report(
         clusters: arrays.clusters.clusters,
         clustered_faces: arrays.clusters.faces_in - arrays.clusters.faces_out + arrays.clusters.clusters,
         cluster_cell: arrays.clusters.cell_size as f64,
+        correction: [0.0; 3],
     }
 }
 

@@ -84,6 +84,13 @@ pub fn format_report(r: &EnergyReport) -> String {
         100.0 * e[1],
         100.0 * e[2]
     );
+    let p = r.patches.correction;
+    let _ = writeln!(
+        out,
+        "  --indirect adaptive corrects the patches' model at a gather hit with probability {:.3} / {:.3} / {:.3} \
+         (min / median / max over the patch sides)",
+        p[0], p[1], p[2]
+    );
     let c = &r.caustics;
     if c.slots == 0 {
         let _ = writeln!(out, "  caustic map: none (no mirror or glass, or --no-caustic-map)");

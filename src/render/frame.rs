@@ -269,7 +269,11 @@ pub(crate) fn indirect_for(
             let v = [a[0] as f32, a[1] as f32, a[2] as f32, 0.0];
             Ok(vec![GpuFaceIndirect { total: [v; 2], beyond_first: [v; 2] }; faces])
         }
-        IndirectMode::Face | IndirectMode::Vertex | IndirectMode::Gather | IndirectMode::Patch => {
+        IndirectMode::Face
+        | IndirectMode::Vertex
+        | IndirectMode::Gather
+        | IndirectMode::Patch
+        | IndirectMode::Adaptive => {
             let mut out = pass1.indirect.clone();
             out.resize(faces, GpuFaceIndirect::default());
             Ok(out)

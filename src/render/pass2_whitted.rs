@@ -24,6 +24,7 @@ pub fn bindings() -> Vec<u32> {
         binding::FACES,
         binding::FACE_PATCHES,
         binding::PATCH_INDIRECT,
+        binding::PATCH_MODEL,
         binding::TRIANGLE_NODES,
         binding::NODE_INDIRECT,
         binding::CAUSTIC_CELLS,

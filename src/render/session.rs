@@ -282,11 +282,18 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             }
             buffers.sample_unshot.upload(ctx, bytemuck::cast_slice(&unshot))?;
         }
-        if indirect == IndirectMode::Patch && !pass1.patches.grids.is_empty() {
+        let patched = matches!(indirect, IndirectMode::Patch | IndirectMode::Adaptive);
+        if patched && !pass1.patches.grids.is_empty() {
             let mut values = pass1.patch_indirect.clone();
             values.iter_mut().for_each(|v| v.power_area[..3].iter_mut().for_each(|c| *c *= scale));
             buffers.face_patches = Buffer::storage_with(ctx, "face patches", &pass1.patches.grids)?;
             buffers.patch_indirect = Buffer::storage_with(ctx, "patch indirect", &values)?;
+            if indirect == IndirectMode::Adaptive {
+                // The injected scale is a wrong model here: the estimate must not follow it.
+                let mut model = pass1.patch_model.clone();
+                model.iter_mut().for_each(|m| m.irradiance[..3].iter_mut().for_each(|c| *c *= scale));
+                buffers.patch_model = Buffer::storage_with(ctx, "patch model", &model)?;
+            }
             if self.prepared.arrays.node_count > 0 {
                 let nodes = crate::radiosity::nodes::node_irradiance(&self.prepared.arrays, &pass1.patches, &values);
                 buffers.node_indirect = Buffer::storage_with(ctx, "node indirect", &nodes)?;

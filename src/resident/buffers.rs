@@ -4,7 +4,7 @@
 use super::arrays::SceneArrays;
 use crate::bvh::Bvh;
 use crate::error::Result;
-use crate::gpu::layout::{GpuFaceIndirect, GpuFacePatches, GpuFrame, GpuPatchIndirect};
+use crate::gpu::layout::{GpuFaceIndirect, GpuFacePatches, GpuFrame, GpuPatchIndirect, GpuPatchModel};
 use crate::gpu::{AccelKind, AccelStructure, Buffer, GpuContext};
 use crate::radiosity::caustics::CausticMap;
 
@@ -40,6 +40,8 @@ pub struct SceneBuffers {
     /// pass 1 left them (until then every face is one patch of nothing).
     pub face_patches: Buffer,
     pub patch_indirect: Buffer,
+    /// `--indirect adaptive`: the model per patch and side (src/radiosity/model.rs).
+    pub patch_model: Buffer,
     /// Mesh clusters: every cluster triangle's nodes (with the scene), and the term per
     /// node and side (once pass 1 has run; until then none is read).
     pub triangle_nodes: Buffer,
@@ -85,6 +87,7 @@ impl SceneBuffers {
                 &vec![GpuFacePatches { cells_u: 1, cells_v: 1, ..Default::default() }; arrays.faces.len().max(1)],
             )?,
             patch_indirect: Buffer::storage_with(ctx, "patch indirect", &[GpuPatchIndirect::default(); 2])?,
+            patch_model: Buffer::storage_with(ctx, "patch model", &[GpuPatchModel::default(); 2])?,
             triangle_nodes: Buffer::storage_with(ctx, "triangle nodes", &arrays.triangle_nodes)?,
             node_indirect: Buffer::storage(ctx, "node indirect", (2 * arrays.node_count.max(1)) as u64 * 16)?,
             caustic_cells: Buffer::storage_with(ctx, "caustic cells", &CausticMap::default().cell_bytes())?,
@@ -101,6 +104,7 @@ impl SceneBuffers {
             (binding::FACES, &self.faces),
             (binding::FACE_PATCHES, &self.face_patches),
             (binding::PATCH_INDIRECT, &self.patch_indirect),
+            (binding::PATCH_MODEL, &self.patch_model),
             (binding::TRIANGLE_NODES, &self.triangle_nodes),
             (binding::NODE_INDIRECT, &self.node_indirect),
             (binding::CAUSTIC_CELLS, &self.caustic_cells),

@@ -100,7 +100,8 @@ impl Viewer {
                 let r = &mut self.options.radiosity;
                 r.indirect = match r.indirect {
                     Face => Patch,
-                    Patch => Vertex,
+                    Patch => Adaptive,
+                    Adaptive => Vertex,
                     Vertex => Gather,
                     Gather => Paper,
                     Paper => None,
