@@ -146,13 +146,15 @@ struct SceneArgs {
     #[arg(long, default_value_t = 0.05)]
     unshot_target: f32,
     /// The indirect term of pass 2: `patch` (pass 1's photons per patch of a grid on each
-    /// large face, blended; the default), `face` (constant per face and side), `paper`
-    /// (the paper's global ambient), `vertex` (first bounce at pass 1's sample points,
-    /// interpolated), `gather` (first bounce traced per pixel) or `none`.
+    /// large face, blended; the default), `adaptive` (patch's photons as a model that
+    /// --gather-rays paths per visible point correct: converges to the true image as --spp
+    /// grows), `face` (constant per face and side), `paper` (the paper's global ambient),
+    /// `vertex` (first bounce at pass 1's sample points, interpolated), `gather` (first
+    /// bounce traced per pixel) or `none`.
     #[arg(long, value_enum, default_value_t = IndirectMode::Patch)]
     indirect: IndirectMode,
-    /// Final-gathering rays per visible diffuse point (--indirect gather) or per pass-1
-    /// sample point and side (--indirect vertex).
+    /// Final-gathering rays (paths for --indirect adaptive) per visible diffuse point
+    /// (--indirect gather and adaptive) or per pass-1 sample point and side (--indirect vertex).
     #[arg(long, default_value_t = 16)]
     gather_rays: u32,
     /// Pass-1 photons, shared among the sources by power (the energy of the indirect
