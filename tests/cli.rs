@@ -29,6 +29,33 @@ fn output_path_is_a_directory() {
 }
 
 #[test]
+fn adaptive_refuses_to_lose_the_point_lights_caustics() {
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let out = common::temp("adaptive-no-map.png");
+    let scene = common::repo_path("scenes/caustics.toml");
+    common::input_error(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--no-cache",
+            "--indirect",
+            "adaptive",
+            "--no-caustic-map",
+        ],
+        &["caustics.toml", "--indirect adaptive", "caustic map", "drop --no-caustic-map"],
+    );
+    assert!(!out.exists(), "a refused render wrote {}", out.display());
+}
+
+#[test]
 fn zero_samples_per_pixel() {
     let out = common::temp("spp0.png");
     common::input_error(&["render", "-o", out.to_str().unwrap(), "--spp", "0"], &["spp"]);

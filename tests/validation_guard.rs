@@ -259,11 +259,13 @@ every_kernel! {
     kernels_bvh_face: "bvh", "radioray", "face";
     kernels_bvh_vertex: "bvh", "radioray", "vertex";
     kernels_bvh_gather: "bvh", "radioray", "gather";
+    kernels_bvh_adaptive: "bvh", "radioray", "adaptive";
     kernels_bvh_path: "bvh", "path", "patch";
     kernels_rayquery_patch: "rayquery", "radioray", "patch";
     kernels_rayquery_face: "rayquery", "radioray", "face";
     kernels_rayquery_vertex: "rayquery", "radioray", "vertex";
     kernels_rayquery_gather: "rayquery", "radioray", "gather";
+    kernels_rayquery_adaptive: "rayquery", "radioray", "adaptive";
     kernels_rayquery_path: "rayquery", "path", "patch";
 }
 

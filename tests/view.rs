@@ -312,12 +312,12 @@ fn keys_switch_method_indirect_and_estimator_save_and_quit() {
         }
     };
     wait_for("radioray patch indirect, area form factors");
-    // M to the path tracer and back, I (patch → vertex), F (area → disc), P (save), Escape.
+    // M to the path tracer and back, I (patch → adaptive), F (area → disc), P (save), Escape.
     for (key, then) in [
         ("m", "path tracer"),
         ("m", "radioray patch indirect, area form factors"),
-        ("i", "radioray vertex indirect, area form factors"),
-        ("f", "radioray vertex indirect, disc form factors"),
+        ("i", "radioray adaptive indirect, area form factors"),
+        ("f", "radioray adaptive indirect, disc form factors"),
     ] {
         xdotool(&x.display, &["key", key]);
         wait_for(then);

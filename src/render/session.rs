@@ -263,6 +263,19 @@ impl<R: BorrowMut<Renderer>> Session<R> {
         if self.bound == want {
             return Ok(());
         }
+        let arrays = &self.prepared.arrays;
+        let specular = arrays.has_mirrors() || arrays.has_refraction();
+        if indirect == IndirectMode::Adaptive
+            && !options.radiosity.caustic_map
+            && specular
+            && !arrays.point_lights.is_empty()
+        {
+            return Err(crate::Error::Input(format!(
+                "{}: --indirect adaptive reads the point lights' light through mirrors and glass from the caustic map \
+                 (no path finds a point light): drop --no-caustic-map",
+                self.scene.origin
+            )));
+        }
         let faces = self.prepared.arrays.faces.len();
         let pass1 = &solved.result;
         let mut face_indirect = frame::indirect_for(indirect, pass1, faces, &self.scene)?;
