@@ -64,6 +64,11 @@ struct RenderArgs {
     /// holding those rows; `radioray merge` puts the tiles together.
     #[arg(long, value_name = "I/N")]
     tile: Option<String>,
+    /// Choose --spp for a budget of GPU time (ms) on this device: a pilot (two 1-spp frames
+    /// at a quarter of the pixels) measures pass 2's cost and noise; pass 1 counts unless
+    /// the cache holds it. Prints what it chose and the predicted noise.
+    #[arg(long, value_name = "MS", conflicts_with_all = ["spp", "tile"])]
+    time_budget: Option<f64>,
     #[command(flatten)]
     scene: SceneArgs,
 }
@@ -380,7 +385,12 @@ fn check_validation(renderer: &Renderer) -> Result<()> {
 }
 
 fn render(args: RenderArgs) -> Result<()> {
-    let (scene, frame_number) = scene_for(&args.scene)?;
+    if let Some(budget) = args.time_budget {
+        if !(budget.is_finite() && budget > 0.0) {
+            return Err(Error::Input(format!("--time-budget {budget}: must be a positive number of milliseconds")));
+        }
+    }
+    let (mut scene, frame_number) = scene_for(&args.scene)?;
     let output = scene::views::output_name(&args.output, frame_number);
     let format = image_io::output_format(&output)?;
     let mut options = frame_options(&args.scene)?;
@@ -404,7 +414,20 @@ fn render(args: RenderArgs) -> Result<()> {
         accel: args.scene.accel,
         ..Default::default()
     })?;
-    let out = frame::render(&mut renderer, &scene, &options)?;
+    let out = match args.time_budget {
+        None => frame::render(&mut renderer, &scene, &options)?,
+        Some(budget) => {
+            let started = std::time::Instant::now();
+            let mut session = radioray::render::session::Session::new(&mut renderer, &scene)?;
+            let plan = radioray::render::budget::plan(&mut session, &scene, &options, budget)?;
+            scene.settings.spp = plan.spp;
+            let mut out = session.render(&scene.camera, &scene.settings, &options)?;
+            out.stats.total_ms = started.elapsed().as_secs_f64() * 1e3;
+            let spent = plan.pass1_ms.unwrap_or(0.0) + plan.pilot_ms + out.stats.pass2_gpu_ms.unwrap_or(0.0);
+            println!("{}; spent {spent:.0} ms GPU ({:.2} x the budget)", plan.describe(), spent / budget);
+            out
+        }
+    };
     match tile {
         Some((index, count)) => {
             let meta = radioray::farm::TileMeta {

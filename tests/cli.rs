@@ -56,6 +56,35 @@ fn adaptive_refuses_to_lose_the_point_lights_caustics() {
 }
 
 #[test]
+fn time_budget_chooses_the_spp_and_says_so() {
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let out = common::temp("budget.png");
+    let o = out.to_str().unwrap();
+    let stdout =
+        common::ok(&["render", "-o", o, "--width", "24", "--height", "24", "--time-budget", "400", "-q", "--no-cache"]);
+    let line = stdout.lines().find(|l| l.starts_with("time budget 400 ms:")).unwrap_or_else(|| panic!("{stdout}"));
+    for part in ["pass 1", "pilot", "per spp", "--spp ", "predicted noise relMSE", "spent", "x the budget"] {
+        assert!(line.contains(part), "{part:?} missing: {line}");
+    }
+    // The render line says the spp the budget chose.
+    let chosen = line.split("--spp ").nth(1).and_then(|t| t.split_whitespace().next()).expect("the spp");
+    assert!(stdout.contains(&format!("spp {chosen} on")), "{stdout}");
+    assert!(out.exists());
+    for (args, want) in [
+        (vec!["--time-budget", "0"], "--time-budget 0"),
+        (vec!["--time-budget", "-5"], "-5"),
+        (vec!["--time-budget", "100", "--spp", "4"], "--spp"),
+        (vec!["--time-budget", "100", "--tile", "0/2"], "--tile"),
+    ] {
+        let mut all = vec!["render", "-o", o];
+        all.extend(args);
+        common::input_error(&all, &[want]);
+    }
+}
+
+#[test]
 fn zero_samples_per_pixel() {
     let out = common::temp("spp0.png");
     common::input_error(&["render", "-o", out.to_str().unwrap(), "--spp", "0"], &["spp"]);

@@ -2,6 +2,7 @@
 //! frame, which runs the passes of the method in order, and the passes that make pixels
 //! (pass 2's Whitted tracing, the reference path tracer) and the probe kernel.
 
+pub mod budget;
 pub mod frame;
 pub mod pass2_whitted;
 pub mod path_reference;
