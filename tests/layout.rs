@@ -438,3 +438,71 @@ fn ray_query_variants_declare_the_same_structs() {
         assert!(b.contains_key("Primitive"), "{rq_name}: no Primitive struct");
     }
 }
+
+/// The photon bins' classes, totals and flags and the reduction's modes are written twice,
+/// as `#define`s in shaders/common/layout.glsl and as constants in src/gpu/layout.rs: every
+/// such define of the shader file agrees with its constant, and none is left unchecked.
+#[test]
+fn photon_and_reduction_defines_match_the_host_constants() {
+    use radioray::gpu::layout::{photon, photon_flag, reduce_mode};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/common/layout.glsl");
+    let text = std::fs::read_to_string(&path).expect("layout.glsl");
+    let defines: HashMap<&str, &str> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("#define "))
+        .filter_map(|l| l.split_once(' '))
+        .map(|(name, value)| (name, value.trim()))
+        .collect();
+    let host: &[(&str, u32)] = &[
+        ("PHOTON_DIRECT", photon::DIRECT),
+        ("PHOTON_FIRST_BOUNCE", photon::FIRST_BOUNCE),
+        ("PHOTON_LATER", photon::LATER),
+        ("PHOTON_LAST_FLIGHT", photon::LAST_FLIGHT),
+        ("PHOTON_CLASSES", photon::CLASSES),
+        ("PHOTON_EMITTED", photon::EMITTED),
+        ("PHOTON_ESCAPED", photon::ESCAPED),
+        ("PHOTON_ABSORBED", photon::ABSORBED),
+        ("PHOTON_PASSED", photon::PASSED),
+        ("PHOTON_IN_FLIGHT", photon::IN_FLIGHT),
+        ("PHOTON_CAPPED", photon::CAPPED),
+        ("PHOTON_FLIGHT_BEFORE_LAST", photon::FLIGHT_BEFORE_LAST),
+        ("PHOTON_FLIGHT_LAST", photon::FLIGHT_LAST),
+        ("PHOTON_ROULETTE_LOST", photon::ROULETTE_LOST),
+        ("PHOTON_ROULETTE_GAINED", photon::ROULETTE_GAINED),
+        ("PHOTON_SPECIALS", photon::SPECIALS),
+        ("PHOTON_FLIGHTS", photon::FLIGHTS),
+        ("PHOTON_MAX_FLIGHTS", photon::MAX_FLIGHTS),
+        ("PHOTON_MAX_SEGMENTS", photon::MAX_SEGMENTS),
+        ("PATCH_INDIRECT", photon::PATCH_INDIRECT),
+        ("PATCH_LAST_FLIGHT", photon::PATCH_LAST_FLIGHT),
+        ("PATCH_SQUARES", photon::PATCH_SQUARES),
+        ("PATCH_DIRECT", photon::PATCH_DIRECT),
+        ("PATCH_DIRECT_SQUARES", photon::PATCH_DIRECT_SQUARES),
+        ("PATCH_CLASSES", photon::PATCH_CLASSES),
+        ("PHOTON_FLAG_VERTEX_STEP", photon_flag::VERTEX_STEP),
+        ("PHOTON_FLAG_DROP_ONE", photon_flag::DROP_ONE),
+        ("REDUCE_FACES", reduce_mode::FACES),
+        ("REDUCE_PARTIALS", reduce_mode::PARTIALS),
+        ("REDUCE_INDIRECT", reduce_mode::INDIRECT),
+        ("REDUCE_PHOTON_INDIRECT", reduce_mode::PHOTON_INDIRECT),
+    ];
+    for (name, value) in host {
+        let shader = defines.get(name).unwrap_or_else(|| panic!("layout.glsl has no #define {name}"));
+        assert_eq!(*shader, format!("{value}u"), "{name}: the shader says {shader}, the host {value}");
+    }
+    // REDUCE_WORKGROUP is a plain integer (a local size); PATCH_SQUARE_SCALE a float.
+    assert_eq!(defines.get("REDUCE_WORKGROUP"), Some(&reduce_mode::WORKGROUP.to_string().as_str()));
+    let scale: f64 = defines["PATCH_SQUARE_SCALE"].parse().expect("PATCH_SQUARE_SCALE");
+    assert!(
+        (scale / photon::PATCH_SQUARE_SCALE - 1.0).abs() < 1e-12,
+        "PATCH_SQUARE_SCALE: {scale} against {}",
+        photon::PATCH_SQUARE_SCALE
+    );
+    let checked: Vec<&str> = host.iter().map(|(n, _)| *n).chain(["REDUCE_WORKGROUP", "PATCH_SQUARE_SCALE"]).collect();
+    let unchecked: Vec<&&str> = defines
+        .keys()
+        .filter(|n| n.starts_with("PHOTON_") || n.starts_with("PATCH_") || n.starts_with("REDUCE_"))
+        .filter(|n| !checked.contains(n))
+        .collect();
+    assert!(unchecked.is_empty(), "layout.glsl defines {unchecked:?} that no host constant is checked against");
+}
