@@ -2,21 +2,25 @@
 # Error against time, `--indirect adaptive` and `patch` against Mitsuba 3 in the same run:
 # the README's convergence table. Not a test: nothing is judged here.
 #
-#   ci/adaptive_vs_mitsuba.sh [--width W] [--out DIR] [SCENE ...]   (default: builtin, 96 px)
+#   ci/adaptive_vs_mitsuba.sh [--width W] [--out DIR] [--budgets "MS ..."] [--spp "N ..."] [SCENE ...]
+#   (default: builtin, 96 px, budgets 250 1000 4000 ms, spp 4 16 64)
 #
 # Per scene: the converged reference (Mitsuba `path`, 16384 spp, cached), Mitsuba at 4, 16,
-# 64 and 256 spp (seed 1, median wall time of 3 runs after its JIT warm-up), radioray
-# `adaptive` and `patch` at 4, 16 and 64 spp (median of 3 runs of pass 1 + reduction +
-# pass 2 GPU time, pass 1 run each time). Writes DIR/convergence.csv (scene, method, spp,
+# 64, 256 and 1024 spp (seed 1, median wall time of 3 runs after its JIT warm-up); radioray
+# `adaptive` and `patch` with `--time-budget` at each budget (one run each; the time is the
+# GPU time it says it spent: pass 1, its pilot and the render) and at each spp (median of 3
+# runs of pass 1 + reduction + pass 2 GPU time, pass 1 run each time). Writes DIR/convergence.csv (scene, method, spp,
 # ms, relMSE, FLIP) and prints, for each of our points, Mitsuba's relMSE and FLIP at the
 # same time (log-log interpolation of its curve) and the ratios ours / Mitsuba's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-width=96 out=target/convergence scenes=()
+width=96 out=target/convergence scenes=() budgets="250 1000 4000" spps="4 16 64"
 while [ $# -gt 0 ]; do
   case $1 in
     --width) width=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
+    --budgets) budgets=$2; shift 2 ;;
+    --spp) spps=$2; shift 2 ;;
     *) scenes+=("$1"); shift ;;
   esac
 done
@@ -38,7 +42,7 @@ for scene in "${scenes[@]}"; do
   "$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" --width "$width" --height "$h" >/dev/null
   field() { python3 -c "import json,sys; print(json.load(sys.stdin)[\"$1\"])"; }
   ref=$("$python" ci/mitsuba/render_reference.py "$out/$name.mitsuba" --spp 16384 | field exr)
-  for spp in 4 16 64 256; do
+  for spp in 4 16 64 256 1024; do
     answer=$("$python" ci/mitsuba/render_reference.py "$out/$name.mitsuba" --spp "$spp" --seed 1 --runs 3)
     exr=$(echo "$answer" | field exr)
     # The timings live in the cache's JSON (the answer of a cached render has none).
@@ -46,7 +50,15 @@ for scene in "${scenes[@]}"; do
     echo "$name,mitsuba,$spp,$ms,$("$compare" "$ref" "$exr" | awk '{print $1 "," $3}')" >> "$csv"
   done
   for mode in adaptive patch; do
-    for spp in 4 16 64; do
+    for budget in $budgets; do
+      # --time-budget: the time is what it says it spent (pass 1, its pilot and the render).
+      line=$("$bin" render "${arg[@]}" --width "$width" --height "$h" --time-budget "$budget" --indirect "$mode" \
+        --no-cache -q -o "$out/$name.$mode.b$budget.exr" | grep '^time budget')
+      ms=$(echo "$line" | sed -E 's/.*spent ([0-9.]+) ms GPU.*/\1/')
+      spp=$(echo "$line" | sed -E 's/.*--spp ([0-9]+).*/\1/')
+      echo "$name,$mode budget $budget,$spp,$ms,$("$compare" "$ref" "$out/$name.$mode.b$budget.exr" | awk '{print $1 "," $3}')" >> "$csv"
+    done
+    for spp in $spps; do
       times=()
       for run in 1 2 3; do
         line=$("$bin" render "${arg[@]}" --width "$width" --height "$h" --spp "$spp" --indirect "$mode" \

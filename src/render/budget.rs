@@ -1,6 +1,7 @@
 //! `--time-budget MS`: the spp of a render chosen for a budget of GPU time on this device.
 //!
-//! A pilot first: two progressive frames of PILOT_SPP samples per pixel at full size, on
+//! A pilot first: an 8 × 8 warm-up frame (the driver compiles the kernel there, not in a
+//! timed frame), then two progressive frames of PILOT_SPP samples per pixel at full size, on
 //! one pass 1 (the second draws new pass-2 random numbers, as the viewer's frames do).
 //! Their GPU time gives pass 2's cost per sample, their difference its noise (either
 //! frame's variance is half their mean squared difference). Pass 1 runs in the pilot (or
@@ -31,7 +32,7 @@ pub struct BudgetPlan {
     pub budget_ms: f64,
     /// Pass 1 and the reduction, GPU ms; None where the cache held pass 1.
     pub pass1_ms: Option<f64>,
-    /// The pilot's two frames, GPU ms.
+    /// The pilot's two frames and its warm-up, GPU ms.
     pub pilot_ms: f64,
     /// Pass 2 per sample per pixel, GPU ms.
     pub per_spp_ms: f64,
@@ -78,17 +79,22 @@ pub fn plan<R: std::borrow::BorrowMut<Renderer>>(
     budget_ms: f64,
 ) -> Result<BudgetPlan> {
     let quiet = FrameOptions { progress: false, rows: None, ..options.clone() };
-    // Progressive frames 0 and 1: new pass-2 (or path) samples on the one pass 1, which is
-    // what more spp average over.
-    let a = pilot_frame(session, &scene.camera, &scene.settings, &quiet, PILOT_SPP, 0)?;
+    // A warm-up frame of 8 x 8 pixels first (pass 1 runs in it): a driver that compiles a
+    // kernel at its first dispatch (lavapipe does, with LLVM) would put the compile in the
+    // first pilot frame's time, and the budget would buy one sample.
+    let warm = Camera { width: 8, height: 8, ..scene.camera.clone() };
+    let warm_up = pilot_frame(session, &warm, &scene.settings, &quiet, 1, 0)?;
     let stats = session.stats();
     let pass1_ms = match (stats.pass1_gpu_ms, stats.reduce_gpu_ms) {
         (Some(p), r) if !stats.cache.starts_with("loaded") => Some(p + r.unwrap_or(0.0)),
         _ => None,
     };
+    // Progressive frames 0 and 1: new pass-2 (or path) samples on the one pass 1, which is
+    // what more spp average over.
+    let a = pilot_frame(session, &scene.camera, &scene.settings, &quiet, PILOT_SPP, 0)?;
     let b = pilot_frame(session, &scene.camera, &scene.settings, &quiet, PILOT_SPP, 1)?;
-    let pilot_ms = a.1 + b.1;
-    let per_spp_ms = 0.5 * pilot_ms / PILOT_SPP as f64;
+    let pilot_ms = warm_up.1 + a.1 + b.1;
+    let per_spp_ms = 0.5 * (a.1 + b.1) / PILOT_SPP as f64;
     let left = budget_ms - pass1_ms.unwrap_or(0.0) - pilot_ms;
     let spp = if per_spp_ms > 0.0 { (left / per_spp_ms).floor().clamp(1.0, MAX_BUDGET_SPP as f64) as u32 } else { 1 };
     let pilot_noise = noise_relmse(&a.0, &b.0);
