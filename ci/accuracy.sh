@@ -33,24 +33,15 @@ done
 if [ ${#scenes[@]} -eq 0 ]; then
   if [ $stress = 1 ]; then scenes=(scenes/stress/*.toml); else scenes=(builtin scenes/*.toml scenes/paper/*.toml); fi
 fi
-ci/mitsuba_setup.sh >/dev/null
-python=${RADIORAY_MITSUBA_PYTHON:-target/mitsuba-venv/bin/python}
-cargo build --release --locked --quiet --bin radioray --example compare
-bin=target/release/radioray
-compare=target/release/examples/compare
+source ci/lib/peer.sh
+peer_setup
 mkdir -p "$out"
 csv="$out/accuracy.csv"
 echo "scene,config,relmse,smape,flip,mean_r,mean_g,mean_b,ms,reference" > "$csv"
 for scene in "${scenes[@]}"; do
   [ "$scene" = scenes/cornell.toml ] && continue  # it is the built-in box
-  name=$(basename "$scene" .toml)
-  arg=()
-  [ "$scene" != builtin ] && arg=("$scene") || name=cornell
-  # The scene's own aspect at the chosen width: its camera's size from a first export.
-  read -r cw ch < <("$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" | sed -E 's/.*\(([0-9]+)x([0-9]+),.*/\1 \2/')
+  export_scene "$scene" "$width" "$out"
   w=$width
-  h=$(( (width * ch + cw / 2) / cw ))
-  "$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" --width "$w" --height "$h" >/dev/null
   light=() kind=path
   if [ "$scene" != builtin ] && grep -q '^\[\[point_lights\]\]' "$scene" && grep -Eq '^(mirror|transmission) *=' "$scene"; then
     light=(--light) kind=light

@@ -25,21 +25,13 @@ while [ $# -gt 0 ]; do
   esac
 done
 [ ${#scenes[@]} -eq 0 ] && scenes=(builtin)
-ci/mitsuba_setup.sh >/dev/null
-python=${RADIORAY_MITSUBA_PYTHON:-target/mitsuba-venv/bin/python}
-cargo build --release --locked --quiet --bin radioray --example compare
-bin=target/release/radioray
-compare=target/release/examples/compare
+source ci/lib/peer.sh
+peer_setup
 mkdir -p "$out"
 csv="$out/convergence.csv"
 echo "scene,method,spp,ms,relmse,flip" > "$csv"
 for scene in "${scenes[@]}"; do
-  name=$(basename "$scene" .toml)
-  arg=()
-  [ "$scene" != builtin ] && arg=("$scene") || name=cornell
-  read -r cw ch < <("$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" | sed -E 's/.*\(([0-9]+)x([0-9]+),.*/\1 \2/')
-  h=$(( (width * ch + cw / 2) / cw ))
-  "$bin" export-mitsuba "${arg[@]}" -o "$out/$name.mitsuba" --width "$width" --height "$h" >/dev/null
+  export_scene "$scene" "$width" "$out"
   field() { python3 -c "import json,sys; print(json.load(sys.stdin)[\"$1\"])"; }
   ref=$("$python" ci/mitsuba/render_reference.py "$out/$name.mitsuba" --spp 16384 | field exr)
   for spp in 4 16 64 256 1024; do

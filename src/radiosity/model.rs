@@ -97,7 +97,8 @@ pub fn patch_model(
     }
     let gathered = |k: usize| {
         let f = patch_face[k / 2] as usize;
-        rho[f] * luminance(irradiance[k]) - luminance(shot[2 * f + k % 2].map(|v| v as f64)[..3].try_into().unwrap())
+        let b = shot[2 * f + k % 2];
+        rho[f] * luminance(irradiance[k]) - luminance([b[0] as f64, b[1] as f64, b[2] as f64])
     };
     let (mut sum_a, mut sum_v, mut sum_v2) = (0.0f64, 0.0f64, 0.0f64);
     for k in 0..2 * patches {
