@@ -48,7 +48,7 @@ pub const KEYS_HELP: &str = "Controls:
   W A S D Q E    move forward, left, back, right, down, up (hold)
   Tab            switch orbit / fly camera
   F              next form-factor estimator (area, disc, analytic; reruns pass 1 for it)
-  I              next indirect mode (face, vertex, gather, paper, none)
+  I              next indirect mode (face, patch, adaptive, vertex, gather, paper, none)
   M              switch method (RadioRay / path tracer)
   P              save the frame as radioray-view-N.exr and .png
   R              back to the scene's camera
