@@ -34,14 +34,21 @@ fn main() {
     for path in entries.iter().filter(|p| p.extension().is_some_and(|e| e == "comp")) {
         println!("cargo:rerun-if-changed={}", path.display());
         let name = path.file_stem().unwrap().to_string_lossy().to_string();
-        // Every kernel that traces rays (includes bvh.glsl) also gets a `NAME_rq.spv` whose
-        // trace_closest / trace_any are VK_KHR_ray_query (rayquery.glsl), for `--accel rayquery`.
+        // Every kernel that traces rays (includes bvh.glsl) is compiled three times: NAME.spv
+        // binds the scene's arrays as storage buffers (devices without bufferDeviceAddress),
+        // `NAME_da.spv` reads them through device addresses (scene_buffers.glsl), and
+        // `NAME_rq.spv` does too with trace_closest / trace_any as VK_KHR_ray_query
+        // (rayquery.glsl), for `--accel rayquery`.
         let variants = match expand(path) {
-            Ok((_, traces)) if traces => vec![(name.clone(), false), (format!("{name}_rq"), true)],
-            _ => vec![(name.clone(), false)],
+            Ok((_, traces)) if traces => vec![
+                (name.clone(), Variant::default()),
+                (format!("{name}_da"), Variant { ray_query: false, addresses: true }),
+                (format!("{name}_rq"), Variant { ray_query: true, addresses: true }),
+            ],
+            _ => vec![(name.clone(), Variant::default())],
         };
-        for (out_name, ray_query) in variants {
-            match compile(compiler, path, ray_query) {
+        for (out_name, variant) in variants {
+            match compile(compiler, path, variant) {
                 Ok(words) => {
                     let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
                     std::fs::write(out_dir.join(format!("{out_name}.spv")), bytes).expect("write SPIR-V");
@@ -62,12 +69,26 @@ fn main() {
     }
 }
 
-fn compile(compiler: &glslang::Compiler, path: &Path, ray_query: bool) -> Result<Vec<u32>, String> {
+/// What a kernel's variant is compiled with (see main).
+#[derive(Clone, Copy, Default)]
+struct Variant {
+    ray_query: bool,
+    addresses: bool,
+}
+
+fn compile(compiler: &glslang::Compiler, path: &Path, variant: Variant) -> Result<Vec<u32>, String> {
     let (mut source, _) = expand(path)?;
-    if ray_query {
-        // After the #version line (and the line-directive extension expand() puts second).
-        let at = source.match_indices('\n').nth(1).map_or(source.len(), |(i, _)| i + 1);
+    // After the #version line (and the line-directive extension expand() puts second).
+    let at = source.match_indices('\n').nth(1).map_or(source.len(), |(i, _)| i + 1);
+    if variant.ray_query {
         source.insert_str(at, "#extension GL_EXT_ray_query : require\n#define ACCEL_RAYQUERY 1\n");
+    }
+    if variant.addresses {
+        source.insert_str(
+            at,
+            "#extension GL_EXT_buffer_reference : require\n#extension GL_EXT_buffer_reference_uvec2 : require\n\
+             #define SCENE_ADDRESSES 1\n",
+        );
     }
     let source = glslang::ShaderSource::from(source);
     let options = glslang::CompilerOptions {

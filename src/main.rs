@@ -473,10 +473,13 @@ fn render(args: RenderArgs) -> Result<()> {
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
     let pass2 = if args.scene.method == Method::Path { "path tracer" } else { "pass 2" };
-    let accel = match s.accel_build_ms {
+    let mut accel = match s.accel_build_ms {
         Some(ms) => format!(", {} (built {ms:.1} ms)", s.accel),
         None => format!(", {}", s.accel),
     };
+    if s.scene_addresses {
+        accel.push_str(", device addresses");
+    }
     println!(
         "{}: {}x{} spp {} on {} | {} primitives, {} faces, {} sample points, {} sources shot, {} BVH nodes \
          (build {:.1} ms){accel} | upload {:.1} ms, pass 1 {} GPU, reduction {} GPU{cache}, {pass2} {} GPU ({:.1} ms wall), \
@@ -654,6 +657,14 @@ fn info() -> Result<()> {
             d.max_storage_buffer_range,
             d.max_storage_buffer_range >> 20
         );
+        let max_buffer =
+            d.max_buffer_size.map_or("not reported (Vulkan 1.2)".to_string(), |b| format!("{} MiB", b >> 20));
+        println!("  device-local memory:    {} MiB; maxBufferSize {max_buffer}", d.device_local_bytes >> 20);
+        if d.buffer_device_address {
+            println!("  bufferDeviceAddress:    yes (a scene's arrays past maxStorageBufferRange are read through it)");
+        } else {
+            println!("  bufferDeviceAddress:    no (every buffer must fit maxStorageBufferRange)");
+        }
         println!("  workgroup count max:    {:?}", d.max_compute_work_group_count);
         println!(
             "  workgroup size max:     {:?}, {} invocations",

@@ -163,3 +163,67 @@ fn seeds_one_and_two_draw_uncorrelated_noise_at_every_shift() {
     }
     eprintln!("{}", report.join("\n"));
 }
+
+/// The kernels read the arrays that grow with the scene (nodes, primitives, texture
+/// coordinates, texels, mesh-cluster nodes) bound as storage buffers where they fit
+/// maxStorageBufferRange, through device addresses where they do not: the same bits
+/// either way, in pass 1, the reduction and pass 2 (patch and adaptive terms, a mesh of
+/// clusters) and in the path tracer.
+#[test]
+fn bound_and_addressed_scene_arrays_give_the_same_bits() {
+    let Some(mut renderer) = common::renderer() else { return };
+    if !renderer.ctx.info.buffer_device_address {
+        assert!(!common::in_ci(), "CI's lavapipe has bufferDeviceAddress");
+        eprintln!("{} has no bufferDeviceAddress: only the bound path exists here", renderer.ctx.info.name);
+        return;
+    }
+    let mut ball = scene::load_scene(&common::repo_path("scenes/bumpy_ball.toml")).expect("bumpy_ball.toml");
+    (ball.camera.width, ball.camera.height) = (32, 32);
+    (ball.settings.spp, ball.settings.shadow_rays) = (1, 2);
+    let adaptive = FrameOptions {
+        radiosity: RadiositySettings { indirect: IndirectMode::Adaptive, ..Default::default() },
+        ..Default::default()
+    };
+    let path = FrameOptions { method: Method::Path, ..Default::default() };
+    let cases = [
+        ("Cornell box, patch", small_cornell(), FrameOptions::default()),
+        ("Cornell box, adaptive", small_cornell(), adaptive),
+        ("Cornell box, path tracer", small_cornell(), path),
+        ("bumpy ball (mesh clusters)", ball, FrameOptions::default()),
+    ];
+    let bits = |p: &[[f32; 3]]| p.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+    for (what, scene, options) in &cases {
+        let mut images = Vec::new();
+        for addressed in [false, true] {
+            renderer.ctx.force_scene_addresses(Some(addressed));
+            let result = render(&mut renderer, scene, options);
+            renderer.ctx.force_scene_addresses(None);
+            images.push(result.unwrap_or_else(|e| panic!("{what}, addressed {addressed}: {e}")).pixels);
+        }
+        assert!(images[0].iter().flatten().any(|&c| c > 0.0), "{what}: black, the test would prove nothing");
+        let differ = bits(&images[0]).iter().zip(bits(&images[1])).filter(|(a, b)| *a != b).count();
+        assert_eq!(differ, 0, "{what}: bound and addressed arrays give different images ({differ} channels differ)");
+    }
+    common::assert_no_validation_messages();
+}
+
+/// A scene chooses device addresses exactly when one of its growing arrays would pass
+/// maxStorageBufferRange (a 4·10⁶-triangle mesh does on lavapipe: README, "Scenes past
+/// 128 MiB"), and `force_scene_addresses` overrides that either way.
+#[test]
+fn device_addresses_are_chosen_where_an_array_passes_the_binding_limit() {
+    let Some(renderer) = common::renderer() else { return };
+    let ctx = &renderer.ctx;
+    let limit = ctx.info.max_storage_buffer_range as u64;
+    ctx.force_scene_addresses(None);
+    ctx.choose_scene_addresses(limit).expect("choose");
+    assert!(!ctx.scene_addresses() || ctx.accel() == radioray::gpu::AccelKind::RayQuery);
+    ctx.choose_scene_addresses(limit + 1).expect("choose");
+    assert_eq!(ctx.scene_addresses(), ctx.info.buffer_device_address);
+    ctx.force_scene_addresses(Some(false));
+    ctx.choose_scene_addresses(limit + 1).expect("choose");
+    let bound = ctx.scene_addresses();
+    ctx.force_scene_addresses(None);
+    ctx.choose_scene_addresses(0).expect("choose");
+    assert!(!bound || ctx.accel() == radioray::gpu::AccelKind::RayQuery, "forced bound, chose addresses");
+}

@@ -109,9 +109,27 @@ fn every_ray_query_variant_adds_the_tlas_and_the_primitive_map() {
     let kernels = kernels();
     for (base, variant, spirv) in shaders::RAYQUERY {
         let (_, _, host) = kernels.iter().find(|(k, _, _)| k == base).unwrap_or_else(|| panic!("{base}: not listed"));
-        // What KernelCache::get adds for a ray-query variant.
-        let mut with_accel = host.clone();
-        with_accel.extend([binding::TLAS, binding::ACCEL_PRIMS]);
+        // The list KernelCache::get creates a ray-query variant with.
+        let with_accel = shaders::variant_bindings(host, shaders::Variant::RayQuery);
+        assert!(with_accel.contains(&binding::TLAS) && with_accel.contains(&binding::SCENE_ADDRESSES));
         check(variant, spirv, &with_accel, Some(binding::TLAS));
     }
+}
+
+#[test]
+fn every_device_address_variant_reads_the_scene_arrays_through_their_addresses() {
+    let kernels = kernels();
+    for (base, variant, spirv) in shaders::ADDRESSES {
+        let (_, _, host) = kernels.iter().find(|(k, _, _)| k == base).unwrap_or_else(|| panic!("{base}: not listed"));
+        // Each of these kernels binds the nodes and primitives in its bound build.
+        assert!(host.contains(&binding::NODES) && host.contains(&binding::PRIMITIVES), "{base}: {host:?}");
+        let addressed = shaders::variant_bindings(host, shaders::Variant::Addresses);
+        for b in shaders::ADDRESSED_BINDINGS {
+            assert!(!addressed.contains(&b), "{variant}: still binds {b}");
+        }
+        check(variant, spirv, &addressed, None);
+    }
+    // Every kernel that traces rays has both variants.
+    let names = |t: &[(&str, &str, &[u8])]| t.iter().map(|(b, _, _)| b.to_string()).collect::<BTreeSet<_>>();
+    assert_eq!(names(shaders::ADDRESSES), names(shaders::RAYQUERY));
 }

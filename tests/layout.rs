@@ -439,6 +439,36 @@ fn ray_query_variants_declare_the_same_structs() {
     }
 }
 
+#[test]
+fn device_address_variants_declare_the_same_structs_and_the_host_addresses() {
+    // Every `_da` module is its kernel compiled again reading the scene's arrays through
+    // device addresses: the structs it shares with its twin have the same offsets, and its
+    // SceneAddresses (which no naga-readable module declares) is the host's.
+    let host = vec![
+        ("nodes".to_string(), offset_of!(GpuSceneAddresses, nodes) as u32),
+        ("primitives".to_string(), offset_of!(GpuSceneAddresses, primitives) as u32),
+        ("uvs".to_string(), offset_of!(GpuSceneAddresses, uvs) as u32),
+        ("texels".to_string(), offset_of!(GpuSceneAddresses, texels) as u32),
+        ("triangle_nodes".to_string(), offset_of!(GpuSceneAddresses, triangle_nodes) as u32),
+        ("node_indirect".to_string(), offset_of!(GpuSceneAddresses, node_indirect) as u32),
+    ];
+    assert_eq!(size_of::<GpuSceneAddresses>(), 48);
+    for table in [shaders::ADDRESSES, shaders::RAYQUERY] {
+        for (base, name, module) in table {
+            let (_, twin) =
+                shaders::ALL.iter().find(|(n, _)| n == base).unwrap_or_else(|| panic!("{name}: no twin {base}"));
+            let (a, b) = (raw_offsets(twin), raw_offsets(module));
+            for (struct_name, members) in &b {
+                if let Some(theirs) = a.get(struct_name) {
+                    assert_eq!(members, theirs, "{name}: struct {struct_name} differs from {base}'s");
+                }
+            }
+            assert_eq!(b.get("SceneAddresses"), Some(&host), "{name}: SceneAddresses differs from GpuSceneAddresses");
+            assert!(b.contains_key("Primitive"), "{name}: no Primitive struct");
+        }
+    }
+}
+
 /// The photon bins' classes, totals and flags and the reduction's modes are written twice,
 /// as `#define`s in shaders/common/layout.glsl and as constants in src/gpu/layout.rs: every
 /// such define of the shader file agrees with its constant, and none is left unchecked.

@@ -74,6 +74,32 @@ fn a_textured_mesh_shows_its_texture() {
     assert!(left[1] < 0.05 * left[0] && right[1] < 0.05 * right[2], "no green in either texel: {left:?} {right:?}");
 }
 
+/// The texels and texture coordinates read through device addresses (as a scene past
+/// maxStorageBufferRange reads them) give the bound render's bits (tests/determinism.rs
+/// checks the other arrays).
+#[test]
+fn addressed_texels_and_coordinates_give_the_bound_bits() {
+    let scene = scene();
+    let Some(mut renderer) = common::renderer() else { return };
+    if !renderer.ctx.info.buffer_device_address {
+        assert!(!common::in_ci(), "CI's lavapipe has bufferDeviceAddress");
+        eprintln!("{} has no bufferDeviceAddress: only the bound path exists here", renderer.ctx.info.name);
+        return;
+    }
+    let mut images = Vec::new();
+    for addressed in [false, true] {
+        renderer.ctx.force_scene_addresses(Some(addressed));
+        let out = render(&mut renderer, &scene, &FrameOptions::default());
+        renderer.ctx.force_scene_addresses(None);
+        images.push(out.expect("render").pixels);
+    }
+    common::assert_no_validation_messages();
+    let bits = |p: &[[f32; 3]]| p.iter().flatten().map(|c| c.to_bits()).collect::<Vec<_>>();
+    assert!(images[0].iter().any(|p| p[0] > 10.0 * p[2].max(1e-6)), "no red texel in sight");
+    let differ = bits(&images[0]).iter().zip(bits(&images[1])).filter(|(a, b)| *a != b).count();
+    assert_eq!(differ, 0, "the addressed texture differs from the bound one in {differ} channels");
+}
+
 #[test]
 fn texels_are_decoded_from_srgb() {
     // A one-texel texture of mid-range codes on a white card renders as the untextured card

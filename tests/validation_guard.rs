@@ -179,10 +179,13 @@ fn canary_gpu_assisted_validation_reports_an_out_of_bounds_access() {
 
 /// One tiny render through the CLI with this traversal, method and indirect mode (the
 /// render fails on any validation message under RADIORAY_VALIDATION=1).
+/// `accel` "addressed": the compute traversal's device-address kernels (`_da`, which a scene
+/// past maxStorageBufferRange uses), forced on this small scene.
 fn render_tiny(accel: &str, method: &str, indirect: &str) {
     if common::gpu_tests_skipped() {
         return;
     }
+    let (accel, addresses) = if accel == "addressed" { ("bvh", "1") } else { (accel, "") };
     let out = common::temp(&format!("tiny-{accel}-{method}-{indirect}.exr"));
     let _ = std::fs::remove_file(&out);
     let args = [
@@ -210,8 +213,13 @@ fn render_tiny(accel: &str, method: &str, indirect: &str) {
         "--indirect",
         indirect,
     ];
-    let stdout = common::ok(&args);
-    assert!(out.exists(), "{args:?} wrote no image: {stdout}");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_radioray"))
+        .args(args)
+        .env("RADIORAY_SCENE_ADDRESSES", addresses)
+        .output()
+        .expect("run radioray");
+    assert!(run.status.success(), "{args:?}: {}", String::from_utf8_lossy(&run.stderr));
+    assert!(out.exists(), "{args:?} wrote no image: {}", String::from_utf8_lossy(&run.stdout));
 }
 
 /// The rays bench's kernel with both traversals (it casts its rays with each the device has).
@@ -240,7 +248,8 @@ fn bench_tiny() {
 // Every kernel once, tiny, one test per traversal and pass-2 variant so the test threads
 // run them side by side: pass 1's vertex radiosity and photons, the reduction, the vertex
 // gather (`vertex`), pass 2 with each indirect mode, the path tracer, the rays bench, each
-// with both traversals, and the probe (below; its ray-query variant in tests/rayquery.rs).
+// with both traversals, pass 1, pass 2 and the path tracer reading the scene through device
+// addresses (the ray-query kernels do too), and the probe (below; its ray-query variant in tests/rayquery.rs).
 // ci/test.sh runs them again under synchronization validation and under GPU-assisted
 // validation (all but `face` and `gather`, pass-2 variants whose code the others hold:
 // instrumented pipelines take 20-90 s each to compile on lavapipe), so every kernel runs
@@ -267,6 +276,8 @@ every_kernel! {
     kernels_rayquery_gather: "rayquery", "radioray", "gather";
     kernels_rayquery_adaptive: "rayquery", "radioray", "adaptive";
     kernels_rayquery_path: "rayquery", "path", "patch";
+    kernels_addressed_patch: "addressed", "radioray", "patch";
+    kernels_addressed_path: "addressed", "path", "patch";
 }
 
 #[test]

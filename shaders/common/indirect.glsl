@@ -138,9 +138,14 @@ vec3 patch_irradiance(Primitive prim, uint side, vec3 x, inout uint rays) {
 }
 
 // Each cluster triangle's nodes (xyz), found through p1.w (index + 1 as bits).
-layout(std430, set = 0, binding = BINDING_TRIANGLE_NODES) readonly buffer TriangleNodeBuffer { uvec4 triangle_nodes[]; };
-// The term per node and side (index 2 node + side): rgb irradiance.
-layout(std430, set = 0, binding = BINDING_NODE_INDIRECT) readonly buffer NodeIndirectBuffer { vec4 node_indirect[]; };
+// The term per node and side (index 2 node + side): rgb irradiance. Both grow with the
+// mesh (scene_buffers.glsl's SCENE_ARRAY).
+SCENE_ARRAY(uvec4, triangle_nodes, BINDING_TRIANGLE_NODES, 16)
+SCENE_ARRAY(vec4, node_indirect, BINDING_NODE_INDIRECT, 16)
+#ifdef SCENE_ADDRESSES
+#define triangle_nodes SCENE_ARRAY_AT(uvec4, triangle_nodes)
+#define node_indirect SCENE_ARRAY_AT(vec4, node_indirect)
+#endif
 
 // Index + 1 of the primitive's node record; 0 where it has none (not a cluster triangle).
 uint node_record(Primitive prim) {
@@ -150,7 +155,7 @@ uint node_record(Primitive prim) {
 // The nodes' term at x on a cluster triangle, by x's barycentric coordinates (clamped to
 // the triangle, so a point off it by rounding reads its nearest edge).
 vec3 node_irradiance(Primitive prim, uint record, uint side, vec3 x) {
-    uvec4 nodes = triangle_nodes[record - 1u];
+    uvec4 corners = triangle_nodes[record - 1u];
     vec3 e1 = prim.p1.xyz, e2 = prim.p2.xyz, d = x - prim.p0.xyz;
     float d00 = dot(e1, e1), d01 = dot(e1, e2), d11 = dot(e2, e2);
     float d20 = dot(d, e1), d21 = dot(d, e2);
@@ -162,8 +167,8 @@ vec3 node_irradiance(Primitive prim, uint record, uint side, vec3 x) {
         uv /= uv.x + uv.y;
         w0 = 0.0;
     }
-    return w0 * node_indirect[2u * nodes.x + side].rgb + uv.x * node_indirect[2u * nodes.y + side].rgb
-         + uv.y * node_indirect[2u * nodes.z + side].rgb;
+    return w0 * node_indirect[2u * corners.x + side].rgb + uv.x * node_indirect[2u * corners.y + side].rgb
+         + uv.y * node_indirect[2u * corners.z + side].rgb;
 }
 
 // The indirect radiosity at diffuse point x (normal n, facing the viewer) on `side` of

@@ -36,6 +36,17 @@ struct Primitive {
     uint object;
 };
 
+// Where the arrays that grow with the scene start in device memory (scene_buffers.glsl
+// under SCENE_ADDRESSES); uvec2 = (low, high) 32 bits of a VkDeviceAddress.
+struct SceneAddresses {
+    uvec2 nodes;
+    uvec2 primitives;
+    uvec2 uvs;
+    uvec2 texels;
+    uvec2 triangle_nodes;
+    uvec2 node_indirect;
+};
+
 struct Material {
     vec4 diffuse;       // rho (rgb), w = base-colour texture index + 1 (0: none)
     vec4 emission;      // L_e radiance (rgb), front side only

@@ -9,6 +9,9 @@ use gpu_allocator::MemoryLocation;
 use super::context::{GpuContext, Shared};
 use crate::error::{Error, Result, VkContext};
 
+/// The largest staging copy of an upload (bytes).
+const UPLOAD_CHUNK: usize = 32 << 20;
+
 /// A Vulkan buffer and its memory, freed on Drop.
 pub struct Buffer {
     shared: Arc<Shared>,
@@ -123,6 +126,69 @@ impl Buffer {
         Self::new(ctx, name, size, usage, MemoryLocation::GpuOnly)
     }
 
+    /// Checks one of the arrays that grow with the scene before creating it: against
+    /// maxStorageBufferRange where the kernels bind it, else against the device's
+    /// maxBufferSize and its device-local memory (the kernels read it through its address).
+    pub fn check_scene_array_size(ctx: &GpuContext, name: &str, size: u64) -> Result<()> {
+        if !ctx.scene_addresses() {
+            let limit = ctx.info.max_storage_buffer_range as u64;
+            if size > limit {
+                let why = if ctx.buffer_device_address {
+                    "RADIORAY_SCENE_ADDRESSES=0 keeps it a bound storage buffer; unset it".to_string()
+                } else {
+                    format!(
+                        "{} has no bufferDeviceAddress feature to read it past that limit; use a smaller scene \
+                         (fewer primitives) or another device",
+                        ctx.info.name
+                    )
+                };
+                return Err(Error::Input(format!(
+                    "the scene is too large for this device: buffer '{name}' needs {size} bytes, above \
+                     maxStorageBufferRange = {limit} bytes of {}; {why}",
+                    ctx.info.name
+                )));
+            }
+            return Ok(());
+        }
+        let info = &ctx.info;
+        if let Some(limit) = info.max_buffer_size.filter(|&limit| size > limit) {
+            return Err(Error::Input(format!(
+                "the scene is too large for this device: buffer '{name}' needs {size} bytes, above maxBufferSize = \
+                 {limit} bytes of {}; use a smaller scene (fewer primitives) or a device with a larger limit",
+                info.name
+            )));
+        }
+        if info.device_local_bytes > 0 && size > info.device_local_bytes {
+            return Err(Error::Input(format!(
+                "the scene is too large for this device: buffer '{name}' needs {size} bytes ({} MiB), more than the \
+                 {} MiB of device memory of {}; use a smaller scene or a device with more memory",
+                size >> 20,
+                info.device_local_bytes >> 20,
+                info.name
+            )));
+        }
+        Ok(())
+    }
+
+    /// One of the arrays that grow with the scene (nodes, primitives, texture coordinates,
+    /// texels, mesh-cluster nodes), holding `data`: a storage buffer whose device address
+    /// the kernels read it through where [`GpuContext::scene_addresses`], so it may exceed
+    /// maxStorageBufferRange.
+    pub fn scene_array_with<T: bytemuck::Pod>(ctx: &GpuContext, name: &str, data: &[T]) -> Result<Buffer> {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        let size = (bytes.len() as u64).max(16);
+        Self::check_scene_array_size(ctx, name, size)?;
+        let mut usage = vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::TRANSFER_DST
+            | vk::BufferUsageFlags::TRANSFER_SRC;
+        if ctx.buffer_device_address {
+            usage |= vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS;
+        }
+        let buffer = Self::new(ctx, name, size, usage, MemoryLocation::GpuOnly)?;
+        buffer.upload(ctx, bytes)?;
+        Ok(buffer)
+    }
+
     /// A zero-filled storage buffer of `size` bytes.
     pub fn storage(ctx: &GpuContext, name: &str, size: u64) -> Result<Buffer> {
         let buffer = Self::new_storage(ctx, name, size)?;
@@ -155,21 +221,28 @@ impl Buffer {
         if bytes.is_empty() {
             return Ok(());
         }
+        // Through one staging buffer of at most UPLOAD_CHUNK bytes, so a scene's arrays of
+        // hundreds of MiB cost no second whole copy in host-visible memory.
+        let chunk = bytes.len().min(UPLOAD_CHUNK);
         let mut staging = Self::new(
             ctx,
             &format!("{} staging", self.name),
-            bytes.len() as u64,
+            chunk as u64,
             vk::BufferUsageFlags::TRANSFER_SRC,
             MemoryLocation::CpuToGpu,
         )?;
-        staging.mapped_mut()?[..bytes.len()].copy_from_slice(bytes);
-        let (src, dst, size) = (staging.raw, self.raw, bytes.len() as u64);
-        ctx.submit(&format!("upload {}", self.name), |device, cmd| unsafe {
-            // Earlier dispatches may still read or write the range (write-after-read/-write).
-            compute_to_transfer(device, cmd);
-            device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: 0, dst_offset: offset, size }]);
-            transfer_to_compute(device, cmd);
-        })
+        for (i, piece) in bytes.chunks(chunk).enumerate() {
+            staging.mapped_mut()?[..piece.len()].copy_from_slice(piece);
+            let (src, dst, size) = (staging.raw, self.raw, piece.len() as u64);
+            let dst_offset = offset + (i * chunk) as u64;
+            ctx.submit(&format!("upload {}", self.name), |device, cmd| unsafe {
+                // Earlier dispatches may still read or write the range (write-after-read/-write).
+                compute_to_transfer(device, cmd);
+                device.cmd_copy_buffer(cmd, src, dst, &[vk::BufferCopy { src_offset: 0, dst_offset, size }]);
+                transfer_to_compute(device, cmd);
+            })?;
+        }
+        Ok(())
     }
 
     /// Copies the whole buffer back to the host.

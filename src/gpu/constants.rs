@@ -64,6 +64,11 @@ pub mod binding {
     /// model's irradiance, the probability of correcting it, and the source radiosity the
     /// form factors already count there (src/radiosity/model.rs).
     pub const PATCH_MODEL: u32 = 29;
+    /// The device addresses of the arrays that grow with the scene (shaders/common/
+    /// scene_buffers.glsl under SCENE_ADDRESSES): where the device has bufferDeviceAddress,
+    /// NODES, PRIMITIVES, UVS, TEXELS, TRIANGLE_NODES and NODE_INDIRECT are read through
+    /// these instead of being bound, so no binding's range limits a scene.
+    pub const SCENE_ADDRESSES: u32 = 30;
 }
 
 /// Modes of the probe kernel (shaders/probe.comp; `PROBE_*` in the shaders). Random
@@ -170,6 +175,7 @@ pub const GLSL: &[(&str, u32)] = &[
     ("BINDING_CAUSTIC_PHOTONS", binding::CAUSTIC_PHOTONS),
     ("BINDING_DEPTH_CUT", binding::DEPTH_CUT),
     ("BINDING_PATCH_MODEL", binding::PATCH_MODEL),
+    ("BINDING_SCENE_ADDRESSES", binding::SCENE_ADDRESSES),
     ("MAX_SOURCE_VERTICES", MAX_SOURCE_VERTICES),
     ("PATCH_ALL_LINKS", patch_link::ALL),
     ("PATCH_NO_CENTROID", patch_link::NO_CENTROID),

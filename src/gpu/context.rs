@@ -118,6 +118,14 @@ pub struct DeviceInfo {
     /// everything: VK_KHR_ray_query, VK_KHR_acceleration_structure (and its
     /// VK_KHR_deferred_host_operations), bufferDeviceAddress.
     pub ray_query_missing: Option<String>,
+    /// Whether the device has the bufferDeviceAddress feature: the kernels then read the
+    /// arrays that grow with the scene through device addresses, beyond
+    /// maxStorageBufferRange (src/gpu/shaders.rs, `_da` variants).
+    pub buffer_device_address: bool,
+    /// The largest buffer the device creates (Vulkan 1.3's maxBufferSize; None before 1.3).
+    pub max_buffer_size: Option<u64>,
+    /// The size of the largest device-local memory heap, in bytes.
+    pub device_local_bytes: u64,
 }
 
 impl DeviceInfo {
@@ -232,6 +240,32 @@ pub struct GpuContext {
     /// The traversal kernels use: `--accel` resolved against the device (see
     /// [`GpuContext::set_accel`]).
     pub(crate) accel: AccelKind,
+    /// Whether the kernels read the arrays that grow with the scene through device addresses (see
+    /// [`GpuContext::scene_addresses`]); chosen per scene as it is prepared.
+    scene_addresses: std::sync::atomic::AtomicBool,
+    /// [`GpuContext::force_scene_addresses`]: 0 none, 1 bound, 2 addressed.
+    scene_addresses_forced: std::sync::atomic::AtomicU8,
+    /// Whether the device was created with bufferDeviceAddress (for addresses or ray queries).
+    pub(crate) buffer_device_address: bool,
+}
+
+/// `RADIORAY_SCENE_ADDRESSES=1` reads the scene's arrays through device addresses whatever
+/// their size, `0` never (the tests and benchmarks of both paths); unset, they are read so
+/// only where one exceeds maxStorageBufferRange.
+fn scene_addresses_forced() -> Option<bool> {
+    match std::env::var("RADIORAY_SCENE_ADDRESSES").as_deref() {
+        Ok("1") => Some(true),
+        Ok("0") => Some(false),
+        _ => None,
+    }
+}
+
+fn forced_code(forced: Option<bool>) -> u8 {
+    match forced {
+        None => 0,
+        Some(false) => 1,
+        Some(true) => 2,
+    }
 }
 
 fn load_entry() -> Result<ash::Entry> {
@@ -339,6 +373,14 @@ fn query_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, De
             .map(|(i, f)| (i as u32, f.timestamp_valid_bits));
         let text = |s: std::result::Result<&CStr, ()>| s.map(|c| c.to_string_lossy().into_owned()).unwrap_or_default();
         let ray_query_missing = ray_query_missing(instance, pd, props.api_version);
+        let (buffer_device_address, max_buffer_size) = address_support(instance, pd, props.api_version);
+        let memory = unsafe { instance.get_physical_device_memory_properties(pd) };
+        let device_local_bytes = memory.memory_heaps[..memory.memory_heap_count as usize]
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+            .unwrap_or(0);
         out.push((
             pd,
             DeviceInfo {
@@ -358,6 +400,9 @@ fn query_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, De
                 compute_queue_family: compute.map(|c| c.0),
                 timestamp_valid_bits: compute.map(|c| c.1).unwrap_or(0),
                 ray_query_missing,
+                buffer_device_address,
+                max_buffer_size,
+                device_local_bytes,
             },
         ));
     }
@@ -367,6 +412,24 @@ fn query_devices(instance: &ash::Instance) -> Result<Vec<(vk::PhysicalDevice, De
 /// The device extensions `--accel rayquery` enables.
 const RAY_QUERY_EXTENSIONS: [&CStr; 3] =
     [ash::khr::ray_query::NAME, ash::khr::acceleration_structure::NAME, ash::khr::deferred_host_operations::NAME];
+
+/// Whether the device has bufferDeviceAddress (an optional feature of Vulkan 1.2), and its
+/// maxBufferSize where it reports one (Vulkan 1.3).
+fn address_support(instance: &ash::Instance, pd: vk::PhysicalDevice, api_version: u32) -> (bool, Option<u64>) {
+    if api_version < vk::API_VERSION_1_2 {
+        return (false, None);
+    }
+    let mut v12 = vk::PhysicalDeviceVulkan12Features::default();
+    let mut features = vk::PhysicalDeviceFeatures2::default().push_next(&mut v12);
+    unsafe { instance.get_physical_device_features2(pd, &mut features) };
+    let max_buffer_size = (api_version >= vk::API_VERSION_1_3).then(|| {
+        let mut m4 = vk::PhysicalDeviceMaintenance4Properties::default();
+        let mut props = vk::PhysicalDeviceProperties2::default().push_next(&mut m4);
+        unsafe { instance.get_physical_device_properties2(pd, &mut props) };
+        m4.max_buffer_size
+    });
+    (v12.buffer_device_address == vk::TRUE, max_buffer_size)
+}
 
 /// What the device lacks for ray queries, in words, or None if it has it all.
 fn ray_query_missing(instance: &ash::Instance, pd: vk::PhysicalDevice, api_version: u32) -> Option<String> {
@@ -582,12 +645,17 @@ impl GpuContext {
         let mut accel_features =
             vk::PhysicalDeviceAccelerationStructureFeaturesKHR::default().acceleration_structure(true);
         let mut query_features = vk::PhysicalDeviceRayQueryFeaturesKHR::default().ray_query(true);
+        // Enabled wherever the device has it: a scene past maxStorageBufferRange needs it,
+        // and that is known only once a scene is prepared.
+        let buffer_device_address = info.buffer_device_address;
         let mut v12_features = vk::PhysicalDeviceVulkan12Features::default().buffer_device_address(true);
         let mut device_info =
             vk::DeviceCreateInfo::default().queue_create_infos(&queue_info).enabled_extension_names(&extension_names);
         if ray_query {
-            device_info =
-                device_info.push_next(&mut accel_features).push_next(&mut query_features).push_next(&mut v12_features);
+            device_info = device_info.push_next(&mut accel_features).push_next(&mut query_features);
+        }
+        if buffer_device_address {
+            device_info = device_info.push_next(&mut v12_features);
         }
         let device = unsafe { instance.create_device(physical, &device_info, None) }.vk("vkCreateDevice")?;
         partial.device = Some(device.clone());
@@ -598,8 +666,9 @@ impl GpuContext {
                 device: device.clone(),
                 physical_device: physical,
                 debug_settings: Default::default(),
-                // Acceleration-structure inputs and storage are addressed by device address.
-                buffer_device_address: ray_query,
+                // The scene's growing arrays, and acceleration-structure inputs and storage,
+                // are addressed by device address.
+                buffer_device_address,
                 allocation_sizes: Default::default(),
             })
             .map_err(|e| Error::Gpu(format!("creating the memory allocator failed: {e}")))?,
@@ -636,7 +705,59 @@ impl GpuContext {
         shared.name(shared.queue, "radioray compute queue");
         shared.name(shared.command_pool, "radioray command pool");
         shared.name(shared.pipeline_cache, "radioray pipeline cache");
-        Ok(GpuContext { shared, info, validation, accel })
+        let scene_addresses = std::sync::atomic::AtomicBool::new(false);
+        let scene_addresses_forced = std::sync::atomic::AtomicU8::new(forced_code(scene_addresses_forced()));
+        Ok(GpuContext {
+            shared,
+            info,
+            validation,
+            accel,
+            scene_addresses,
+            scene_addresses_forced,
+            buffer_device_address,
+        })
+    }
+
+    /// Whether the kernels read the arrays that grow with the scene (nodes, primitives,
+    /// texture coordinates, texels, mesh-cluster nodes) through buffer device addresses, so
+    /// that device memory, not maxStorageBufferRange, bounds a scene (the `_da` and `_rq`
+    /// kernels of src/gpu/shaders.rs). Ray queries always do; the compute traversal does for
+    /// the scene [`GpuContext::choose_scene_addresses`] chose it for.
+    pub fn scene_addresses(&self) -> bool {
+        self.accel == AccelKind::RayQuery || self.scene_addresses.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Chooses how the kernels read the next scene, whose largest growing array has
+    /// `largest` bytes: bound as storage buffers where it fits maxStorageBufferRange (on
+    /// lavapipe bound reads trace 25-30 % more rays per second than addressed ones), through
+    /// device addresses where it does not and the device has bufferDeviceAddress.
+    /// `RADIORAY_SCENE_ADDRESSES` = 1 or 0 forces either.
+    pub fn choose_scene_addresses(&self, largest: u64) -> Result<()> {
+        let forced = match self.scene_addresses_forced.load(std::sync::atomic::Ordering::Relaxed) {
+            1 => Some(false),
+            2 => Some(true),
+            _ => None,
+        };
+        let wanted = match forced {
+            Some(true) if !self.buffer_device_address => {
+                return Err(Error::Input(format!(
+                    "device addresses were asked for (RADIORAY_SCENE_ADDRESSES=1), but {} has no \
+                     bufferDeviceAddress feature; unset it",
+                    self.info.name
+                )))
+            }
+            Some(forced) => forced,
+            None => self.buffer_device_address && largest > self.info.max_storage_buffer_range as u64,
+        };
+        self.scene_addresses.store(wanted, std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Forces how the scenes prepared from now on are read (Some(true): through device
+    /// addresses, Some(false): bound), or lets their size choose (None); as
+    /// `RADIORAY_SCENE_ADDRESSES`, which sets it at creation.
+    pub fn force_scene_addresses(&self, forced: Option<bool>) {
+        self.scene_addresses_forced.store(forced_code(forced), std::sync::atomic::Ordering::Relaxed);
     }
 
     /// Whether the device was created with ray queries (so `set_accel(RayQuery)` works).

@@ -111,6 +111,20 @@ pub struct GpuTriangleUv {
     pub c: [f32; 4],
 }
 
+/// Where the arrays that grow with the scene start in device memory, for the kernels'
+/// device-address variants (shaders/common/scene_buffers.glsl): each a VkDeviceAddress as
+/// (low, high) 32-bit words, as GLSL's uvec2 buffer references read it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct GpuSceneAddresses {
+    pub nodes: [u32; 2],
+    pub primitives: [u32; 2],
+    pub uvs: [u32; 2],
+    pub texels: [u32; 2],
+    pub triangle_nodes: [u32; 2],
+    pub node_indirect: [u32; 2],
+}
+
 /// A source surface: a planar convex polygon that lights the scene through a
 /// ray-traced form factor.
 #[repr(C)]

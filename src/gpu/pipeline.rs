@@ -224,6 +224,16 @@ impl ComputeKernel {
         // Buffers for bindings the set does not have (the primitive map, for a kernel of the
         // compute traversal) are left out; the map brings its TLAS along.
         let buffers: Vec<(u32, &Buffer)> = buffers.iter().copied().filter(|(b, _)| self.bindings.contains(b)).collect();
+        // A scene's array past the limit is read through its device address; binding it would
+        // be invalid usage (src/gpu/context.rs, choose_scene_addresses).
+        let limit = ctx.info.max_storage_buffer_range as u64;
+        if let Some((_, big)) = buffers.iter().find(|(_, buf)| buf.size > limit) {
+            return Err(Error::Gpu(format!(
+                "kernel '{}' binds buffer '{}' of {} bytes, above maxStorageBufferRange = {limit}; the scene was \
+                 prepared for another kernel variant (prepare it again before rendering)",
+                self.name, big.name, big.size
+            )));
+        }
         if let Some((_, map)) = buffers.iter().find(|(b, _)| *b == ACCEL_PRIMS_BINDING) {
             if map.attached_tlas == vk::AccelerationStructureKHR::null() {
                 return Err(Error::Gpu(format!(

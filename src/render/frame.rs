@@ -28,6 +28,9 @@ pub struct RenderStats {
     pub accel: &'static str,
     /// `rayquery`: wall time of the driver's acceleration-structure build (part of the upload).
     pub accel_build_ms: Option<f64>,
+    /// The kernels read the scene's growing arrays through device addresses (a scene past
+    /// maxStorageBufferRange, or `--accel rayquery`), not bound.
+    pub scene_addresses: bool,
     /// Wall time of the one upload of the scene and BVH.
     pub upload_ms: f64,
     /// GPU time of pass 1's dispatches and of the energy reduction, None without
@@ -171,6 +174,7 @@ pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> R
     stats.bvh_build_ms = prepared.bvh.stats.build_seconds * 1e3;
     stats.upload_ms = prepared.upload_ms;
     stats.accel = renderer.ctx.accel().name();
+    stats.scene_addresses = renderer.ctx.scene_addresses();
     stats.accel_build_ms = prepared.buffers.accel.as_ref().map(|a| a.build_ms);
     Ok(prepared)
 }

@@ -309,7 +309,7 @@ impl<R: BorrowMut<Renderer>> Session<R> {
             }
             if self.prepared.arrays.node_count > 0 {
                 let nodes = crate::radiosity::nodes::node_irradiance(&self.prepared.arrays, &pass1.patches, &values);
-                buffers.node_indirect = Buffer::storage_with(ctx, "node indirect", &nodes)?;
+                buffers.set_node_indirect(ctx, &nodes)?;
             }
             let mut caustics = pass1.caustics.clone();
             caustics.photons.iter_mut().for_each(|p| p.power_normal[..3].iter_mut().for_each(|c| *c *= scale));

@@ -4,7 +4,9 @@
 use super::arrays::SceneArrays;
 use crate::bvh::Bvh;
 use crate::error::Result;
-use crate::gpu::layout::{GpuFaceIndirect, GpuFacePatches, GpuFrame, GpuPatchIndirect, GpuPatchModel};
+use crate::gpu::layout::{
+    GpuFaceIndirect, GpuFacePatches, GpuFrame, GpuPatchIndirect, GpuPatchModel, GpuSceneAddresses,
+};
 use crate::gpu::{AccelKind, AccelStructure, Buffer, GpuContext};
 use crate::radiosity::caustics::CausticMap;
 
@@ -52,6 +54,10 @@ pub struct SceneBuffers {
     pub caustic_photons: Buffer,
     /// The driver's acceleration structures of the same primitives, under `--accel rayquery`.
     pub accel: Option<AccelStructure>,
+    /// The device addresses of nodes, primitives, uvs, texels, triangle_nodes and
+    /// node_indirect (`GpuSceneAddresses`), which the device-address kernels read them
+    /// through; written whenever one of them is replaced (`set_node_indirect`).
+    pub addresses: Buffer,
 }
 
 impl SceneBuffers {
@@ -61,11 +67,24 @@ impl SceneBuffers {
             AccelKind::RayQuery => Some(AccelStructure::build(ctx, &bvh.primitives)?),
             AccelKind::Bvh => None,
         };
-        Ok(SceneBuffers {
+        let nodes = Buffer::scene_array_with(ctx, "bvh nodes", &bvh.nodes)?;
+        let primitives = Buffer::scene_array_with(ctx, "primitives", &bvh.primitives)?;
+        let uvs = Buffer::scene_array_with(ctx, "triangle texture coordinates", &arrays.uvs)?;
+        let texels = Buffer::scene_array_with(ctx, "texels", &arrays.texels)?;
+        let triangle_nodes = Buffer::scene_array_with(ctx, "triangle nodes", &arrays.triangle_nodes)?;
+        let node_indirect =
+            Buffer::scene_array_with(ctx, "node indirect", &vec![[0f32; 4]; 2 * arrays.node_count.max(1) as usize])?;
+        let addresses = Buffer::storage(ctx, "scene addresses", std::mem::size_of::<GpuSceneAddresses>() as u64)?;
+        let buffers = SceneBuffers {
+            nodes,
+            primitives,
+            uvs,
+            texels,
+            triangle_nodes,
+            node_indirect,
+            addresses,
             accel,
             frame: Buffer::storage_with(ctx, "frame", std::slice::from_ref(frame))?,
-            nodes: Buffer::storage_with(ctx, "bvh nodes", &bvh.nodes)?,
-            primitives: Buffer::storage_with(ctx, "primitives", &bvh.primitives)?,
             materials: Buffer::storage_with(ctx, "materials", &arrays.materials)?,
             sources: Buffer::storage_with(ctx, "source surfaces", &arrays.sources)?,
             point_lights: Buffer::storage_with(ctx, "point lights", &arrays.point_lights)?,
@@ -74,9 +93,7 @@ impl SceneBuffers {
                 "indirect component",
                 (arrays.faces.len().max(1) * std::mem::size_of::<GpuFaceIndirect>()) as u64,
             )?,
-            texels: Buffer::storage_with(ctx, "texels", &arrays.texels)?,
             textures: Buffer::storage_with(ctx, "textures", &arrays.textures)?,
-            uvs: Buffer::storage_with(ctx, "triangle texture coordinates", &arrays.uvs)?,
             samples: Buffer::storage_with(ctx, "sample points", &arrays.samples)?,
             faces: Buffer::storage_with(ctx, "faces", &super::arrays::gpu_faces(arrays))?,
             sample_unshot: Buffer::storage(ctx, "sample unshot radiosity", arrays.samples.len() as u64 * 32)?,
@@ -88,11 +105,43 @@ impl SceneBuffers {
             )?,
             patch_indirect: Buffer::storage_with(ctx, "patch indirect", &[GpuPatchIndirect::default(); 2])?,
             patch_model: Buffer::storage_with(ctx, "patch model", &[GpuPatchModel::default(); 2])?,
-            triangle_nodes: Buffer::storage_with(ctx, "triangle nodes", &arrays.triangle_nodes)?,
-            node_indirect: Buffer::storage(ctx, "node indirect", (2 * arrays.node_count.max(1)) as u64 * 16)?,
             caustic_cells: Buffer::storage_with(ctx, "caustic cells", &CausticMap::default().cell_bytes())?,
             caustic_photons: Buffer::storage_with(ctx, "caustic photons", &CausticMap::default().photon_records())?,
-        })
+        };
+        buffers.write_addresses(ctx)?;
+        Ok(buffers)
+    }
+
+    /// Writes where the addressed arrays live now (nothing to write on a device without
+    /// bufferDeviceAddress: its kernels bind them).
+    fn write_addresses(&self, ctx: &GpuContext) -> Result<()> {
+        if !ctx.buffer_device_address {
+            return Ok(());
+        }
+        let split = |b: &Buffer| {
+            let a = b.device_address(ctx);
+            [a as u32, (a >> 32) as u32]
+        };
+        let addresses = GpuSceneAddresses {
+            nodes: split(&self.nodes),
+            primitives: split(&self.primitives),
+            uvs: split(&self.uvs),
+            texels: split(&self.texels),
+            triangle_nodes: split(&self.triangle_nodes),
+            node_indirect: split(&self.node_indirect),
+        };
+        self.addresses.upload(ctx, bytemuck::bytes_of(&addresses))
+    }
+
+    /// Replaces the mesh clusters' term per node and side (pass 1's result), in place where
+    /// it has the size of the last one, else in a new buffer whose address is written.
+    pub fn set_node_indirect(&mut self, ctx: &GpuContext, values: &[[f32; 4]]) -> Result<()> {
+        let bytes: &[u8] = bytemuck::cast_slice(values);
+        if bytes.len() as u64 == self.node_indirect.size {
+            return self.node_indirect.upload(ctx, bytes);
+        }
+        self.node_indirect = Buffer::scene_array_with(ctx, "node indirect", values)?;
+        self.write_addresses(ctx)
     }
 
     /// (binding, buffer) pairs of pass 1's results, as pass 2's indirect variants read them.
@@ -126,6 +175,7 @@ impl SceneBuffers {
             (binding::TEXELS, &self.texels),
             (binding::TEXTURES, &self.textures),
             (binding::UVS, &self.uvs),
+            (binding::SCENE_ADDRESSES, &self.addresses),
         ];
         if let Some(accel) = &self.accel {
             set.push((binding::ACCEL_PRIMS, &accel.prims));

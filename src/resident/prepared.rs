@@ -54,25 +54,34 @@ pub fn frame_constants(camera: &Camera, settings: &RenderSettings, sources: usiz
     }
 }
 
-/// Fails before the (possibly long) BVH build if a buffer would exceed the device's
-/// maxStorageBufferRange; the error names the buffer and the limit.
+/// Fails before the (possibly long) BVH build if a buffer would exceed what the device
+/// allows: maxStorageBufferRange for a bound buffer, maxBufferSize and device memory for the
+/// arrays that grow with the scene where the kernels read them through device addresses.
+/// The error names the buffer and the limit.
 fn check_buffer_limits(ctx: &crate::gpu::GpuContext, arrays: &SceneArrays, camera: &Camera) -> Result<()> {
     use std::mem::size_of;
     let n = arrays.primitives.len() as u64;
-    let sizes = [
+    let scene_arrays = [
         ("primitives", n * size_of::<GpuPrimitive>() as u64),
         // A node holds both children: at most n − 1 of them over n primitives (one for a lone leaf).
         ("bvh nodes", n.max(1) * size_of::<GpuBvhNode>() as u64),
+        ("texels", arrays.texels.len() as u64 * 4),
+        ("triangle texture coordinates", arrays.uvs.len() as u64 * 32),
+        ("triangle nodes", arrays.triangle_nodes.len() as u64 * 16),
+        ("node indirect", 2 * arrays.node_count as u64 * 16),
+    ];
+    ctx.choose_scene_addresses(scene_arrays.iter().map(|&(_, size)| size).max().unwrap_or(0))?;
+    for (name, size) in scene_arrays {
+        Buffer::check_scene_array_size(ctx, name, size)?;
+    }
+    let bound = [
         ("source surfaces", (arrays.sources.len() * size_of::<GpuSource>()) as u64),
         ("indirect component", (arrays.faces.len() * size_of::<GpuFaceIndirect>()) as u64),
         ("photon bins", crate::gpu::layout::photon::bin_words(arrays.faces.len() as u32) * 4),
         ("pass2 radiance", camera.width as u64 * camera.height as u64 * 16),
-        ("texels", arrays.texels.len() as u64 * 4),
         ("sample points", (arrays.samples.len() * size_of::<crate::gpu::layout::GpuSamplePoint>()) as u64),
-        ("triangle nodes", arrays.triangle_nodes.len() as u64 * 16),
-        ("node indirect", 2 * arrays.node_count as u64 * 16),
     ];
-    for (name, size) in sizes {
+    for (name, size) in bound {
         Buffer::check_storage_size(ctx, name, size)?;
     }
     // One-dimensional dispatches over sample points (pass 1's vertex steps, 64 a group) and

@@ -3,7 +3,7 @@
 use std::collections::HashMap;
 
 use crate::error::Result;
-use crate::gpu::{accel, shaders, ComputeKernel, DeviceRequest, GpuContext};
+use crate::gpu::{shaders, ComputeKernel, DeviceRequest, GpuContext};
 
 /// The device and every pipeline created on it so far.
 pub struct Renderer {
@@ -40,13 +40,10 @@ impl KernelCache {
         push_size: u32,
         specialization: &[(u32, u32)],
     ) -> Result<&ComputeKernel> {
-        let (name, spirv, ray_query) = shaders::variant(name, spirv, ctx.accel());
+        let (name, spirv, variant) = shaders::variant(name, spirv, ctx.accel(), ctx.scene_addresses());
         let key = (name, specialization.to_vec());
         if !self.kernels.contains_key(&key) {
-            let mut bindings = bindings.to_vec();
-            if ray_query {
-                bindings.extend([accel::TLAS_BINDING, accel::ACCEL_PRIMS_BINDING]);
-            }
+            let bindings = shaders::variant_bindings(bindings, variant);
             let kernel = ComputeKernel::new(ctx, name, spirv, &bindings, push_size, specialization)?;
             self.pipeline_seconds += kernel.creation_seconds;
             self.kernels.insert(key.clone(), kernel);
@@ -61,7 +58,7 @@ impl KernelCache {
         name: &'static str,
         specialization: &[(u32, u32)],
     ) -> Result<&ComputeKernel> {
-        let (name, _, _) = shaders::variant(name, &[], ctx.accel());
+        let (name, _, _) = shaders::variant(name, &[], ctx.accel(), ctx.scene_addresses());
         self.kernels
             .get(&(name, specialization.to_vec()))
             .ok_or_else(|| crate::Error::Gpu(format!("kernel '{name}' was used before it was created")))
