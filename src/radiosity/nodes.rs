@@ -5,6 +5,7 @@
 //! time they are bound (cheap: a fraction of a second at 10⁶ triangles), never cached.
 
 use glam::{DVec3, Vec3};
+use rayon::prelude::*;
 
 use super::patches::PatchLayout;
 use crate::gpu::layout::GpuPatchIndirect;
@@ -91,18 +92,12 @@ pub fn node_irradiance(arrays: &SceneArrays, layout: &PatchLayout, patches: &[Gp
         })
         .collect();
     // The clusters near each cell with nodes, gathered once per cell (nodes of one cell
-    // share them): 10⁶ triangles take a fraction of a second, not one grid walk per node.
+    // share them), then every node on its own: in parallel, each node's sum in the same
+    // order whatever the thread count, so the same bits.
+    let home_of = |k: usize| (node_object[k] != u32::MAX).then(|| (node_object[k], cell(node_at[k].0)));
     let mut near: std::collections::HashMap<(u32, glam::IVec3), Vec<usize>> = std::collections::HashMap::new();
-    let mut out = vec![[0.0f32; 4]; 2 * nodes];
-    for (k, &(x, normal_sum)) in node_at.iter().enumerate() {
-        if node_object[k] == u32::MAX {
-            continue;
-        }
-        let n = normal_sum.normalize_or_zero();
-        let mut sum = [DVec3::ZERO; 2];
-        let mut weight = 0.0;
-        let home = (node_object[k], cell(x));
-        let candidates = near.entry(home).or_insert_with(|| {
+    for home in (0..nodes).filter_map(home_of) {
+        near.entry(home).or_insert_with(|| {
             let mut list = Vec::new();
             for dz in -span..=span {
                 for dy in -span..=span {
@@ -115,7 +110,15 @@ pub fn node_irradiance(arrays: &SceneArrays, layout: &PatchLayout, patches: &[Gp
             }
             list
         });
-        for &f in candidates.iter() {
+    }
+    let mut out = vec![[0.0f32; 4]; 2 * nodes];
+    out.par_chunks_mut(2).enumerate().for_each(|(k, pair)| {
+        let Some(home) = home_of(k) else { return };
+        let (x, normal_sum) = node_at[k];
+        let n = normal_sum.normalize_or_zero();
+        let mut sum = [DVec3::ZERO; 2];
+        let mut weight = 0.0;
+        for &f in &near[&home] {
             let (centroid, normal, area, e) = &clusters[f];
             let d2 = (*centroid - x).length_squared() / (reach * reach);
             let facing = (n.dot(*normal) - NODE_COS) / (1.0 - NODE_COS);
@@ -127,16 +130,16 @@ pub fn node_irradiance(arrays: &SceneArrays, layout: &PatchLayout, patches: &[Gp
             sum[1] += w * e[1];
             weight += w;
         }
-        for side in 0..2 {
+        for (side, value) in pair.iter_mut().enumerate() {
             let (v, w) = if weight > 0.0 {
                 (sum[side] / weight, weight)
             } else {
                 let (s, a) = adjacent[2 * k + side];
                 (s / a.max(f64::MIN_POSITIVE), a)
             };
-            out[2 * k + side] = [v.x as f32, v.y as f32, v.z as f32, w as f32];
+            *value = [v.x as f32, v.y as f32, v.z as f32, w as f32];
         }
-    }
+    });
     out
 }
 
