@@ -2,7 +2,8 @@
 //! value per mesh vertex (node) and side, blended barycentrically over each cluster
 //! triangle (shaders/common/indirect.glsl, `node_irradiance`), so the term is continuous
 //! across the clusters of one mesh. Computed on the host from pass 1's patch results each
-//! time they are bound (cheap: a fraction of a second at 10⁶ triangles), never cached.
+//! time they are bound (cheap: a fraction of a second at 10⁶ triangles, in parallel over
+//! the nodes), never cached.
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
@@ -92,19 +93,24 @@ pub fn node_irradiance(arrays: &SceneArrays, layout: &PatchLayout, patches: &[Gp
         })
         .collect();
     // The clusters near each cell with nodes, gathered once per cell (nodes of one cell
-    // share them), then every node on its own: in parallel, each node's sum in the same
-    // order whatever the thread count, so the same bits.
+    // share them): those whose centroid lies within the kernel's reach of the cell's box,
+    // the only ones that can weigh for a node inside it (a third of the 5³ cells around).
+    // Then every node on its own: in parallel, each node's sum in the same order whatever
+    // the thread count, so the same bits.
     let home_of = |k: usize| (node_object[k] != u32::MAX).then(|| (node_object[k], cell(node_at[k].0)));
     let mut near: std::collections::HashMap<(u32, glam::IVec3), Vec<usize>> = std::collections::HashMap::new();
     for home in (0..nodes).filter_map(home_of) {
         near.entry(home).or_insert_with(|| {
+            let (lo, hi) = (home.1.as_dvec3() * h, (home.1 + 1).as_dvec3() * h);
             let mut list = Vec::new();
             for dz in -span..=span {
                 for dy in -span..=span {
                     for dx in -span..=span {
-                        if let Some(l) = grid.get(&(home.0, home.1 + glam::IVec3::new(dx, dy, dz))) {
-                            list.extend_from_slice(l);
-                        }
+                        let Some(l) = grid.get(&(home.0, home.1 + glam::IVec3::new(dx, dy, dz))) else { continue };
+                        list.extend(l.iter().filter(|&&f| {
+                            let c = clusters[f].0;
+                            (c - c.clamp(lo, hi)).length_squared() < reach * reach
+                        }));
                     }
                 }
             }
