@@ -473,9 +473,13 @@ fn render(args: RenderArgs) -> Result<()> {
     let ms = |v: Option<f64>| v.map_or("n/a".to_string(), |v| format!("{v:.1} ms"));
     let cache = if s.cache.is_empty() { String::new() } else { format!(" ({})", s.cache) };
     let pass2 = if args.scene.method == Method::Path { "path tracer" } else { "pass 2" };
-    let mut accel = match s.accel_build_ms {
-        Some(ms) => format!(", {} (built {ms:.1} ms)", s.accel),
-        None => format!(", {}", s.accel),
+    let mut accel = match (s.accel_build_ms, s.accel_bytes) {
+        (Some(ms), Some((bytes, built))) => {
+            let mib = |b: u64| b as f64 / (1 << 20) as f64;
+            format!(", {} (built {ms:.1} ms, {:.2} MiB compacted from {:.2})", s.accel, mib(bytes), mib(built))
+        }
+        (Some(ms), None) => format!(", {} (built {ms:.1} ms)", s.accel),
+        _ => format!(", {}", s.accel),
     };
     if s.scene_addresses {
         accel.push_str(", device addresses");

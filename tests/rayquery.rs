@@ -439,3 +439,31 @@ fn cli_renders_with_either_traversal_and_says_which() {
     assert_eq!(out.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("RADIORAY_ACCEL=sideways") && stderr.contains("auto, bvh or rayquery"), "{stderr}");
 }
+
+/// The BLASes are compacted after their build where the driver says the copy would be
+/// smaller (lavapipe's builds are exact, so there it is skipped unless forced by
+/// RADIORAY_COMPACT_BLAS=always): the compacted structures trace the image of the ones as
+/// built, bit for bit, with no validation message.
+#[test]
+fn compacted_blases_trace_the_image_of_the_blases_as_built() {
+    if common::skipped(common::Skip::RayQuery) {
+        return;
+    }
+    let render = |compact: &str| {
+        let out = common::temp(&format!("compact-{compact}.png"));
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_radioray"))
+            .args(["render", "-q", "--accel", "rayquery", "--width", "32", "--height", "32", "--spp", "1", "-o"])
+            .arg(&out)
+            .arg(common::repo_path("scenes/bumpy_ball.toml"))
+            .env("RADIORAY_COMPACT_BLAS", compact)
+            .env("RADIORAY_VALIDATION", "1")
+            .output()
+            .expect("run radioray");
+        let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
+        assert!(run.status.success(), "{compact}: {}", String::from_utf8_lossy(&run.stderr));
+        assert!(stdout.contains("compacted from"), "the summary gives the structures' sizes: {stdout}");
+        std::fs::read(&out).expect("image")
+    };
+    let (built, compacted) = (render(""), render("always"));
+    assert!(built == compacted, "the compacted BLASes trace another image");
+}

@@ -161,12 +161,15 @@ pub struct AccelStructure {
     structures: Vec<vk::AccelerationStructureKHR>,
     /// The TLAS (also the last of `structures`).
     pub(crate) tlas: vk::AccelerationStructureKHR,
-    /// Backing storage of the structures (kept alive with them).
+    /// Backing storage of the structures (kept alive with them), and its size.
     _storage: Vec<Buffer>,
+    sizes: Vec<u64>,
     /// `accel_prims` of rayquery.glsl.
     pub prims: Buffer,
-    /// Bytes of acceleration-structure storage (BLASes and TLAS).
+    /// Bytes of acceleration-structure storage (BLASes and TLAS), the BLASes compacted.
     pub bytes: u64,
+    /// The same before the BLASes were compacted (their build's sizes).
+    pub uncompacted_bytes: u64,
     /// Wall time of the build (inputs, driver build, wait).
     pub build_ms: f64,
 }
@@ -197,8 +200,10 @@ impl AccelStructure {
             structures: Vec::new(),
             tlas: vk::AccelerationStructureKHR::null(),
             _storage: Vec::new(),
+            sizes: Vec::new(),
             prims: Buffer::storage_with(ctx, "ray-query primitive map", &map)?,
             bytes: 0,
+            uncompacted_bytes: 0,
             build_ms: 0.0,
         };
 
@@ -208,6 +213,7 @@ impl AccelStructure {
         let mut counts: Vec<u32> = Vec::new();
         let mut scratch_sizes: Vec<u64> = Vec::new();
         let mut blases = Vec::new();
+        let mut built_sizes = Vec::new();
         for (k, input) in inputs.iter().enumerate() {
             let (geometry, count) = match &input.geometry {
                 Geometry::Triangles(t) => {
@@ -244,72 +250,30 @@ impl AccelStructure {
                     (g, b.len() as u32)
                 }
             };
+            let before = accel.bytes;
             let (handle, scratch) = accel.create(
                 ctx,
                 loader,
                 vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL,
                 geometry,
                 count,
-                &format!("BLAS {k}"),
+                &format!("BLAS {k} (as built)"),
             )?;
+            built_sizes.push(accel.bytes - before);
             geometries.push(geometry);
             counts.push(count);
             scratch_sizes.push(scratch);
             blases.push(handle);
         }
 
-        // The instances: identity transforms, the map's offset as custom index.
-        let mut instance_bytes = Vec::new();
-        let mut offset = 0u32;
-        for (input, handle) in inputs.iter().zip(&blases) {
-            let address = unsafe {
-                loader.get_acceleration_structure_device_address(
-                    &vk::AccelerationStructureDeviceAddressInfoKHR::default().acceleration_structure(*handle),
-                )
-            };
-            let identity: [f32; 12] = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
-            instance_bytes.extend(identity.iter().flat_map(|v| v.to_le_bytes()));
-            instance_bytes.extend((offset | (input.mask << 24)).to_le_bytes());
-            let flags = vk::GeometryInstanceFlagsKHR::TRIANGLE_FACING_CULL_DISABLE.as_raw();
-            instance_bytes.extend((flags << 24).to_le_bytes());
-            instance_bytes.extend(address.to_le_bytes());
-            offset += input.prims.len() as u32;
-        }
-        let instances = input_buffer(ctx, "ray-query instances", &instance_bytes)?;
-        let tlas_geometry = vk::AccelerationStructureGeometryKHR::default()
-            .geometry_type(vk::GeometryTypeKHR::INSTANCES)
-            .geometry(vk::AccelerationStructureGeometryDataKHR {
-                instances: vk::AccelerationStructureGeometryInstancesDataKHR::default()
-                    .array_of_pointers(false)
-                    .data(vk::DeviceOrHostAddressConstKHR { device_address: instances.device_address(ctx) }),
-            });
-        keep.push(instances);
-        let instance_count = blases.len() as u32;
-        let (tlas, tlas_scratch) = accel.create(
-            ctx,
-            loader,
-            vk::AccelerationStructureTypeKHR::TOP_LEVEL,
-            tlas_geometry,
-            instance_count,
-            "TLAS",
-        )?;
-        accel.tlas = tlas;
-        accel.prims.attached_tlas = tlas;
-
-        // One scratch buffer per build (the BLAS builds run together).
+        // The BLASes are built first, their compacted sizes written after the build; each that
+        // is smaller than built (the build's size is the driver's worst case for the input)
+        // is copied into a structure of that size, and the TLAS is built over the result.
+        // Lavapipe's builds are exact (no copy); desktop drivers' are not.
         let mut scratch_addresses = Vec::new();
-        for (k, size) in scratch_sizes.iter().chain([&tlas_scratch]).enumerate() {
-            let buffer = Buffer::with_usage(
-                ctx,
-                &format!("acceleration structure scratch {k}"),
-                size + scratch_align,
-                vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
-                MemoryLocation::GpuOnly,
-            )?;
-            scratch_addresses.push(buffer.device_address(ctx).next_multiple_of(scratch_align));
-            keep.push(buffer);
+        for (k, &size) in scratch_sizes.iter().enumerate() {
+            scratch_addresses.push(scratch(ctx, &mut keep, &format!("BLAS {k} scratch"), size, scratch_align)?);
         }
-
         let blas_infos: Vec<vk::AccelerationStructureBuildGeometryInfoKHR> = blases
             .iter()
             .enumerate()
@@ -325,38 +289,79 @@ impl AccelStructure {
             .collect();
         let blas_range_refs: Vec<&[vk::AccelerationStructureBuildRangeInfoKHR]> =
             blas_ranges.iter().map(|r| &r[..]).collect();
+        let compacted_sizes = accel.build_blases(ctx, loader, &blases, &blas_infos, &blas_range_refs)?;
+
+        // The compacted copies replace the BLASes as built, where they are smaller (or always,
+        // under RADIORAY_COMPACT_BLAS=always: the copy's test on a driver with exact builds).
+        let always = std::env::var("RADIORAY_COMPACT_BLAS").is_ok_and(|v| v == "always");
+        let mut compacted = blases.clone();
+        let mut copies = Vec::new();
+        for (k, (&size, &built)) in compacted_sizes.iter().zip(&built_sizes).enumerate() {
+            if size > 0 && (size < built || always) {
+                let copy = accel.allocate(
+                    ctx,
+                    loader,
+                    vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL,
+                    size,
+                    &format!("BLAS {k}"),
+                )?;
+                copies.push((blases[k], copy));
+                compacted[k] = copy;
+            }
+        }
+
+        // The instances: identity transforms, the map's offset as custom index.
+        let mut instance_bytes = Vec::new();
+        let mut offset = 0u32;
+        for (input, handle) in inputs.iter().zip(&compacted) {
+            let address = unsafe {
+                loader.get_acceleration_structure_device_address(
+                    &vk::AccelerationStructureDeviceAddressInfoKHR::default().acceleration_structure(*handle),
+                )
+            };
+            let identity: [f32; 12] = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+            instance_bytes.extend(identity.iter().flat_map(|v| v.to_le_bytes()));
+            instance_bytes.extend((offset | (input.mask << 24)).to_le_bytes());
+            let flags = vk::GeometryInstanceFlagsKHR::TRIANGLE_FACING_CULL_DISABLE.as_raw();
+            instance_bytes.extend((flags << 24).to_le_bytes());
+            instance_bytes.extend(address.to_le_bytes());
+            offset += input.prims.len() as u32;
+        }
+        let instances = input_buffer(ctx, "ray-query instances", &instance_bytes)?;
+        let tlas_geometry = tlas_geometry_of(instances.device_address(ctx));
+        keep.push(instances);
+        let instance_count = compacted.len() as u32;
+        let (tlas, tlas_scratch) = accel.create(
+            ctx,
+            loader,
+            vk::AccelerationStructureTypeKHR::TOP_LEVEL,
+            tlas_geometry,
+            instance_count,
+            "TLAS",
+        )?;
+        accel.tlas = tlas;
+        accel.prims.attached_tlas = tlas;
+        let tlas_scratch = scratch(ctx, &mut keep, "TLAS scratch", tlas_scratch, scratch_align)?;
         let tlas_info = [build_info(vk::AccelerationStructureTypeKHR::TOP_LEVEL, std::slice::from_ref(&tlas_geometry))
             .dst_acceleration_structure(tlas)
-            .scratch_data(vk::DeviceOrHostAddressKHR { device_address: scratch_addresses[blases.len()] })];
+            .scratch_data(vk::DeviceOrHostAddressKHR { device_address: tlas_scratch })];
         let tlas_range = [vk::AccelerationStructureBuildRangeInfoKHR::default().primitive_count(instance_count)];
-        ctx.submit("build acceleration structures", |device, cmd| unsafe {
-            if !blas_infos.is_empty() {
-                loader.cmd_build_acceleration_structures(cmd, &blas_infos, &blas_range_refs);
+        let uncompacted = accel.bytes - copies.iter().map(|(_, c)| accel.size_of(*c)).sum::<u64>();
+        ctx.submit("compact the BLASes and build the TLAS", |device, cmd| unsafe {
+            for &(src, dst) in &copies {
+                let copy = vk::CopyAccelerationStructureInfoKHR::default()
+                    .src(src)
+                    .dst(dst)
+                    .mode(vk::CopyAccelerationStructureModeKHR::COMPACT);
+                loader.cmd_copy_acceleration_structure(cmd, &copy);
             }
             // The TLAS build reads the BLASes; the kernels read the TLAS.
-            let barrier = [vk::MemoryBarrier::default()
-                .src_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_WRITE_KHR)
-                .dst_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_READ_KHR)];
-            device.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
-                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
-                vk::DependencyFlags::empty(),
-                &barrier,
-                &[],
-                &[],
-            );
+            as_barrier(device, cmd, vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR);
             loader.cmd_build_acceleration_structures(cmd, &tlas_info, &[&tlas_range]);
-            device.cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::DependencyFlags::empty(),
-                &barrier,
-                &[],
-                &[],
-            );
+            as_barrier(device, cmd, vk::PipelineStageFlags::COMPUTE_SHADER);
         })?;
+        accel.uncompacted_bytes = uncompacted;
+        accel.release(loader, &copies.iter().map(|(built, _)| *built).collect::<Vec<_>>());
         drop(keep);
         accel.build_ms = started.elapsed().as_secs_f64() * 1e3;
         Ok(accel)
@@ -383,36 +388,147 @@ impl AccelStructure {
                 &mut sizes,
             )
         };
+        let handle = self.allocate(ctx, loader, ty, sizes.acceleration_structure_size, name)?;
+        Ok((handle, sizes.build_scratch_size))
+    }
+
+    /// Creates one structure of `size` bytes over storage of its own, kept in `_storage`.
+    fn allocate(
+        &mut self,
+        ctx: &GpuContext,
+        loader: &ash::khr::acceleration_structure::Device,
+        ty: vk::AccelerationStructureTypeKHR,
+        size: u64,
+        name: &str,
+    ) -> Result<vk::AccelerationStructureKHR> {
         let storage = Buffer::with_usage(
             ctx,
             &format!("{name} storage"),
-            sizes.acceleration_structure_size.max(256),
+            size.max(256),
             vk::BufferUsageFlags::ACCELERATION_STRUCTURE_STORAGE_KHR | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
             MemoryLocation::GpuOnly,
         )?;
-        let create = vk::AccelerationStructureCreateInfoKHR::default()
-            .buffer(storage.raw)
-            .size(sizes.acceleration_structure_size)
-            .ty(ty);
+        let create = vk::AccelerationStructureCreateInfoKHR::default().buffer(storage.raw).size(size).ty(ty);
         let handle = unsafe { loader.create_acceleration_structure(&create, None) }
             .vk(&format!("vkCreateAccelerationStructureKHR ({name})"))?;
         ctx.shared.name(handle, name);
         self.structures.push(handle);
         self._storage.push(storage);
-        self.bytes += sizes.acceleration_structure_size;
-        Ok((handle, sizes.build_scratch_size))
+        self.sizes.push(size);
+        self.bytes += size;
+        Ok(handle)
+    }
+
+    /// The size a structure was created with.
+    fn size_of(&self, handle: vk::AccelerationStructureKHR) -> u64 {
+        self.structures.iter().position(|&s| s == handle).map_or(0, |i| self.sizes[i])
+    }
+
+    /// Destroys these structures and frees their storage (BLASes as built, once copied
+    /// compacted).
+    fn release(&mut self, loader: &ash::khr::acceleration_structure::Device, handles: &[vk::AccelerationStructureKHR]) {
+        for &h in handles {
+            let Some(i) = self.structures.iter().position(|&s| s == h) else { continue };
+            unsafe { loader.destroy_acceleration_structure(h, None) };
+            self.structures.remove(i);
+            self._storage.remove(i);
+            self.bytes -= self.sizes.remove(i);
+        }
+    }
+
+    /// Builds the BLASes (their geometry `infos` and `ranges`) and returns each one's
+    /// compacted size, written by the device after the build.
+    fn build_blases(
+        &self,
+        ctx: &GpuContext,
+        loader: &ash::khr::acceleration_structure::Device,
+        blases: &[vk::AccelerationStructureKHR],
+        infos: &[vk::AccelerationStructureBuildGeometryInfoKHR],
+        ranges: &[&[vk::AccelerationStructureBuildRangeInfoKHR]],
+    ) -> Result<Vec<u64>> {
+        if blases.is_empty() {
+            return Ok(Vec::new());
+        }
+        let device = ctx.device();
+        let n = blases.len() as u32;
+        let pool_info = vk::QueryPoolCreateInfo::default()
+            .query_type(vk::QueryType::ACCELERATION_STRUCTURE_COMPACTED_SIZE_KHR)
+            .query_count(n);
+        let pool = unsafe { device.create_query_pool(&pool_info, None) }.vk("vkCreateQueryPool (compacted sizes)")?;
+        let built = ctx.submit("build the BLASes", |device, cmd| unsafe {
+            device.cmd_reset_query_pool(cmd, pool, 0, n);
+            loader.cmd_build_acceleration_structures(cmd, infos, ranges);
+            // The size query reads what the builds wrote.
+            as_barrier(device, cmd, vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR);
+            loader.cmd_write_acceleration_structures_properties(
+                cmd,
+                blases,
+                vk::QueryType::ACCELERATION_STRUCTURE_COMPACTED_SIZE_KHR,
+                pool,
+                0,
+            );
+        });
+        let mut sizes = vec![0u64; blases.len()];
+        let read = built.and_then(|_| {
+            unsafe {
+                device.get_query_pool_results(
+                    pool,
+                    0,
+                    &mut sizes,
+                    vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+                )
+            }
+            .vk("vkGetQueryPoolResults (compacted sizes)")
+        });
+        unsafe { device.destroy_query_pool(pool, None) };
+        read?;
+        Ok(sizes)
     }
 }
 
+/// A build's description; BLASes may be compacted after their build (the TLAS, a few
+/// instances, is not worth it).
 fn build_info<'a>(
     ty: vk::AccelerationStructureTypeKHR,
     geometries: &'a [vk::AccelerationStructureGeometryKHR<'a>],
 ) -> vk::AccelerationStructureBuildGeometryInfoKHR<'a> {
+    let mut flags = vk::BuildAccelerationStructureFlagsKHR::PREFER_FAST_TRACE;
+    if ty == vk::AccelerationStructureTypeKHR::BOTTOM_LEVEL {
+        flags |= vk::BuildAccelerationStructureFlagsKHR::ALLOW_COMPACTION;
+    }
     vk::AccelerationStructureBuildGeometryInfoKHR::default()
         .ty(ty)
-        .flags(vk::BuildAccelerationStructureFlagsKHR::PREFER_FAST_TRACE)
+        .flags(flags)
         .mode(vk::BuildAccelerationStructureModeKHR::BUILD)
         .geometries(geometries)
+}
+
+/// The TLAS's geometry: instances read from `address`.
+fn tlas_geometry_of<'a>(address: u64) -> vk::AccelerationStructureGeometryKHR<'a> {
+    vk::AccelerationStructureGeometryKHR::default().geometry_type(vk::GeometryTypeKHR::INSTANCES).geometry(
+        vk::AccelerationStructureGeometryDataKHR {
+            instances: vk::AccelerationStructureGeometryInstancesDataKHR::default()
+                .array_of_pointers(false)
+                .data(vk::DeviceOrHostAddressConstKHR { device_address: address }),
+        },
+    )
+}
+
+/// Acceleration-structure writes made visible to the reads of `dst_stage` (a later build,
+/// copy or size query; the kernels' ray queries).
+unsafe fn as_barrier(device: &ash::Device, cmd: vk::CommandBuffer, dst_stage: vk::PipelineStageFlags) {
+    let barrier = [vk::MemoryBarrier::default()
+        .src_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_WRITE_KHR)
+        .dst_access_mask(vk::AccessFlags::ACCELERATION_STRUCTURE_READ_KHR)];
+    device.cmd_pipeline_barrier(
+        cmd,
+        vk::PipelineStageFlags::ACCELERATION_STRUCTURE_BUILD_KHR,
+        dst_stage,
+        vk::DependencyFlags::empty(),
+        &barrier,
+        &[],
+        &[],
+    );
 }
 
 /// A host-written buffer the driver's build reads (16 bytes at least, aligned as instances need).
@@ -427,6 +543,20 @@ fn input_buffer(ctx: &GpuContext, name: &str, bytes: &[u8]) -> Result<Buffer> {
     )?;
     buffer.write_mapped(bytes)?;
     Ok(buffer)
+}
+
+/// A scratch buffer of `size` bytes for one build, kept in `keep`: its aligned device address.
+fn scratch(ctx: &GpuContext, keep: &mut Vec<Buffer>, name: &str, size: u64, align: u64) -> Result<u64> {
+    let buffer = Buffer::with_usage(
+        ctx,
+        name,
+        size + align,
+        vk::BufferUsageFlags::STORAGE_BUFFER | vk::BufferUsageFlags::SHADER_DEVICE_ADDRESS,
+        MemoryLocation::GpuOnly,
+    )?;
+    let address = buffer.device_address(ctx).next_multiple_of(align);
+    keep.push(buffer);
+    Ok(address)
 }
 
 /// minAccelerationStructureScratchOffsetAlignment (at least 256, which every driver accepts).

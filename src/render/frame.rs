@@ -28,6 +28,8 @@ pub struct RenderStats {
     pub accel: &'static str,
     /// `rayquery`: wall time of the driver's acceleration-structure build (part of the upload).
     pub accel_build_ms: Option<f64>,
+    /// `rayquery`: bytes of the acceleration structures, BLASes compacted, and before.
+    pub accel_bytes: Option<(u64, u64)>,
     /// The kernels read the scene's growing arrays through device addresses (a scene past
     /// maxStorageBufferRange, or `--accel rayquery`), not bound.
     pub scene_addresses: bool,
@@ -176,6 +178,7 @@ pub fn prepare(renderer: &Renderer, scene: &Scene, stats: &mut RenderStats) -> R
     stats.accel = renderer.ctx.accel().name();
     stats.scene_addresses = renderer.ctx.scene_addresses();
     stats.accel_build_ms = prepared.buffers.accel.as_ref().map(|a| a.build_ms);
+    stats.accel_bytes = prepared.buffers.accel.as_ref().map(|a| (a.bytes, a.uncompacted_bytes));
     Ok(prepared)
 }
 
