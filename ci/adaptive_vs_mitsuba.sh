@@ -47,7 +47,7 @@ for scene in "${scenes[@]}"; do
       line=$("$bin" render "${arg[@]}" --width "$width" --height "$h" --time-budget "$budget" --indirect "$mode" \
         --no-cache -q -o "$out/$name.$mode.b$budget.exr" | grep '^time budget')
       ms=$(echo "$line" | sed -E 's/.*spent ([0-9.]+) ms GPU.*/\1/')
-      spp=$(echo "$line" | sed -E 's/.*--spp ([0-9]+).*/\1/')
+      spp=$(( $(echo "$line" | sed -E 's/.*rendered ([0-9]+) \+ ([0-9]+) spp.*/\1 + \2/') ))
       echo "$name,$mode budget $budget,$spp,$ms,$("$compare" "$ref" "$out/$name.$mode.b$budget.exr" | awk '{print $1 "," $3}')" >> "$csv"
     done
     for spp in $spps; do

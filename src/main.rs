@@ -420,11 +420,18 @@ fn render(args: RenderArgs) -> Result<()> {
             let started = std::time::Instant::now();
             let mut session = radioray::render::session::Session::new(&mut renderer, &scene)?;
             let plan = radioray::render::budget::plan(&mut session, &scene, &options, budget)?;
-            scene.settings.spp = plan.spp;
-            let mut out = session.render(&scene.camera, &scene.settings, &options)?;
+            let done = radioray::render::budget::render_within(&mut session, &scene, &options, &plan)?;
+            let mut out = done.out;
+            scene.settings.spp = done.spp[0] + done.spp[1];
             out.stats.total_ms = started.elapsed().as_secs_f64() * 1e3;
-            let spent = plan.pass1_ms.unwrap_or(0.0) + plan.pilot_ms + out.stats.pass2_gpu_ms.unwrap_or(0.0);
-            println!("{}; spent {spent:.0} ms GPU ({:.2} x the budget)", plan.describe(), spent / budget);
+            println!(
+                "{}; rendered {} + {} spp; spent {:.0} ms GPU ({:.2} x the budget)",
+                plan.describe(),
+                done.spp[0],
+                done.spp[1],
+                done.spent_ms,
+                done.spent_ms / budget
+            );
             out
         }
     };

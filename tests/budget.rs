@@ -5,10 +5,11 @@
 //! how fast this machine is today, is not in that check). One pair of frames measures the
 //! noise only so well: over pairs at 1, 2, 4, 8 and 32 spp of this box, relMSE × spp read
 //! 0.0107, 0.0096, 0.0095, 0.031 and 0.0095 (a few bright pixels at the light's edge), and
-//! the pilot here predicts 0.37 of what the check's pair shows. No timing is judged here (`radioray render --time-budget`
-//! prints how close it came). The `patch` term: `adaptive`'s noise is heavy-tailed (rare
-//! bright paths), which a pilot of 2 × 2 samples underestimates (measured: 0.48 of the noise
-//! at 28 spp), so its prediction is a guide, not checked.
+//! the pilot here (frames of 3 and 1 spp) predicts 0.57 of what the check's pair shows. No
+//! timing is judged here (`radioray render --time-budget` prints how close it came). The
+//! `patch` term: `adaptive`'s noise is heavy-tailed (rare bright paths), which a pilot of four
+//! samples underestimates (measured: 0.48 of the noise at 28 spp), so its prediction is a
+//! guide, not checked.
 
 mod common;
 
@@ -37,14 +38,10 @@ fn the_pilot_predicts_the_noise_of_the_spp_it_chooses() {
     let chosen = plan(&mut session, &scene, &options, 1500.0).expect("plan");
     eprintln!("{indirect:?}: {}", chosen.describe());
     assert!(chosen.spp >= 1 && chosen.per_spp_ms > 0.0, "{chosen:?}");
-    let spent_before = chosen.pass1_ms.unwrap_or(0.0) + chosen.pilot_ms;
     if chosen.spp > 1 {
         assert!(chosen.expected_ms() <= chosen.budget_ms + 1e-9, "the chosen spp overrun the budget: {chosen:?}");
     }
-    assert!(
-        spent_before + (chosen.spp + 1) as f64 * chosen.per_spp_ms > chosen.budget_ms,
-        "one more spp would still have fit: {chosen:?}"
-    );
+    assert!(chosen.expected_at(chosen.spp + 1) > chosen.budget_ms, "one more spp would still have fit: {chosen:?}");
     // Two progressive frames at CHECK_SPP (new pass-2 samples, the one pass 1): the noise
     // more samples remove, which either frame holds.
     let frame = |session: &mut Session<_>, pass: u32| {
@@ -72,4 +69,8 @@ fn noise_of_identical_frames_is_zero_and_of_known_frames_as_computed() {
     let m: f64 = 1.1;
     let want = 0.5 * 0.2f64.powi(2) / (m * m + 0.01) / 3.0;
     assert!((noise_relmse(&a, &b) - want).abs() < 1e-7, "{} against {want}", noise_relmse(&a, &b));
+    // Frames of 3 and 1 samples: (a − b)² is σ² (1/3 + 1) for the noise σ² of one sample.
+    let one = budget::per_sample_noise(&a, 3, &b, 1);
+    let want = 0.2f64.powi(2) / (1.0 + 1.0 / 3.0) / (m * m + 0.01) / 3.0;
+    assert!((one - want).abs() < 1e-7, "{one} against {want}");
 }

@@ -65,12 +65,25 @@ fn time_budget_chooses_the_spp_and_says_so() {
     let stdout =
         common::ok(&["render", "-o", o, "--width", "24", "--height", "24", "--time-budget", "400", "-q", "--no-cache"]);
     let line = stdout.lines().find(|l| l.starts_with("time budget 400 ms:")).unwrap_or_else(|| panic!("{stdout}"));
-    for part in ["pass 1", "pilot", "per spp", "--spp ", "predicted noise relMSE", "spent", "x the budget"] {
+    for part in ["pass 1", "pilot", "per spp", "--spp ", "predicted noise relMSE", "rendered", "spent", "x the budget"]
+    {
         assert!(line.contains(part), "{part:?} missing: {line}");
     }
-    // The render line says the spp the budget chose.
-    let chosen = line.split("--spp ").nth(1).and_then(|t| t.split_whitespace().next()).expect("the spp");
-    assert!(stdout.contains(&format!("spp {chosen} on")), "{stdout}");
+    // The render line says the spp of the two frames (half the plan, then what fit).
+    let planned: u32 =
+        line.split("--spp ").nth(1).and_then(|t| t.split_whitespace().next()?.parse().ok()).expect("spp");
+    let frames: Vec<u32> = line
+        .split("rendered ")
+        .nth(1)
+        .expect("rendered")
+        .split(" spp")
+        .next()
+        .unwrap()
+        .split(" + ")
+        .map(|n| n.parse().expect("a count"))
+        .collect();
+    assert_eq!(frames[0], planned.div_ceil(2), "the first frame is half the plan: {line}");
+    assert!(stdout.contains(&format!("spp {} on", frames[0] + frames[1])), "{stdout}");
     assert!(out.exists());
     for (args, want) in [
         (vec!["--time-budget", "0"], "--time-budget 0"),
