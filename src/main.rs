@@ -230,6 +230,14 @@ impl std::str::FromStr for ShadowRays {
 }
 
 fn main() -> ExitCode {
+    // Output piped into a reader that stops early (`radioray info | head -1`) ends the
+    // process quietly, as other command-line tools do, instead of println! panicking on
+    // EPIPE (Rust ignores SIGPIPE by default). Images are written before anything is printed.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of one signal, before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // Bad options are bad input (exit 1), like a bad scene; exit 2 means no Vulkan device.
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,

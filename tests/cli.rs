@@ -97,6 +97,30 @@ fn time_budget_chooses_the_spp_and_says_so() {
     }
 }
 
+/// Output piped into a reader that is gone (`radioray render ... | head -1`) ends the process
+/// without a panic, the image written first.
+#[test]
+fn a_closed_stdout_ends_the_render_quietly() {
+    if common::gpu_tests_skipped() {
+        return;
+    }
+    let out = common::temp("closed-stdout.png");
+    let _ = std::fs::remove_file(&out);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_radioray"))
+        .args(["render", "-q", "--width", "16", "--height", "16", "--spp", "1", "--no-cache", "-o"])
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run radioray");
+    drop(child.stdout.take()); // the reader goes away before the summary line
+    let run = child.wait_with_output().expect("wait");
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!stderr.contains("panicked"), "a closed stdout made radioray panic: {stderr}");
+    assert_ne!(run.status.code(), Some(101), "exit 101 is a panic: {stderr}");
+    assert!(out.exists(), "the image is written before the summary");
+}
+
 #[test]
 fn zero_samples_per_pixel() {
     let out = common::temp("spp0.png");
