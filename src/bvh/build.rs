@@ -85,12 +85,18 @@ fn disc_extent(axis: Vec3, radius: f32) -> Vec3 {
 /// (the global one unless called inside `ThreadPool::install`). Deterministic: the same
 /// input gives the same bits, whatever the number of threads.
 pub fn build(primitives: Vec<GpuPrimitive>) -> Bvh {
+    build_from(&primitives)
+}
+
+/// [`build`] of primitives the caller keeps: the result holds its own reordered copy, so a
+/// scene's arrays are not copied once more to be built (256 MB at 4·10⁶ triangles).
+pub fn build_from(primitives: &[GpuPrimitive]) -> Bvh {
     let start = Instant::now();
     if primitives.is_empty() {
         let stats = BvhStats { nodes: 1, build_seconds: start.elapsed().as_secs_f64(), ..BvhStats::default() };
-        return Bvh { nodes: vec![flatten::empty_root()], primitives, stats };
+        return Bvh { nodes: vec![flatten::empty_root()], primitives: Vec::new(), stats };
     }
-    let (mut refs, info) = references(&primitives);
+    let (mut refs, info) = references(primitives);
     let top = subtree(Task { refs: &mut refs, first: 0, info, depth: 0 });
     let tree = assemble(top);
     let ordered = refs.par_iter().map(|r| primitives[r.index() as usize]).collect();

@@ -21,7 +21,7 @@ pub mod reference;
 mod sweep;
 
 pub use aabb::Aabb;
-pub use build::{build, primitive_bounds};
+pub use build::{build, build_from, primitive_bounds};
 
 use crate::gpu::layout::{bvh_ref, GpuBvhNode, GpuPrimitive};
 

@@ -39,7 +39,7 @@ pub fn run_probe(renderer: &mut Renderer, arrays: &SceneArrays, request: &ProbeR
 }
 
 fn upload_arrays(renderer: &Renderer, arrays: &SceneArrays, request: &ProbeRequest) -> Result<SceneBuffers> {
-    let bvh = bvh::build(arrays.primitives.clone());
+    let bvh = bvh::build_from(&arrays.primitives);
     let camera = Camera {
         eye: glam::Vec3::ZERO,
         target: glam::Vec3::Z,

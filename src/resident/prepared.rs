@@ -123,7 +123,7 @@ pub fn prepare(renderer: &Renderer, scene: &Scene) -> Result<PreparedScene> {
     let scene = moved.as_ref().unwrap_or(scene);
     let arrays = scene_arrays(scene);
     check_buffer_limits(&renderer.ctx, &arrays, &scene.camera)?;
-    let bvh = bvh::build(arrays.primitives.clone());
+    let bvh = bvh::build_from(&arrays.primitives);
 
     let upload_started = std::time::Instant::now();
     let frame = frame_constants(&scene.camera, &scene.settings, arrays.sources.len(), arrays.point_lights.len());
