@@ -74,6 +74,9 @@ cargo fmt --version >/dev/null 2>&1 || { echo "ci/test.sh: rustfmt is missing: r
 cargo fmt --check || { echo "ci/test.sh: the code is not formatted: run cargo fmt" >&2; exit 1; }
 cargo clippy --version >/dev/null 2>&1 || { echo "ci/test.sh: clippy is missing: rustup component add clippy" >&2; exit 1; }
 cargo clippy --locked --all-targets --quiet -- -D warnings
+# The library's documentation without a warning (a broken intra-doc link, public docs linking a
+# private item): seconds, on clippy's build.
+RUSTDOCFLAGS="-D warnings" cargo doc --locked --no-deps --lib --quiet
 status=0
 cargo test --locked --no-fail-fast "$@" || status=$?
 

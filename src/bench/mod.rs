@@ -6,7 +6,7 @@
 //!
 //! - [`presets`]: what `quick` and `full` sweep,
 //! - [`metrics`]: relMSE, SMAPE, FLIP, the median and the Pareto front,
-//! - [`reference`]: the cached path-traced references,
+//! - [`reference`](mod@reference): the cached path-traced references,
 //! - [`peer`]: Mitsuba's references and the check of our path tracer against them,
 //! - [`chart`]: the PNG charts,
 //! - [`throughput`]: Mrays/s, BVH growth, pass-1 scaling,

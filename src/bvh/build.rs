@@ -1,11 +1,11 @@
 //! The BVH build: SAH (surface area heuristic) splits, top-down, in parallel.
 //!
 //! - Each primitive's padded bounds are computed once, into a 32-byte reference
-//!   ([`PrimRef`]), in parallel over fixed chunks.
-//! - Nodes of at least [`SWEEP_BELOW`] primitives take the binned SAH split of
-//!   [`binning`](super::binning) (Wald 2007): centroids binned with bounds accumulated in the
+//!   (`PrimRef`), in parallel over fixed chunks.
+//! - Nodes of at least `SWEEP_BELOW` primitives take the binned SAH split of
+//!   `binning.rs` (Wald 2007): centroids binned with bounds accumulated in the
 //!   bins, the children's bounds read off the bins, references partitioned in place.
-//! - Smaller subtrees take the full sweep of [`sweep`](super::sweep): every split position
+//! - Smaller subtrees take the full sweep of `sweep.rs`: every split position
 //!   along the centroid order, cheaper there than binning and at least as good.
 //! - Parallelism: subtrees of at least `PARALLEL_SUBTREE` primitives fork (`rayon::join`)
 //!   and nodes of at least `PARALLEL_BINNING` bin in parallel chunks. Every split is a fixed

@@ -2,7 +2,7 @@
 //!
 //! - [`build`](build::build) splits the primitives with a binned SAH into a tree,
 //! - [`flatten`] lays that tree out as 64-byte [`GpuBvhNode`]s holding both children's boxes,
-//! - [`reference`] is the CPU twin of `shaders/common/bvh.glsl`: the same intersection math and
+//! - [`reference`](mod@reference) is the CPU twin of `shaders/common/bvh.glsl`: the same intersection math and
 //!   the same traversal, used by the tests as ground truth for the shader.
 //!
 //! Conventions the shader relies on:

@@ -444,7 +444,7 @@ pub struct GpuPhotonParams {
     /// `photon_flag` bits.
     pub flags: u32,
     /// The first photon of this dispatch: a shooter's photons are split into dispatches
-    /// within the device's maxComputeWorkGroupCount[0].
+    /// within the device's `maxComputeWorkGroupCount[0]`.
     pub first_photon: u32,
     /// The caustic-map slot of this shooter's photon 0 (photon k writes slot
     /// `caustic_first + k`), and how many slots the record buffer has (0: no map; a

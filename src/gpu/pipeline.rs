@@ -50,7 +50,7 @@ pub(crate) fn save_pipeline_cache(shared: &Shared) {
 }
 
 /// A compute pipeline with its own descriptor set: storage buffers, and at
-/// [`TLAS_BINDING`](super::accel::TLAS_BINDING) (if listed) the scene's acceleration structure.
+/// [`TLAS_BINDING`] (if listed) the scene's acceleration structure.
 pub struct ComputeKernel {
     shared: Arc<Shared>,
     pub name: String,

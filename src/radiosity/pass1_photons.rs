@@ -237,7 +237,7 @@ impl PhotonPass {
 }
 
 /// The (first photon, count) of each dispatch of `photons` photons: as many as
-/// `max_groups` workgroups of 64 hold (the device's maxComputeWorkGroupCount[0]; --photons
+/// `max_groups` workgroups of 64 hold (the device's `maxComputeWorkGroupCount[0]`; --photons
 /// 2^24 with one shooter is 262144 groups, four times the usual 65535). The bins are
 /// integer sums, so the split changes no bit.
 pub fn dispatch_ranges(photons: u32, max_groups: u32) -> Vec<(u32, u32)> {
