@@ -120,21 +120,20 @@ impl Builder<'_> {
         face
     }
 
-    /// A planar face: its vertices moved SAMPLE_INSET towards the centroid are its samples.
+    /// A planar face with its sample points ([`planar_samples`]).
     fn planar_face(&mut self, polygon: &[Vec3], material: usize, object: usize) -> u32 {
-        let centroid = polygon.iter().copied().sum::<Vec3>() / polygon.len() as f32;
-        let mut normal = Vec3::ZERO;
-        for i in 1..polygon.len() - 1 {
-            normal += (polygon[i] - polygon[0]).cross(polygon[i + 1] - polygon[0]);
-        }
-        let area = 0.5 * normal.length();
-        let n = normal.normalize_or_zero();
-        // The paper's points, the vertices; then, beyond the paper, the centroid and the
-        // points half-way to it, so the interpolated radiosity has the face's middle too.
-        let mut samples: Vec<(Vec3, Vec3)> = polygon.iter().map(|&v| (v + SAMPLE_INSET * (centroid - v), n)).collect();
-        samples.push((centroid, n));
-        samples.extend(polygon.iter().map(|&v| (0.5 * (v + centroid), n)));
-        self.face(area, material, object, polygon.to_vec(), &samples)
+        let (area, _, _) = planar_geometry(polygon);
+        self.face(area, material, object, polygon.to_vec(), &planar_samples(polygon))
+    }
+
+    /// A planar face of a mesh that clustering may take: no sample points yet (a cluster
+    /// gets its own, a face left as it is its [`planar_samples`] then), so a mesh of
+    /// millions of triangles never holds seven points for each (1.3 GB at 4·10⁶).
+    fn clusterable_face(&mut self, polygon: &[Vec3], material: usize, object: usize) -> u32 {
+        let (area, centroid, normal) = planar_geometry(polygon);
+        let face = self.face(area, material, object, polygon.to_vec(), &[]);
+        self.cluster_candidates.push(Candidate { face, centroid, normal });
+        face
     }
 
     fn primitive(&mut self, kind: u32, mut p: [[f32; 4]; 3], face: u32, material: usize, object: usize) {
@@ -193,17 +192,11 @@ impl Builder<'_> {
                 }
                 for group in mesh_faces(vertices, triangles) {
                     let polygon: Vec<Vec3> = group.polygon.iter().map(|&i| vertices[i as usize]).collect();
-                    let face = self.planar_face(&polygon, m, object);
-                    if clusterable {
-                        let f = &self.out.faces[face as usize];
-                        // The face's centroid sample and normal (planar_face's order).
-                        let s = &self.out.samples[(f.first_sample as usize) + polygon.len()];
-                        self.cluster_candidates.push(Candidate {
-                            face,
-                            centroid: Vec3::from_slice(&s.position[..3]),
-                            normal: Vec3::from_slice(&s.normal[..3]),
-                        });
-                    }
+                    let face = if clusterable {
+                        self.clusterable_face(&polygon, m, object)
+                    } else {
+                        self.planar_face(&polygon, m, object)
+                    };
                     for t in &triangles[group.triangles.clone()] {
                         let [a, b, c] = t.map(|i| vertices[i as usize]);
                         // A textured triangle finds its texture coordinates through p0.w.
@@ -278,6 +271,27 @@ impl Builder<'_> {
             }
         }
     }
+}
+
+/// A planar polygon's area, centroid and unit front normal.
+fn planar_geometry(polygon: &[Vec3]) -> (f32, Vec3, Vec3) {
+    let centroid = polygon.iter().copied().sum::<Vec3>() / polygon.len() as f32;
+    let mut normal = Vec3::ZERO;
+    for i in 1..polygon.len() - 1 {
+        normal += (polygon[i] - polygon[0]).cross(polygon[i + 1] - polygon[0]);
+    }
+    (0.5 * normal.length(), centroid, normal.normalize_or_zero())
+}
+
+/// A planar face's sample points (position, receiving normal): the paper's points, its
+/// vertices moved SAMPLE_INSET towards the centroid; then, beyond the paper, the centroid
+/// and the points half-way to it, so the interpolated radiosity has the face's middle too.
+pub(crate) fn planar_samples(polygon: &[Vec3]) -> Vec<(Vec3, Vec3)> {
+    let (_, centroid, n) = planar_geometry(polygon);
+    let mut samples: Vec<(Vec3, Vec3)> = polygon.iter().map(|&v| (v + SAMPLE_INSET * (centroid - v), n)).collect();
+    samples.push((centroid, n));
+    samples.extend(polygon.iter().map(|&v| (0.5 * (v + centroid), n)));
+    samples
 }
 
 /// A face of a mesh: consecutive triangles that share an edge, lie in one plane and make

@@ -22,7 +22,7 @@ use std::collections::HashMap;
 
 use glam::Vec3;
 
-use super::arrays::{Face, SceneArrays};
+use super::arrays::{planar_samples, Face, SceneArrays};
 use crate::gpu::layout::GpuSamplePoint;
 
 /// Squares the scene's diffuse area is cut into for the cluster cell side; also the
@@ -90,24 +90,21 @@ const CLUSTER_CELL: f32 = 0.5;
 
 /// Clusters `candidates` (faces of mesh objects that are not sources, in face order) and
 /// rewrites faces, sample points, primitives' and sources' face indices to match.
+///
+/// The candidates' faces come without sample points (arrays.rs, `clusterable_face`): a face
+/// that joins no cluster gets its planar ones here, in its place, so the points are those
+/// of a face that was never a candidate.
 pub fn cluster_mesh_faces(arrays: &mut SceneArrays, candidates: &[Candidate], budget: u32) -> ClusterReport {
     let faces_in = arrays.faces.len() as u32;
     let h = CLUSTER_CELL * cell_size(arrays, budget);
     let mut report = ClusterReport { faces_in, faces_out: faces_in, clusters: 0, cell_size: h };
-    if !h.is_finite() {
-        arrays.triangle_nodes.clear();
-        arrays.node_count = 0;
-        arrays
-            .primitives
-            .iter_mut()
-            .filter(|p| p.kind == crate::gpu::layout::kind::TRIANGLE)
-            .for_each(|p| p.p1[3] = 0.0);
-        return report;
-    }
-    // Per old face, the cluster key it joins (None: it stays itself).
+    // Per old face, the cluster key it joins (None: it stays itself; nothing joins one where
+    // the scene has no diffuse area to size the cells by).
     let mut key_of: Vec<Option<(u32, [i32; 3], u8)>> = vec![None; arrays.faces.len()];
     let mut members: HashMap<(u32, [i32; 3], u8), Vec<Candidate>> = HashMap::new();
-    for c in candidates {
+    let mut candidate = vec![false; arrays.faces.len()];
+    candidates.iter().for_each(|c| candidate[c.face as usize] = true);
+    for c in candidates.iter().filter(|_| h.is_finite()) {
         let f = &arrays.faces[c.face as usize];
         if f.area >= SMALL_FACE * h * h {
             continue;
@@ -127,9 +124,20 @@ pub fn cluster_mesh_faces(arrays: &mut SceneArrays, candidates: &[Candidate], bu
         match key_of[i] {
             None => {
                 let first = arrays.samples.len() as u32;
-                let own = &old_samples[f.first_sample as usize..(f.first_sample + f.sample_count) as usize];
-                arrays.samples.extend(own.iter().map(|s| GpuSamplePoint { face: index, ..*s }));
-                arrays.faces.push(Face { first_sample: first, ..f.clone() });
+                if candidate[i] {
+                    arrays.samples.extend(planar_samples(&f.polygon).into_iter().map(|(p, n)| GpuSamplePoint {
+                        position: [p.x, p.y, p.z, 1.0],
+                        normal: [n.x, n.y, n.z, 0.0],
+                        face: index,
+                        material: f.material,
+                        _pad: [0; 2],
+                    }));
+                } else {
+                    let own = &old_samples[f.first_sample as usize..(f.first_sample + f.sample_count) as usize];
+                    arrays.samples.extend(own.iter().map(|s| GpuSamplePoint { face: index, ..*s }));
+                }
+                let sample_count = arrays.samples.len() as u32 - first;
+                arrays.faces.push(Face { first_sample: first, sample_count, ..f.clone() });
                 new_index[i] = index;
             }
             Some(key) => {
