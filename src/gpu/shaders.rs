@@ -18,46 +18,27 @@ pub const PASS1_PHOTONS: &[u8] = spirv!("pass1_photons");
 pub const BENCH_RAYS: &[u8] = spirv!("bench_rays");
 pub const VIEW_PRESENT: &[u8] = spirv!("view_present");
 
-pub const PASS2_WHITTED_DA: &[u8] = spirv!("pass2_whitted_da");
-pub const PROBE_DA: &[u8] = spirv!("probe_da");
-pub const PATH_REFERENCE_DA: &[u8] = spirv!("path_reference_da");
-pub const VERTEX_GATHER_DA: &[u8] = spirv!("vertex_gather_da");
-pub const PASS1_VERTEX_RADIOSITY_DA: &[u8] = spirv!("pass1_vertex_radiosity_da");
-pub const PASS1_PHOTONS_DA: &[u8] = spirv!("pass1_photons_da");
-pub const BENCH_RAYS_DA: &[u8] = spirv!("bench_rays_da");
+/// The variant `suffix` of each kernel that traces rays: (kernel, variant name, module).
+/// build.rs makes `NAME_da` and `NAME_rq` of every shader that includes bvh.glsl; one list
+/// of those kernels here gives both tables.
+macro_rules! traced_variants {
+    ($suffix:literal) => {
+        traced_variants!(
+            $suffix: "pass1_vertex_radiosity", "pass1_photons", "pass2_whitted", "probe", "path_reference",
+            "vertex_gather", "bench_rays"
+        )
+    };
+    ($suffix:literal: $($name:literal),*) => {
+        &[$(($name, concat!($name, $suffix), include_bytes!(concat!(env!("OUT_DIR"), "/", $name, $suffix, ".spv")))),*]
+    };
+}
 
-pub const PASS2_WHITTED_RQ: &[u8] = spirv!("pass2_whitted_rq");
-pub const PROBE_RQ: &[u8] = spirv!("probe_rq");
-pub const PATH_REFERENCE_RQ: &[u8] = spirv!("path_reference_rq");
-pub const VERTEX_GATHER_RQ: &[u8] = spirv!("vertex_gather_rq");
-pub const PASS1_VERTEX_RADIOSITY_RQ: &[u8] = spirv!("pass1_vertex_radiosity_rq");
-pub const PASS1_PHOTONS_RQ: &[u8] = spirv!("pass1_photons_rq");
-pub const BENCH_RAYS_RQ: &[u8] = spirv!("bench_rays_rq");
+/// The `--accel rayquery` variant of every kernel that traces rays (it reads the scene
+/// through device addresses too).
+pub const RAYQUERY: &[(&str, &str, &[u8])] = traced_variants!("_rq");
 
-/// The `--accel rayquery` variant of every kernel that traces rays: (kernel, variant name,
-/// module). build.rs makes one for each shader that includes bvh.glsl.
-pub const RAYQUERY: &[(&str, &str, &[u8])] = &[
-    ("pass1_vertex_radiosity", "pass1_vertex_radiosity_rq", PASS1_VERTEX_RADIOSITY_RQ),
-    ("pass1_photons", "pass1_photons_rq", PASS1_PHOTONS_RQ),
-    ("pass2_whitted", "pass2_whitted_rq", PASS2_WHITTED_RQ),
-    ("probe", "probe_rq", PROBE_RQ),
-    ("path_reference", "path_reference_rq", PATH_REFERENCE_RQ),
-    ("vertex_gather", "vertex_gather_rq", VERTEX_GATHER_RQ),
-    ("bench_rays", "bench_rays_rq", BENCH_RAYS_RQ),
-];
-
-/// The device-address variant of every kernel that traces rays: (kernel, variant name,
-/// module). build.rs makes one for each shader that includes bvh.glsl; the ray-query
-/// variants read the scene through device addresses too.
-pub const ADDRESSES: &[(&str, &str, &[u8])] = &[
-    ("pass1_vertex_radiosity", "pass1_vertex_radiosity_da", PASS1_VERTEX_RADIOSITY_DA),
-    ("pass1_photons", "pass1_photons_da", PASS1_PHOTONS_DA),
-    ("pass2_whitted", "pass2_whitted_da", PASS2_WHITTED_DA),
-    ("probe", "probe_da", PROBE_DA),
-    ("path_reference", "path_reference_da", PATH_REFERENCE_DA),
-    ("vertex_gather", "vertex_gather_da", VERTEX_GATHER_DA),
-    ("bench_rays", "bench_rays_da", BENCH_RAYS_DA),
-];
+/// The device-address variant of every kernel that traces rays.
+pub const ADDRESSES: &[(&str, &str, &[u8])] = traced_variants!("_da");
 
 /// The bindings a device-address variant reads through `binding::SCENE_ADDRESSES` instead
 /// (shaders/common/scene_buffers.glsl's SCENE_ARRAY).
