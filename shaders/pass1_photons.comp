@@ -167,6 +167,7 @@ void main() {
         if (flight == PHOTON_MAX_FLIGHTS) {
             deposit(bin_word(face, side, PHOTON_LAST_FLIGHT), power);
             deposit(patch_word(cell, side, PATCH_LAST_FLIGHT), power);
+            deposit_square(patch_word(cell, side, PATCH_LAST_SQUARES), power);
         }
         // The tail's q from the last flights every photon travels (no roulette noise).
         if (flight == PHOTON_FLIGHTS) {

@@ -508,6 +508,7 @@ fn photon_and_reduction_defines_match_the_host_constants() {
         ("PATCH_SQUARES", photon::PATCH_SQUARES),
         ("PATCH_DIRECT", photon::PATCH_DIRECT),
         ("PATCH_DIRECT_SQUARES", photon::PATCH_DIRECT_SQUARES),
+        ("PATCH_LAST_SQUARES", photon::PATCH_LAST_SQUARES),
         ("PATCH_CLASSES", photon::PATCH_CLASSES),
         ("PHOTON_FLAG_VERTEX_STEP", photon_flag::VERTEX_STEP),
         ("PHOTON_FLAG_DROP_ONE", photon_flag::DROP_ONE),

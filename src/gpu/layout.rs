@@ -528,7 +528,10 @@ pub mod photon {
     /// `--indirect adaptive`, src/radiosity/model.rs).
     pub const PATCH_DIRECT: u32 = 3;
     pub const PATCH_DIRECT_SQUARES: u32 = 4;
-    pub const PATCH_CLASSES: u32 = 5;
+    /// Σ v² · PATCH_SQUARE_SCALE over the PATCH_LAST_FLIGHT deposits: the tail multiplies
+    /// the last flight, and with it that flight's noise (patches::smooth_faces).
+    pub const PATCH_LAST_SQUARES: u32 = 5;
+    pub const PATCH_CLASSES: u32 = 6;
     /// 2^-48 (the shader's literal): a deposit of 2^32 units (one photon of 2^16) adds 2^16.
     pub const PATCH_SQUARE_SCALE: f64 = 1.0 / 281_474_976_710_656.0;
 
