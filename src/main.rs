@@ -174,6 +174,10 @@ struct SceneArgs {
     /// glass) in the patches instead of the caustic map (--indirect patch).
     #[arg(long)]
     no_caustic_map: bool,
+    /// Keep the patches' cells as the photons binned them, without the smoothing that evens
+    /// out their noise where it lowers the predicted error (--indirect patch).
+    #[arg(long)]
+    no_patch_smoothing: bool,
     /// Pass-1 cache file (default: pass1-KEY.rrcache in $RADIORAY_CACHE_DIR, $XDG_CACHE_HOME/radioray
     /// or ~/.cache/radioray, KEY a hash of the scene's content; none for the built-in box).
     /// An existing file that is not a radioray cache is never overwritten.
@@ -377,6 +381,7 @@ fn frame_options(args: &SceneArgs) -> Result<FrameOptions> {
             photons: args.photons,
             patches: args.patches,
             caustic_map: !args.no_caustic_map,
+            smooth_patches: !args.no_patch_smoothing,
             ..Default::default()
         },
         cache,

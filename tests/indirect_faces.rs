@@ -208,14 +208,20 @@ const SCENES: f64 = 3.0;
 const CHANNELS: [&str; 3] = ["red", "green", "blue"];
 
 /// Pass 1 of `scene` at seeds 0 .. SEEDS with `photons` photons, and the scene's arrays.
-fn pass1_runs(scene: &Scene, photons: u32) -> Option<(SceneArrays, Vec<radioray::radiosity::pass1::Pass1Result>)> {
+/// Pass 1 of `scene` at SEEDS seeds with `photons` photons; `smooth`: the patches smoothed
+/// for their noise (the default) or as the photons binned them.
+fn pass1_runs(
+    scene: &Scene,
+    photons: u32,
+    smooth: bool,
+) -> Option<(SceneArrays, Vec<radioray::radiosity::pass1::Pass1Result>)> {
     let mut runs = Vec::new();
     let mut arrays = None;
     for seed in 0..SEEDS {
         let mut s = scene.clone();
         s.settings.seed = seed;
         let mut renderer = common::renderer()?;
-        let radiosity = RadiositySettings { photons, ..Default::default() };
+        let radiosity = RadiositySettings { photons, smooth_patches: smooth, ..Default::default() };
         let options = FrameOptions { radiosity, ..Default::default() };
         let mut session = Session::new(&mut *renderer, &s).expect("prepare");
         session.solve(&s.camera, &s.settings, &options).expect("solve");
@@ -234,7 +240,7 @@ fn photon_faces(scene: &Scene) -> Option<(SceneArrays, Vec<[(DVec3, DVec3); 2]>)
     // the same standard error. (Measured: 16 seeds of each agree on every face of the
     // Cornell box and box_on_floor within 1.8 standard errors of their difference, of
     // rho_098 within 2.7.)
-    let (arrays, results) = pass1_runs(scene, RadiositySettings::default().photons / 4)?;
+    let (arrays, results) = pass1_runs(scene, RadiositySettings::default().photons / 4, true)?;
     let runs: Vec<_> = results.into_iter().map(|r| r.indirect).collect();
     let r = SEEDS as f64;
     let faces = (0..arrays.faces.len())
@@ -450,6 +456,8 @@ fn faces_verdict_rejects_a_planted_defect() {
 struct PatchSide {
     what: String,
     photons: (DVec3, DVec3),
+    /// Each seed's photon figure.
+    runs: Vec<DVec3>,
     gatherer: (DVec3, DVec3),
     points: usize,
 }
@@ -459,10 +467,10 @@ struct PatchSide {
 /// cells and its middle one, on the front side of every wall, the floor and the ceiling.
 /// Also checks that every face's patches hold exactly its power: the same deposits,
 /// binned twice. The second list reads each photon figure from the cell mirrored along u
-/// (a planted defect: a grid read the wrong way round).
-fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
+/// (a planted defect: a grid read the wrong way round). `smooth` as in [`pass1_runs`].
+fn patch_sides(points: usize, smooth: bool) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
     let scene = scene::cornell_box();
-    let (arrays, runs) = pass1_runs(&scene, RadiositySettings::default().photons)?;
+    let (arrays, runs) = pass1_runs(&scene, RadiositySettings::default().photons, smooth)?;
     let layout = &runs[0].patches;
     for run in &runs {
         for (face, g) in layout.grids.iter().enumerate() {
@@ -517,9 +525,23 @@ fn patch_sides(points: usize) -> Option<(Vec<PatchSide>, Vec<PatchSide>)> {
             }
             let what = format!("face {face} ({object}) cell ({i}, {j}) of {nu} x {nv}");
             let gathered = mean_and_error(sum, sum2, points);
-            out.push(PatchSide { what: what.clone(), photons: photons(patch), gatherer: gathered, points });
+            let each = |p: u32| -> Vec<DVec3> {
+                runs.iter()
+                    .map(|r| {
+                        d(r.patch_indirect[2 * p as usize].power_area)
+                            / r.patch_indirect[2 * p as usize].power_area[3] as f64
+                    })
+                    .collect()
+            };
+            out.push(PatchSide {
+                what: what.clone(),
+                photons: photons(patch),
+                runs: each(patch),
+                gatherer: gathered,
+                points,
+            });
             let mirror = g.first_patch + j * nu + (nu - 1 - i);
-            mirrored.push(PatchSide { what, photons: photons(mirror), gatherer: gathered, points });
+            mirrored.push(PatchSide { what, photons: photons(mirror), runs: each(mirror), gatherer: gathered, points });
         }
     }
     Some((out, mirrored))
@@ -574,9 +596,10 @@ fn patches_verdict(sides: &[PatchSide], min_lit: usize) -> Result<String, String
     }
 }
 
+/// The photons' binning per cell, unsmoothed: unbiased against the gatherer cell by cell.
 #[test]
 fn the_cornell_box_patches_agree_with_the_gatherer_and_hold_their_faces_power() {
-    let Some((sides, mirrored)) = patch_sides(4_000) else { return };
+    let Some((sides, mirrored)) = patch_sides(4_000, false) else { return };
     match patches_verdict(&sides, 20) {
         Ok(measured) => eprintln!("{measured}"),
         Err(failure) => panic!("{failure}"),
@@ -585,6 +608,32 @@ fn the_cornell_box_patches_agree_with_the_gatherer_and_hold_their_faces_power() 
     // red wall against the one by the green wall).
     let verdict = patches_verdict(&mirrored, 20);
     assert!(verdict.is_err(), "patches read mirrored passed:\n{}", verdict.unwrap());
+}
+
+/// The smoothing (patch_smoothing.rs) against the same gatherer: a single pass 1's cells
+/// are closer to the truth smoothed than as binned, bias included, even at the cells
+/// checked here, the corners and middles of the faces, where a smoother's bias is largest
+/// (RMS relative error over them, each seed alone, the gatherer's own 1 000-point noise in
+/// both; measured 0.148 binned, 0.121 smoothed). Its faces keep their power (the check
+/// inside `patch_sides`).
+#[test]
+fn smoothed_cells_are_closer_to_the_gatherer_than_binned_ones() {
+    let (Some((binned, _)), Some((smoothed, _))) = (patch_sides(1_000, false), patch_sides(1_000, true)) else {
+        return;
+    };
+    let rms = |sides: &[PatchSide]| {
+        let (mut sum, mut n) = (0.0, 0);
+        for s in sides.iter().filter(|s| s.gatherer.0.min_element() > 0.0) {
+            for r in &s.runs {
+                sum += ((*r - s.gatherer.0) / s.gatherer.0).length_squared() / 3.0;
+                n += 1;
+            }
+        }
+        (sum / n as f64).sqrt()
+    };
+    let (b, m) = (rms(&binned), rms(&smoothed));
+    eprintln!("RMS relative error of one pass 1's cells against the gatherer: binned {b:.3}, smoothed {m:.3}");
+    assert!(m < 0.9 * b, "smoothing did not bring the cells closer to the truth: {b:.3} -> {m:.3}");
 }
 
 #[test]
@@ -602,7 +651,7 @@ fn a_spheres_patches_follow_its_map_and_agree_with_the_gatherer() {
         shape: scene::Shape::Sphere { center: centre, radius },
         source: None,
     });
-    let Some((arrays, runs)) = pass1_runs(&scene, RadiositySettings::default().photons) else { return };
+    let Some((arrays, runs)) = pass1_runs(&scene, RadiositySettings::default().photons, true) else { return };
     let layout = &runs[0].patches;
     let face = arrays.primitives.iter().find(|p| p.kind == radioray::gpu::layout::kind::SPHERE).expect("ball").face;
     let g = layout.grids[face as usize];
@@ -636,12 +685,13 @@ fn a_spheres_patches_follow_its_map_and_agree_with_the_gatherer() {
             sides.push(PatchSide {
                 what: what.clone(),
                 photons: photons(g.first_patch + j * nu + i),
+                runs: Vec::new(),
                 gatherer: gathered,
                 points,
             });
             // Planted: read upside down (the bottom, lit by the floor, against the top).
             let flipped = g.first_patch + (nv - 1 - j) * nu + i;
-            mirrored.push(PatchSide { what, photons: photons(flipped), gatherer: gathered, points });
+            mirrored.push(PatchSide { what, photons: photons(flipped), runs: Vec::new(), gatherer: gathered, points });
         }
     }
     match patches_verdict(&sides, 12) {
@@ -895,35 +945,49 @@ fn a_million_triangle_ball_renders_like_its_coarse_tessellation() {
 /// pass 1) against its measured spread over 16 pass-1 seeds of the Cornell box: the
 /// relative RMS over the scene of each patch side's standard deviation. Independent
 /// deposits would make them equal (the stratified starts make the spread smaller, a
-/// photon's repeated deposits in one patch larger). Measured: 1.01-1.03 of the prediction
-/// per channel (photons 2^14). Planted: a prediction half or twice as large falls outside.
+/// photon's repeated deposits in one patch larger). Measured, the cells as binned: 1.01-1.03
+/// of the prediction per channel (photons 2^14); smoothed (the default), 0.42: the
+/// smoothing takes out more than half the noise. Planted: a prediction half or twice as
+/// large falls outside.
 #[test]
 fn the_predicted_patch_error_matches_the_spread_over_seeds() {
-    let Some((_, runs)) = pass1_runs(&scene::cornell_box(), 1 << 14) else { return };
-    let sides = runs[0].patch_indirect.len();
-    let mut ratio = [0.0; 3];
-    for c in 0..3 {
-        let (mut noise, mut signal) = (0.0, 0.0);
-        for i in 0..sides {
-            let area = runs[0].patch_indirect[i].power_area[3] as f64;
-            if area <= 0.0 {
-                continue; // a cell the polygon does not reach
+    let spread = |smooth: bool| -> Option<[f64; 3]> {
+        let (_, runs) = pass1_runs(&scene::cornell_box(), 1 << 14, smooth)?;
+        let sides = runs[0].patch_indirect.len();
+        let mut ratio = [0.0; 3];
+        for c in 0..3 {
+            let (mut noise, mut signal) = (0.0, 0.0);
+            for i in 0..sides {
+                let area = runs[0].patch_indirect[i].power_area[3] as f64;
+                if area <= 0.0 {
+                    continue; // a cell the polygon does not reach
+                }
+                let e: Vec<f64> = runs.iter().map(|r| r.patch_indirect[i].power_area[c] as f64 / area).collect();
+                let mean = e.iter().sum::<f64>() / e.len() as f64;
+                let var = e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (e.len() - 1) as f64;
+                noise += area * var;
+                signal += area * mean * mean;
             }
-            let e: Vec<f64> = runs.iter().map(|r| r.patch_indirect[i].power_area[c] as f64 / area).collect();
-            let mean = e.iter().sum::<f64>() / e.len() as f64;
-            let var = e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (e.len() - 1) as f64;
-            noise += area * var;
-            signal += area * mean * mean;
+            let measured = (noise / signal).sqrt();
+            let predicted = runs.iter().map(|r| r.report.patches.predicted_error[c]).sum::<f64>() / runs.len() as f64;
+            ratio[c] = measured / predicted;
+            eprintln!(
+                "{}{}: measured {:.3} %, predicted {:.3} %",
+                CHANNELS[c],
+                if smooth { " smoothed" } else { "" },
+                100.0 * measured,
+                100.0 * predicted
+            );
         }
-        let measured = (noise / signal).sqrt();
-        let predicted = runs.iter().map(|r| r.report.patches.predicted_error[c]).sum::<f64>() / runs.len() as f64;
-        ratio[c] = measured / predicted;
-        eprintln!("{}: measured {:.3} %, predicted {:.3} %", CHANNELS[c], 100.0 * measured, 100.0 * predicted);
-    }
+        Some(ratio)
+    };
+    let Some(ratio) = spread(false) else { return };
     let within = |r: [f64; 3]| r.iter().all(|&x| (0.8..=1.25).contains(&x));
     assert!(within(ratio), "measured over predicted error {ratio:?}");
     assert!(!within(ratio.map(|x| 2.0 * x)), "a prediction half as large passed: {ratio:?}");
     assert!(!within(ratio.map(|x| 0.5 * x)), "a prediction twice as large passed: {ratio:?}");
+    let Some(smoothed) = spread(true) else { return };
+    assert!(smoothed.iter().all(|&x| x < 0.6), "the smoothing left the noise at {smoothed:?} of the prediction");
 }
 
 /// Pass 1 of `scene` at the default settings but `caustic_map`.

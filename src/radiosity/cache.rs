@@ -28,7 +28,7 @@ use crate::scene::RenderSettings;
 
 const MAGIC: &[u8; 8] = b"RRPASS1\0";
 /// Bump when the payload layout or anything pass 1 computes changes meaning.
-pub const FORMAT_VERSION: u32 = 8;
+pub const FORMAT_VERSION: u32 = 9;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// 64-bit FNV-1a: a stable hash (std's hasher may change between Rust releases, which
@@ -102,7 +102,7 @@ pub fn cache_key(
     }
     // The indirect mode is pass 2's business: both modes share one pass-1 result.
     let pass1 = format!(
-        "{:?}|{}|{}|{}|{:?}|{}|{}|{}|{}|{}|{}",
+        "{:?}|{}|{}|{}|{:?}|{}|{}|{}|{}|{}|{}|{}",
         render.form_factor,
         render.shadow_rays,
         render.adaptive_shadow_rays,
@@ -113,6 +113,7 @@ pub fn cache_key(
         settings.max_auto_steps,
         settings.patches,
         settings.caustic_map,
+        settings.smooth_patches,
         settings.inject_photon_loss
     );
     h.write(pass1.as_bytes());

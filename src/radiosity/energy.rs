@@ -135,6 +135,10 @@ pub struct PatchReport {
     pub photons_per_patch: f64,
     #[serde(default)]
     pub predicted_error: [f64; 3],
+    /// The fraction of the cut faces' area (both sides) whose cells the photons' noise had
+    /// smoothed (patches::smooth_faces).
+    #[serde(default)]
+    pub smoothed: f64,
     /// `--indirect adaptive`'s probability of correcting the model at a gather hit
     /// (model.rs), over the patch sides that have area: min, median, max.
     #[serde(default)]

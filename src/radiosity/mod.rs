@@ -10,6 +10,7 @@ pub mod nodes;
 pub mod pass1;
 pub mod pass1_photons;
 pub mod pass1_vertex_radiosity;
+pub mod patch_smoothing;
 pub mod patches;
 pub mod reduce_energy;
 pub mod report;
@@ -105,6 +106,9 @@ pub struct RadiositySettings {
     /// Keep the photons that reach a diffuse surface straight from a mirror or glass as
     /// points (caustics.rs) rather than in the patches (`--indirect patch` reads them).
     pub caustic_map: bool,
+    /// Smooth the patches' cells as far as the photons' own noise calls for
+    /// (patch_smoothing.rs); off: the cells as the photons binned them.
+    pub smooth_patches: bool,
     /// Fault injection for the energy-balance test only: one photon per shooter vanishes.
     #[doc(hidden)]
     pub inject_photon_loss: bool,
@@ -126,6 +130,7 @@ impl Default for RadiositySettings {
             max_auto_steps: 256,
             patches: patches::DEFAULT_PATCHES,
             caustic_map: true,
+            smooth_patches: true,
             inject_photon_loss: false,
             inject_indirect_scale: 1.0,
         }

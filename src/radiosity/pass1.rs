@@ -400,6 +400,11 @@ pub fn run(
     let words = pass.read_words(renderer)?;
     let links = patches::patch_links(&prepared.arrays, &patch_layout, &prepared.bvh);
     let mut patch_indirect = patches::patch_indirect(&words, face_count, &patch_layout, pass.unit, tail, &links);
+    let smoothed = if settings.smooth_patches {
+        super::patch_smoothing::smooth_faces(&mut patch_indirect, &words, face_count, &patch_layout, pass.unit, tail)
+    } else {
+        0.0
+    };
     let caustic = caustics::build(
         &pass.read_caustic_records(renderer)?,
         caustic_slots,
@@ -460,6 +465,7 @@ pub fn run(
     };
     let mut report = report;
     report.patches.correction = super::model::correction_summary(&patch_layout, &patch_model);
+    report.patches.smoothed = smoothed;
     let result = Pass1Result {
         sources: pass2_sources,
         indirect,

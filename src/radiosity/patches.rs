@@ -66,6 +66,7 @@ pub fn report(
         clustered_faces: arrays.clusters.faces_in - arrays.clusters.faces_out + arrays.clusters.clusters,
         cluster_cell: arrays.clusters.cell_size as f64,
         correction: [0.0; 3],
+        smoothed: 0.0,
     }
 }
 

@@ -84,6 +84,11 @@ pub fn format_report(r: &EnergyReport) -> String {
         100.0 * e[1],
         100.0 * e[2]
     );
+    let _ = writeln!(
+        out,
+        "  cells smoothed for the photons' noise: {:.1} % of the cut faces' area (where it lowers the predicted error)",
+        100.0 * r.patches.smoothed
+    );
     let p = r.patches.correction;
     let _ = writeln!(
         out,
