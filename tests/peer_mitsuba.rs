@@ -1540,10 +1540,13 @@ fn glass_tir_agrees_with_mitsuba_bounded_where_its_trapped_paths_leak() {
 const CAUSTIC_WIDTH: u32 = 80;
 const CAUSTIC_MITSUBA_SPP: u32 = 4096;
 /// relMSE over the pixels the particle-tracer reference holds every path of (where the
-/// camera sees the floor): measured 0.0080 at the default seed, 0.0074-0.0083 over seeds
-/// 0-3; without the caustic map (the caustic binned on the patches under it) 0.0109-0.0141.
-const CAUSTIC_RELMSE: f64 = 0.0095;
-/// Mean FLIP there: measured 0.0646 (0.0617-0.0652 over seeds), without the map 0.0681.
+/// camera sees the floor): measured 0.0076 at the default seed, 0.0070-0.0076 over seeds
+/// 0-3; without the caustic map (the caustic binned on the patches under it) 0.0094-0.0128.
+/// (Before the patch cells were smoothed for their noise: 0.0074-0.0083 and 0.0109-0.0141.)
+const CAUSTIC_RELMSE: f64 = 0.0085;
+/// Mean FLIP there: measured 0.0610 (0.0579-0.0633 over seeds). Without the map it is no
+/// worse since the cells are smoothed (0.0571-0.0592): the map's kernels keep the focus,
+/// which relMSE sees, and add grain, which FLIP sees; only relMSE tells the two apart.
 const CAUSTIC_FLIP: f64 = 0.0675;
 /// Each channel's mean there: measured within ±0.5 % over seeds.
 const CAUSTIC_MEAN: f64 = 0.01;
@@ -1565,7 +1568,7 @@ fn caustic_metrics(ours: &[[f32; 3]], reference: &[[f32; 3]], mask: &[[f32; 3]],
 /// particle tracer, which, unlike a path tracer, finds it: on the floor the camera sees,
 /// the default render (patches and the caustic map) is within what was measured. Planted
 /// defect: with the caustic spread over the patches it landed in (`--no-caustic-map`, the
-/// term before the map) the same check fails.
+/// term before the map) the same check fails (by relMSE).
 #[test]
 fn a_point_lights_caustic_agrees_with_mitsubas_particle_tracer() {
     let Some(m) = mitsuba_scripts() else { return };
