@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Error against time, `--indirect adaptive` and `patch` against Mitsuba 3 in the same run:
-# the README's convergence table. Not a test: nothing is judged here.
+# Error against time, `--indirect adaptive` and `patch` (and our path tracer, `path`) against
+# Mitsuba 3 in the same run: the README's convergence tables. Not a test: nothing is judged here.
 #
-#   ci/adaptive_vs_mitsuba.sh [--width W] [--out DIR] [--budgets "MS ..."] [--spp "N ..."] [SCENE ...]
-#   (default: builtin, 96 px, budgets 250 1000 4000 ms, spp 4 16 64)
+#   ci/adaptive_vs_mitsuba.sh [--width W] [--out DIR] [--budgets "MS ..."] [--spp "N ..."]
+#                             [--modes "adaptive patch path"] [SCENE ...]
+#   (default: builtin, 96 px, budgets 250 1000 4000 ms, spp 4 16 64, modes adaptive patch;
+#   --spp "" leaves out the fixed-spp points)
 #
 # Per scene: the converged reference (Mitsuba `path`, 16384 spp, cached), Mitsuba at 4, 16,
 # 64, 256 and 1024 spp (seed 1, median wall time of 3 runs after its JIT warm-up); radioray
@@ -14,13 +16,14 @@
 # same time (log-log interpolation of its curve) and the ratios ours / Mitsuba's.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-width=96 out=target/convergence scenes=() budgets="250 1000 4000" spps="4 16 64"
+width=96 out=target/convergence scenes=() budgets="250 1000 4000" spps="4 16 64" modes="adaptive patch"
 while [ $# -gt 0 ]; do
   case $1 in
     --width) width=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
     --budgets) budgets=$2; shift 2 ;;
     --spp) spps=$2; shift 2 ;;
+    --modes) modes=$2; shift 2 ;;
     *) scenes+=("$1"); shift ;;
   esac
 done
@@ -41,10 +44,13 @@ for scene in "${scenes[@]}"; do
     ms=$(python3 -c 'import json,sys; print(1000 * json.load(open(sys.argv[1]))["wall_s"])' "$(echo "$answer" | field json)")
     echo "$name,mitsuba,$spp,$ms,$("$compare" "$ref" "$exr" | awk '{print $1 "," $3}')" >> "$csv"
   done
-  for mode in adaptive patch; do
+  for mode in $modes; do
+    # `path` is our path tracer; the others are indirect modes of RadioRay.
+    how=(--indirect "$mode")
+    [ "$mode" = path ] && how=(--method path)
     for budget in $budgets; do
       # --time-budget: the time is what it says it spent (pass 1, its pilot and the render).
-      line=$("$bin" render "${arg[@]}" --width "$width" --height "$h" --time-budget "$budget" --indirect "$mode" \
+      line=$("$bin" render "${arg[@]}" --width "$width" --height "$h" --time-budget "$budget" "${how[@]}" \
         --no-cache -q -o "$out/$name.$mode.b$budget.exr" | grep '^time budget')
       ms=$(echo "$line" | sed -E 's/.*spent ([0-9.]+) ms GPU.*/\1/')
       spp=$(( $(echo "$line" | sed -E 's/.*rendered ([0-9]+) \+ ([0-9]+) spp.*/\1 + \2/') ))
@@ -53,7 +59,7 @@ for scene in "${scenes[@]}"; do
     for spp in $spps; do
       times=()
       for run in 1 2 3; do
-        line=$("$bin" render "${arg[@]}" --width "$width" --height "$h" --spp "$spp" --indirect "$mode" \
+        line=$("$bin" render "${arg[@]}" --width "$width" --height "$h" --spp "$spp" "${how[@]}" \
           --no-cache --stats -q -o "$out/$name.$mode.$spp.exr" 2>&1 | grep ' pass 2 rays')
         times+=("$(echo "$line" | python3 -c '
 import re, sys
