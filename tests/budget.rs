@@ -15,7 +15,7 @@ mod common;
 
 use radioray::radiosity::{IndirectMode, RadiositySettings};
 use radioray::render::budget::{self, noise_relmse, plan};
-use radioray::render::frame::FrameOptions;
+use radioray::render::frame::{CachePolicy, FrameOptions};
 use radioray::render::session::Session;
 use radioray::scene;
 
@@ -73,4 +73,34 @@ fn noise_of_identical_frames_is_zero_and_of_known_frames_as_computed() {
     let one = budget::per_sample_noise(&a, 3, &b, 1);
     let want = 0.2f64.powi(2) / (1.0 + 1.0 / 3.0) / (m * m + 0.01) / 3.0;
     assert!((one - want).abs() < 1e-7, "{one} against {want}");
+}
+
+/// The untimed pass 1 that compiles the kernels first (few photons, one source) is neither
+/// kept nor cached: the pass 1 the pilot leaves is the render's own, written to the cache
+/// file, and a second plan loads it from there (running only the compile pass itself).
+/// Planted: the compile pass written to the cache (the options' policy) fails the second.
+#[test]
+fn the_kernels_compile_pass_is_neither_kept_nor_cached() {
+    let Some(mut renderer) = common::renderer() else { return };
+    let mut scene = scene::cornell_box();
+    (scene.camera.width, scene.camera.height) = (16, 16);
+    let file = common::temp("budget-compile-pass.rrcache");
+    let _ = std::fs::remove_file(&file);
+    let options = FrameOptions { cache: CachePolicy::File(file.clone()), progress: false, ..Default::default() };
+    let mut session = Session::new(&mut *renderer, &scene).expect("session");
+    plan(&mut session, &scene, &options, 200.0).expect("plan");
+    assert_eq!(session.pass1_runs(), 2, "the compile pass, then the render's pass 1");
+    let photons = session.pass1().expect("a pass 1").report.photons.clone();
+    drop(session);
+    let mut session = Session::new(&mut *renderer, &scene).expect("session");
+    plan(&mut session, &scene, &options, 200.0).expect("plan");
+    assert_eq!(session.pass1_runs(), 1, "only the compile pass runs: the render's pass 1 loads");
+    assert!(
+        session.stats().cache.starts_with("loaded"),
+        "the cache held the render's pass 1: {}",
+        session.stats().cache
+    );
+    assert_eq!(session.pass1().expect("a pass 1").report.photons, photons, "the pass 1 kept is the render's");
+    drop(session);
+    common::assert_no_validation_messages();
 }

@@ -1,7 +1,8 @@
 //! `--time-budget MS`: the spp of a render chosen for a budget of GPU time on this device.
 //!
-//! A pilot first: an 8 × 8 warm-up frame (the driver compiles the kernel there, not in a
-//! timed frame), then two progressive frames at full size of PILOT_SPP = 3 and 1 samples
+//! A pilot first: every kernel once, untimed, on a pass 1 of few photons (a driver that
+//! compiles a kernel at its first dispatch, as lavapipe does, compiles it there), an 8 × 8
+//! frame where pass 1 runs, then two progressive frames at full size of PILOT_SPP = 3 and 1 samples
 //! per pixel, on one pass 1 (the second draws new pass-2 random numbers, as the viewer's
 //! frames do). Their GPU time gives pass 2's cost per sample, their difference the noise
 //! per sample (E (a − b)² = σ² (1/3 + 1/1)). Pass 1 runs in the pilot (or comes from the
@@ -22,15 +23,19 @@
 //! An error floor (the photons' noise in `patch` and `face`) is not in it; `adaptive` has
 //! none to add.
 
-use super::frame::{FrameOptions, RenderOutput};
+use super::frame::{CachePolicy, FrameOptions, RenderOutput};
 use super::session::Session;
 use crate::error::Result;
 use crate::gpu::Buffer;
+use crate::radiosity::{RadiositySettings, SourceLimit};
 use crate::resident::Renderer;
 use crate::scene::{Camera, RenderSettings, Scene};
 
 /// The most spp a budget may choose (as `--spp`'s bound).
 pub const MAX_BUDGET_SPP: u32 = crate::scene::limits::MAX_SPP;
+
+/// Photons of the untimed pass 1 that compiles the kernels (the least a shooter sends).
+const COMPILE_PHOTONS: u32 = crate::radiosity::pass1_photons::MIN_PHOTONS_PER_SHOOTER;
 
 /// Samples per pixel of the pilot's two frames, the larger first: what a first full-size
 /// frame may cost once (allocations, the driver's first dispatch of that size) lands on the
@@ -103,10 +108,22 @@ pub fn plan<R: std::borrow::BorrowMut<Renderer>>(
     budget_ms: f64,
 ) -> Result<BudgetPlan> {
     let quiet = FrameOptions { progress: false, rows: None, ..options.clone() };
-    // A warm-up frame of 8 x 8 pixels first (pass 1 runs in it): a driver that compiles a
-    // kernel at its first dispatch (lavapipe does, with LLVM) would put the compile in the
-    // first pilot frame's time, and the budget would buy one sample.
     let warm = Camera { width: 8, height: 8, ..scene.camera.clone() };
+    // Every kernel once first, untimed: lavapipe compiles a kernel at its first dispatch,
+    // inside the GPU timestamps, wherever Mesa's shader cache does not hold it yet. On a
+    // fresh machine `soft_shadow`'s first `adaptive` render at 1000 ms spent 28 s: 10 s in
+    // pass 1's kernels, 7 s in the reduction's, 10 s in the pilot's first frame. So pass 1
+    // runs once with the fewest photons and one source, and pass 2 at 8 × 8, and the result
+    // is dropped (never cached). On a warm cache this costs a small pass 1 of wall time,
+    // outside the budget.
+    let compile = FrameOptions {
+        radiosity: RadiositySettings { photons: COMPILE_PHOTONS, sources: SourceLimit::Count(1), ..quiet.radiosity },
+        cache: CachePolicy::Off,
+        ..quiet.clone()
+    };
+    pilot_frame(session, &warm, &scene.settings, &compile, 1, 0)?;
+    // Then an 8 x 8 frame with the real settings, where pass 1 runs (its time is the
+    // budget's) and pass 2's first dispatch at this pass 1 happens.
     let warm_up = pilot_frame(session, &warm, &scene.settings, &quiet, 1, 0)?;
     let stats = session.stats();
     let pass1_ms = match (stats.pass1_gpu_ms, stats.reduce_gpu_ms) {
