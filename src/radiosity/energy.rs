@@ -136,7 +136,7 @@ pub struct PatchReport {
     #[serde(default)]
     pub predicted_error: [f64; 3],
     /// The fraction of the cut faces' area (both sides) whose cells the photons' noise had
-    /// smoothed (patches::smooth_faces).
+    /// smoothed (patch_smoothing::smooth_faces).
     #[serde(default)]
     pub smoothed: f64,
     /// `--indirect adaptive`'s probability of correcting the model at a gather hit
