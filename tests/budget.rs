@@ -90,7 +90,7 @@ fn the_kernels_compile_pass_is_neither_kept_nor_cached() {
     let mut session = Session::new(&mut *renderer, &scene).expect("session");
     plan(&mut session, &scene, &options, 200.0).expect("plan");
     assert_eq!(session.pass1_runs(), 2, "the compile pass, then the render's pass 1");
-    let photons = session.pass1().expect("a pass 1").report.photons.clone();
+    let photons = session.pass1().expect("a pass 1").report.photons;
     drop(session);
     let mut session = Session::new(&mut *renderer, &scene).expect("session");
     plan(&mut session, &scene, &options, 200.0).expect("plan");
