@@ -540,6 +540,13 @@ pub mod photon {
         bin_words(faces) + patches as u64 * 2 * PATCH_CLASSES as u64 * 6
     }
 
+    /// Channel `c` of the 64-bit fixed-point sum whose three (low, high) pairs start at word
+    /// `w` of the bins, in fixed-point units.
+    #[inline]
+    pub fn units(words: &[u32], w: usize, c: usize) -> f64 {
+        (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64
+    }
+
     /// First word of (patch, side, class)'s three (low, high) pairs.
     pub fn patch_bin_index(faces: u32, patch: u32, side: u32, class: u32) -> usize {
         bin_words(faces) as usize

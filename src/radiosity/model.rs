@@ -44,7 +44,7 @@ pub fn patch_model(
     point_lights: usize,
 ) -> Vec<GpuPatchModel> {
     let faces = arrays.faces.len() as u32;
-    let value = |w: usize, c: usize| (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64;
+    let value = |w: usize, c: usize| photon::units(words, w, c);
     let patches = layout.areas.len();
     // The irradiance E (W/m², rgb) and the variance of its photon estimate, per patch side.
     let mut irradiance = vec![[0.0f64; 3]; 2 * patches];

@@ -226,8 +226,7 @@ impl PhotonPass {
                 for (class, c) in s.iter_mut().enumerate() {
                     let w = photon::bin_index(face as u32, side as u32, class as u32);
                     for (channel, v) in c.iter_mut().enumerate() {
-                        let units = words[w + 2 * channel] as u64 | (words[w + 2 * channel + 1] as u64) << 32;
-                        *v = units as f64 * self.unit[channel];
+                        *v = photon::units(&words, w, channel) * self.unit[channel];
                     }
                 }
             }

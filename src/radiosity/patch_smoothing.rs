@@ -112,7 +112,6 @@ impl Cells {
         let first = grid.first_patch as usize;
         let value = |i: usize| &values[2 * (first + i) + side];
         let area: Vec<f64> = (0..n).map(|i| (layout.areas[first + i] as f64).max(0.0)).collect();
-        let fixed = |w: usize, c: usize| (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64;
         // Var(Σ_all v + t Σ_last v) = S_all + (2t + t²) S_last for independent deposits.
         let last_weight = tail.map(|t| 2.0 * t + t * t);
         let variance: Vec<f64> = (0..n)
@@ -122,7 +121,8 @@ impl Cells {
                 let last = photon::patch_bin_index(faces, p, side as u32, photon::PATCH_LAST_SQUARES);
                 (0..3)
                     .map(|c| {
-                        (fixed(squares, c) + last_weight[c] * fixed(last, c)) / photon::PATCH_SQUARE_SCALE
+                        (photon::units(words, squares, c) + last_weight[c] * photon::units(words, last, c))
+                            / photon::PATCH_SQUARE_SCALE
                             * unit[c]
                             * unit[c]
                     })

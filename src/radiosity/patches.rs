@@ -367,7 +367,7 @@ pub fn patch_indirect(
     tail: [f64; 3],
     links: &[PatchLink],
 ) -> Vec<GpuPatchIndirect> {
-    let watts = |w: usize, c: usize| (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64 * unit[c];
+    let watts = |w: usize, c: usize| photon::units(words, w, c) * unit[c];
     let mut out = Vec::with_capacity(2 * layout.areas.len());
     for (patch, &area) in layout.areas.iter().enumerate() {
         for side in 0..2 {
@@ -393,7 +393,7 @@ pub fn patch_indirect(
 /// (a patch side lit by one stray photon, nearly black, weighs as little as its light).
 /// The photons' stratification makes the true error lower; a test measures by how much.
 pub fn patch_statistics(words: &[u32], faces: u32, layout: &PatchLayout) -> (f64, [f64; 3]) {
-    let value = |w: usize, c: usize| (words[w + 2 * c] as u64 | (words[w + 2 * c + 1] as u64) << 32) as f64;
+    let value = |w: usize, c: usize| photon::units(words, w, c);
     let (mut counts, mut noise, mut signal) = (Vec::new(), [0.0f64; 3], [0.0f64; 3]);
     for (patch, &area) in layout.areas.iter().enumerate() {
         for side in 0..2 {
